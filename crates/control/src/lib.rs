@@ -1,0 +1,1 @@
+//! Ramp metering control (under construction).

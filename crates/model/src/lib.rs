@@ -1,0 +1,35 @@
+//! # rampguard-model
+//!
+//! The physics of the paper "Detecting Switching Attacks On Traffic Flow Regulation For Changing
+//! Driving Patterns": a multimodal Aw-Rascle-Zhang (ARZ) freeway segment.
+//!
+//! - [`mode`]: segment, traffic modes, fundamental diagrams, derived linearization constants.
+//! - [`plant`]: the nonlinear ARZ plant, conservative finite volume on `(rho, rho w)`.
+//! - [`riemann`]: the exact Riemann solver of the homogeneous ARZ system (reference solutions).
+//! - [`linear`]: the `(W, V)` change of variables and the linear hyperbolic plant.
+//! - [`stability`]: closed-loop characteristic equation, rightmost roots, critical ramp gains.
+//! - [`samples`]: the canonical problems (the paper's modes).
+
+pub mod linear;
+pub mod mode;
+pub mod plant;
+pub mod riemann;
+pub mod samples;
+pub mod stability;
+
+pub use mode::{FundamentalDiagram, ModeConstants, Segment, TrafficMode};
+
+/// Invalid model parameters. Each variant names the field, its value and the rule it breaks.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// A parameter outside its admissible range.
+    #[error("{field} = {value} {rule}")]
+    Field {
+        /// Path of the field, e.g. `modes[1].rho_star`.
+        field: String,
+        /// The offending value.
+        value: f64,
+        /// The rule, e.g. `must be < segment.rho_max = 0.16`.
+        rule: String,
+    },
+}

@@ -1,0 +1,241 @@
+//! Road segment, traffic modes and the constants derived from a mode's equilibrium.
+//!
+//! Notation follows the paper (Sec. II): pressure `p(rho) = v_f (rho/rho_m)^gamma`,
+//! equilibrium speed `V(rho) = v_f - p(rho) = v_f (1 - (rho/rho_m)^gamma)`,
+//! `h = (gamma p* - v*)/v*`, `beta(x) = -exp(-x/(tau v*))/tau`, `l = exp(-L/(tau v*))`,
+//! `c = (gamma p*/v*) l`. SI units throughout: m, s, veh/m, veh/s.
+
+use serde::{Deserialize, Serialize};
+
+use crate::ModelError;
+
+/// The freeway segment `[0, L]` and the mode-independent ARZ parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Segment {
+    /// Length `L` [m].
+    pub length: f64,
+    /// Maximum (jam) density `rho_m` [veh/m].
+    pub rho_max: f64,
+    /// Pressure exponent `gamma` [-] (> 0).
+    pub gamma: f64,
+    /// Relaxation time `tau` [s].
+    pub tau: f64,
+}
+
+impl Segment {
+    /// Checks every field; returns the first violated rule.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        positive("segment.length", self.length)?;
+        positive("segment.rho_max", self.rho_max)?;
+        positive("segment.gamma", self.gamma)?;
+        positive("segment.tau", self.tau)?;
+        Ok(())
+    }
+}
+
+/// A traffic mode: one curve of the family of fundamental diagrams.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrafficMode {
+    /// 1-based mode id (the paper's `alpha`).
+    pub id: u32,
+    /// Human-readable name ("rainy", "light", "heavy").
+    pub name: String,
+    /// Free-flow velocity `v_f^alpha` [m/s].
+    pub v_f: f64,
+    /// Desired (outlet) density `rho^alpha = rho*` [veh/m].
+    pub rho_star: f64,
+    /// Equilibrium velocity `v*` [m/s]; `None` means the equilibrium `V(rho*)`.
+    pub v_star: Option<f64>,
+}
+
+/// The fundamental diagram of one mode: `p(rho)` and `V(rho)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FundamentalDiagram {
+    /// Free-flow velocity [m/s].
+    pub v_f: f64,
+    /// Jam density [veh/m].
+    pub rho_max: f64,
+    /// Pressure exponent.
+    pub gamma: f64,
+}
+
+impl FundamentalDiagram {
+    /// Traffic pressure `p(rho) = v_f (rho/rho_m)^gamma` [m/s].
+    pub fn pressure(&self, rho: f64) -> f64 {
+        self.v_f * (rho / self.rho_max).powf(self.gamma)
+    }
+    /// Equilibrium speed `V(rho) = v_f (1 - (rho/rho_m)^gamma)` [m/s].
+    pub fn eq_speed(&self, rho: f64) -> f64 {
+        self.v_f - self.pressure(rho)
+    }
+    /// Density whose pressure is `p`: `rho = rho_m (p/v_f)^(1/gamma)` (0 for `p <= 0`).
+    pub fn density_of_pressure(&self, p: f64) -> f64 {
+        if p <= 0.0 {
+            0.0
+        } else {
+            self.rho_max * (p / self.v_f).powf(1.0 / self.gamma)
+        }
+    }
+}
+
+impl TrafficMode {
+    /// The mode's fundamental diagram on `segment`, with the free-flow speed shifted by `dv_f`.
+    pub fn diagram(&self, segment: &Segment, dv_f: f64) -> FundamentalDiagram {
+        FundamentalDiagram {
+            v_f: self.v_f + dv_f,
+            rho_max: segment.rho_max,
+            gamma: segment.gamma,
+        }
+    }
+
+    /// Checks the mode against the segment (names the field `modes[index].*`).
+    pub fn validate(&self, segment: &Segment, index: usize) -> Result<(), ModelError> {
+        positive(&format!("modes[{index}].v_f"), self.v_f)?;
+        positive(&format!("modes[{index}].rho_star"), self.rho_star)?;
+        if self.rho_star >= segment.rho_max {
+            return Err(ModelError::Field {
+                field: format!("modes[{index}].rho_star"),
+                value: self.rho_star,
+                rule: format!("must be < segment.rho_max = {}", segment.rho_max),
+            });
+        }
+        if let Some(v) = self.v_star {
+            positive(&format!("modes[{index}].v_star"), v)?;
+        }
+        if self.id == 0 {
+            return Err(ModelError::Field {
+                field: format!("modes[{index}].id"),
+                value: 0.0,
+                rule: "mode ids are 1-based".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Derived constants of the mode's linearization about `(q*, v*)`.
+    ///
+    /// With `dv_f != 0` the linearization point is the equilibrium of the shifted diagram
+    /// (`rho*` is fixed by the outlet, `v* = V(rho*)`), whatever `v_star` says.
+    pub fn constants(&self, segment: &Segment, dv_f: f64) -> Result<ModeConstants, ModelError> {
+        segment.validate()?;
+        self.validate(segment, self.id.saturating_sub(1) as usize)?;
+        let fd = self.diagram(segment, dv_f);
+        let rho = self.rho_star;
+        let p_star = fd.pressure(rho);
+        let v_eq = fd.eq_speed(rho);
+        let v_star = if dv_f == 0.0 {
+            self.v_star.unwrap_or(v_eq)
+        } else {
+            v_eq
+        };
+        if !(v_star > 0.0) {
+            return Err(ModelError::Field {
+                field: format!("modes[{}].v_star", self.id.saturating_sub(1)),
+                value: v_star,
+                rule: "the equilibrium speed V(rho*) must be > 0 (rho* below jam, v_f large enough)"
+                    .into(),
+            });
+        }
+        Ok(ModeConstants::new(
+            segment,
+            fd.v_f,
+            rho,
+            v_star,
+            p_star,
+            v_eq - v_star,
+        ))
+    }
+}
+
+/// Constants of one mode at its linearization point, all in SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ModeConstants {
+    /// Segment length `L` [m].
+    pub length: f64,
+    /// Relaxation time `tau` [s].
+    pub tau: f64,
+    /// Pressure exponent `gamma`.
+    pub gamma: f64,
+    /// Free-flow speed used [m/s].
+    pub v_f: f64,
+    /// Equilibrium density `rho*` [veh/m].
+    pub rho_star: f64,
+    /// Linearization speed `v*` [m/s].
+    pub v_star: f64,
+    /// Equilibrium flux `q* = rho* v*` [veh/s].
+    pub q_star: f64,
+    /// Pressure `p* = v_f (rho*/rho_m)^gamma` [m/s].
+    pub p_star: f64,
+    /// `h = (gamma p* - v*)/v*`.
+    pub h: f64,
+    /// `l = exp(-L/(tau v*))`.
+    pub l: f64,
+    /// `c = (gamma p*/v*) l`.
+    pub c: f64,
+    /// Upstream characteristic speed `lambda1 = v* - gamma p*` [m/s].
+    pub lambda1: f64,
+    /// Downstream characteristic speed `lambda2 = v*` [m/s].
+    pub lambda2: f64,
+    /// `V(rho*) - v*` [m/s]: zero for an equilibrium.
+    pub equilibrium_gap: f64,
+}
+
+impl ModeConstants {
+    fn new(seg: &Segment, v_f: f64, rho_star: f64, v_star: f64, p_star: f64, gap: f64) -> Self {
+        let gp = seg.gamma * p_star;
+        let l = (-seg.length / (seg.tau * v_star)).exp();
+        Self {
+            length: seg.length,
+            tau: seg.tau,
+            gamma: seg.gamma,
+            v_f,
+            rho_star,
+            v_star,
+            q_star: rho_star * v_star,
+            p_star,
+            h: (gp - v_star) / v_star,
+            l,
+            c: gp / v_star * l,
+            lambda1: v_star - gp,
+            lambda2: v_star,
+            equilibrium_gap: gap,
+        }
+    }
+
+    /// `beta(x) = -exp(-x/(tau v*))/tau` [1/s].
+    pub fn beta(&self, x: f64) -> f64 {
+        -(-x / (self.tau * self.v_star)).exp() / self.tau
+    }
+
+    /// Upstream transport speed of `V`: `v* h` [m/s] (equals `-lambda1`).
+    pub fn upstream_speed(&self) -> f64 {
+        self.v_star * self.h
+    }
+
+    /// Transport time of the inlet signal to the outlet `L/v*` [s].
+    pub fn downstream_time(&self) -> f64 {
+        self.length / self.v_star
+    }
+
+    /// Round trip `L/v* + L/(v* h)` [s]: the finite settling time of a matched observer.
+    pub fn round_trip_time(&self) -> f64 {
+        self.length / self.v_star + self.length / self.upstream_speed()
+    }
+
+    /// True when the regime is congested: `lambda1 < 0 < lambda2`.
+    pub fn is_congested(&self) -> bool {
+        self.lambda1 < 0.0 && self.lambda2 > 0.0
+    }
+}
+
+fn positive(field: &str, value: f64) -> Result<(), ModelError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::Field {
+            field: field.to_string(),
+            value,
+            rule: "must be finite and > 0".into(),
+        })
+    }
+}

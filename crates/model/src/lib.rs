@@ -18,6 +18,7 @@ pub mod samples;
 pub mod stability;
 
 pub use mode::{FundamentalDiagram, ModeConstants, Segment, TrafficMode};
+pub use plant::{ArzPlant, Forcing, Grid, MassBalance, Order, StepError, StepReport, StepSettings};
 
 /// Invalid model parameters. Each variant names the field, its value and the rule it breaks.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -132,8 +132,9 @@ impl TrafficMode {
             return Err(ModelError::Field {
                 field: format!("modes[{}].v_star", self.id.saturating_sub(1)),
                 value: v_star,
-                rule: "the equilibrium speed V(rho*) must be > 0 (rho* below jam, v_f large enough)"
-                    .into(),
+                rule:
+                    "the equilibrium speed V(rho*) must be > 0 (rho* below jam, v_f large enough)"
+                        .into(),
             });
         }
         Ok(ModeConstants::new(

@@ -1,1 +1,933 @@
-//! (under construction)
+//! The nonlinear ARZ plant: conservative finite volume on `U = (rho, m)`, `m = rho w`,
+//! `w = v + p(rho)`.
+//!
+//! ```text
+//!   rho_t + (rho v)_x = s_rho
+//!   m_t   + (m v)_x   = (rho v_f - m)/tau + s_m          [= rho (V(rho) - v)/tau + s_m]
+//! ```
+//! `V(rho) = v_f - p(rho)`, so the relaxation source is linear in `U`. The forcing
+//! `(eta_q, eta_v)` of the paper's eqs. (flux)-(velocity) enters as
+//! `s_rho = (eta_q - rho eta_v)/v` and `s_m = s_rho (w + gamma p) + rho eta_v`.
+//!
+//! Fluxes are HLL with wave-speed bounds `S_L = min(lambda1_L, lambda1_M)`,
+//! `S_R = max(v_R, lambda1_L)` where `lambda1 = v - gamma p` and `M` is the middle state of the
+//! exact Riemann solution (`w_M = w_L`, `v_M = v_R`). `S_R = v_R` is the exact contact speed, so a
+//! contact is upwinded exactly (no downstream numerical precursor at the speed of the fastest
+//! wave, as Rusanov would give). First order is explicit Euler on cell averages; second order is
+//! MUSCL (minmod on `(rho, v)`) with SSP-RK2 (Heun).
+//!
+//! Boundaries (congested regime `lambda1 < 0 < lambda2`, one condition enters at each end):
+//! - `x = 0`: the demand `q_in >= 0` plus the ramp queue; `v_b` is the first cell's speed
+//!   (carried out along `lambda1`), the admitted mass flux `f = min(q_in + Q/dt, rho_cap v_b)`,
+//!   `rho_b = f / v_b`. What the cap refuses stays in the queue `Q`; nothing is lost.
+//! - `x = L`: `rho(L) = rho_out` (the mode's `rho^alpha`), `w` carried out from the last cell,
+//!   `v(L) = w_N - p(rho_out)`; the measurement is `y = q(L) = rho_out v(L)`.
+//!
+//! One fixed `dt` per run. Every stage checks `max |S| dt/dx <= cfl`, positivity and finiteness.
+
+use crate::{FundamentalDiagram, Segment};
+
+/// Spatial order of the scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Order {
+    /// Piecewise constant, explicit Euler.
+    First,
+    /// MUSCL with the minmod limiter on `(rho, v)`, SSP-RK2.
+    Second,
+}
+
+impl Order {
+    /// `1` or `2`.
+    pub fn as_u8(self) -> u8 {
+        match self {
+            Order::First => 1,
+            Order::Second => 2,
+        }
+    }
+    /// From `1` or `2`.
+    pub fn from_u8(order: u8) -> Option<Self> {
+        match order {
+            1 => Some(Order::First),
+            2 => Some(Order::Second),
+            _ => None,
+        }
+    }
+}
+
+/// Settings of the time step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepSettings {
+    /// Scheme order. Default: second.
+    pub order: Order,
+    /// CFL number checked at every stage: `max |S| dt/dx <= cfl`. Default 0.9.
+    pub cfl: f64,
+    /// The inlet density cap as a fraction of `rho_m`. Default 0.98.
+    pub rho_cap_fraction: f64,
+}
+
+impl Default for StepSettings {
+    fn default() -> Self {
+        Self {
+            order: Order::Second,
+            cfl: 0.9,
+            rho_cap_fraction: 0.98,
+        }
+    }
+}
+
+impl StepSettings {
+    /// The fixed step `dt = cfl dx / (margin * max_speed)`.
+    pub fn dt_for(&self, dx: f64, max_speed: f64, margin: f64) -> f64 {
+        self.cfl * dx / (margin * max_speed)
+    }
+}
+
+/// A uniform grid of `n` cells on `[0, L]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    /// Number of cells.
+    pub n: usize,
+    /// Cell width [m].
+    pub dx: f64,
+}
+
+impl Grid {
+    /// `n` cells on `[0, length]`.
+    pub fn with_cells(length: f64, n: usize) -> Self {
+        Self {
+            n,
+            dx: length / n as f64,
+        }
+    }
+    /// The grid whose width is closest to `dx` that divides `length` exactly.
+    pub fn with_dx(length: f64, dx: f64) -> Self {
+        let n = ((length / dx).round() as usize).max(2);
+        Self::with_cells(length, n)
+    }
+    /// Cell centres `(i + 1/2) dx`.
+    pub fn centres(&self) -> Vec<f64> {
+        (0..self.n).map(|i| (i as f64 + 0.5) * self.dx).collect()
+    }
+}
+
+/// Numerical breakdowns of a step. Outcomes of traffic (a queue, a jam) are not errors.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// The fixed `dt` exceeds what the CFL condition allows for the current state.
+    #[error(
+        "CFL violated at t = {t} s: dt = {dt} s > dt_max = {dt_max} s (max wave speed {speed} m/s)"
+    )]
+    CflViolated {
+        /// Time of the step [s].
+        t: f64,
+        /// The run's step [s].
+        dt: f64,
+        /// The largest step the CFL number allows now [s].
+        dt_max: f64,
+        /// The largest wave speed [m/s].
+        speed: f64,
+    },
+    /// A non-finite value appeared.
+    #[error("non-finite value at t = {t} s in cell {cell}: {value}")]
+    NonFinite {
+        /// Time [s].
+        t: f64,
+        /// Cell index (0-based).
+        cell: usize,
+        /// The value.
+        value: f64,
+    },
+    /// Density left `(0, rho_m]`.
+    #[error("density out of range at t = {t} s in cell {cell}: rho = {value} veh/m")]
+    BadDensity {
+        /// Time [s].
+        t: f64,
+        /// Cell index (0-based).
+        cell: usize,
+        /// The density [veh/m].
+        value: f64,
+    },
+    /// Invalid construction parameters.
+    #[error("invalid plant setting {field} = {value}: {rule}")]
+    Setting {
+        /// Field name.
+        field: &'static str,
+        /// Value.
+        value: f64,
+        /// Rule.
+        rule: &'static str,
+    },
+}
+
+/// In-domain uncertainty `(eta_q, eta_v)` of eqs. (flux)-(velocity), evaluated at cell centres.
+pub trait Forcing {
+    /// Writes `eta_q(x_i, t)` [veh/s^2] and `eta_v(x_i, t)` [m/s^2] for every centre `x_i`.
+    fn eval(&self, t: f64, x: &[f64], eta_q: &mut [f64], eta_v: &mut [f64]);
+}
+
+/// Cumulative vehicle accounting since the start of the run (all in vehicles).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct MassBalance {
+    /// Vehicles on the road at the start.
+    pub vehicles_start: f64,
+    /// Vehicles in the ramp queue at the start.
+    pub queue_start: f64,
+    /// Vehicles demanded at the inlet (`integral max(q_in, 0) dt`).
+    pub demanded: f64,
+    /// Vehicles admitted onto the road.
+    pub admitted: f64,
+    /// Vehicles that left at `x = L`.
+    pub outflow: f64,
+    /// Vehicles added by the forcing `eta`.
+    pub source: f64,
+}
+
+impl MassBalance {
+    /// `|(road + queue) - (road0 + queue0) - demanded + outflow - source| / road0`.
+    pub fn relative_error(&self, vehicles: f64, queue: f64) -> f64 {
+        let change = (vehicles + queue) - (self.vehicles_start + self.queue_start);
+        (change - self.demanded + self.outflow - self.source).abs() / self.vehicles_start
+    }
+}
+
+/// What one step did at the boundaries (in vehicles over the step).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepReport {
+    /// Vehicles admitted at `x = 0`.
+    pub admitted: f64,
+    /// Vehicles that left at `x = L`.
+    pub outflow: f64,
+    /// True when the inlet density cap refused part of the demand.
+    pub capped: bool,
+    /// True when this second-order step was redone at first order to keep positivity.
+    pub fallback: bool,
+}
+
+/// Pressure law `p(rho)`; monomorphized so the `gamma = 1` path has no `powf`.
+trait Pressure: Copy {
+    fn p(self, rho: f64) -> f64;
+    fn gamma(self) -> f64;
+    /// The free-flow root of `rho (v_f - p(rho)) = q` (`q` below capacity), else `None`.
+    fn free_flow_density(self, v_f: f64, q: f64) -> Option<f64>;
+}
+
+#[derive(Clone, Copy)]
+struct LinearPressure {
+    /// `v_f / rho_m`.
+    a: f64,
+}
+impl Pressure for LinearPressure {
+    #[inline(always)]
+    fn p(self, rho: f64) -> f64 {
+        self.a * rho
+    }
+    #[inline(always)]
+    fn gamma(self) -> f64 {
+        1.0
+    }
+    fn free_flow_density(self, v_f: f64, q: f64) -> Option<f64> {
+        // a rho^2 - v_f rho + q = 0, smaller root, written without cancellation
+        let disc = v_f * v_f - 4.0 * self.a * q;
+        (disc >= 0.0).then(|| 2.0 * q / (v_f + disc.sqrt()))
+    }
+}
+
+#[derive(Clone, Copy)]
+struct PowerPressure {
+    v_f: f64,
+    inv_rho_m: f64,
+    gamma: f64,
+}
+impl Pressure for PowerPressure {
+    #[inline(always)]
+    fn p(self, rho: f64) -> f64 {
+        self.v_f * (rho * self.inv_rho_m).powf(self.gamma)
+    }
+    #[inline(always)]
+    fn gamma(self) -> f64 {
+        self.gamma
+    }
+    fn free_flow_density(self, v_f: f64, q: f64) -> Option<f64> {
+        // rho V(rho) is concave with its maximum at the critical density
+        let rho_m = 1.0 / self.inv_rho_m;
+        let rho_c = rho_m * (1.0 + self.gamma).powf(-1.0 / self.gamma);
+        let flow = |r: f64| r * (v_f - self.p(r));
+        if q > flow(rho_c) {
+            return None;
+        }
+        let (mut lo, mut hi) = (0.0, rho_c);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if flow(mid) < q { lo = mid } else { hi = mid }
+        }
+        Some(0.5 * (lo + hi))
+    }
+}
+
+/// Per-stage scratch (structure of arrays).
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    v: Vec<f64>,
+    /// limited slopes (second order)
+    s_rho: Vec<f64>,
+    s_v: Vec<f64>,
+    f_rho: Vec<f64>,
+    f_m: Vec<f64>,
+    eta_q: Vec<f64>,
+    eta_v: Vec<f64>,
+}
+
+/// Result of one stage evaluation of `L(U)`.
+#[derive(Clone, Copy)]
+struct StageFluxes {
+    inflow: f64,
+    outflow: f64,
+    source: f64,
+    capped: bool,
+    max_speed: f64,
+}
+
+/// The nonlinear multimodal ARZ plant on `[0, L]`.
+#[derive(Debug, Clone)]
+pub struct ArzPlant {
+    grid: Grid,
+    tau: f64,
+    fd: FundamentalDiagram,
+    rho_out: f64,
+    settings: StepSettings,
+    dt: f64,
+    t: f64,
+    rho: Vec<f64>,
+    m: Vec<f64>,
+    rho1: Vec<f64>,
+    m1: Vec<f64>,
+    d_rho: Vec<f64>,
+    d_m: Vec<f64>,
+    x: Vec<f64>,
+    queue: f64,
+    balance: MassBalance,
+    fallback_steps: u64,
+    scratch: Scratch,
+}
+
+impl ArzPlant {
+    /// A plant at the uniform state `(rho_out, V(rho_out))` of diagram `fd`, with fixed step `dt`.
+    pub fn new(
+        segment: &Segment,
+        fd: FundamentalDiagram,
+        rho_out: f64,
+        grid: Grid,
+        settings: StepSettings,
+        dt: f64,
+    ) -> Result<Self, StepError> {
+        let checks: [(&'static str, f64, bool, &'static str); 6] = [
+            (
+                "dt",
+                dt,
+                dt > 0.0 && dt.is_finite(),
+                "must be finite and > 0",
+            ),
+            (
+                "dx",
+                grid.dx,
+                grid.dx > 0.0 && grid.dx.is_finite(),
+                "must be finite and > 0",
+            ),
+            (
+                "cfl",
+                settings.cfl,
+                settings.cfl > 0.0 && settings.cfl <= 1.0,
+                "must be in (0, 1]",
+            ),
+            (
+                "rho_cap_fraction",
+                settings.rho_cap_fraction,
+                settings.rho_cap_fraction > 0.0 && settings.rho_cap_fraction <= 1.0,
+                "must be in (0, 1]",
+            ),
+            (
+                "rho_out",
+                rho_out,
+                rho_out > 0.0 && rho_out < fd.rho_max,
+                "must be in (0, rho_m)",
+            ),
+            ("tau", segment.tau, segment.tau > 0.0, "must be > 0"),
+        ];
+        for (field, value, ok, rule) in checks {
+            if !ok {
+                return Err(StepError::Setting { field, value, rule });
+            }
+        }
+        if grid.n < 4 {
+            return Err(StepError::Setting {
+                field: "n",
+                value: grid.n as f64,
+                rule: "at least 4 cells",
+            });
+        }
+        let n = grid.n;
+        let x = grid.centres();
+        let v0 = fd.eq_speed(rho_out);
+        let mut plant = Self {
+            grid,
+            tau: segment.tau,
+            fd,
+            rho_out,
+            settings,
+            dt,
+            t: 0.0,
+            rho: vec![rho_out; n],
+            m: vec![0.0; n],
+            rho1: vec![0.0; n],
+            m1: vec![0.0; n],
+            d_rho: vec![0.0; n],
+            d_m: vec![0.0; n],
+            x,
+            queue: 0.0,
+            balance: MassBalance::default(),
+            fallback_steps: 0,
+            scratch: Scratch {
+                v: vec![0.0; n],
+                s_rho: vec![0.0; n],
+                s_v: vec![0.0; n],
+                f_rho: vec![0.0; n + 1],
+                f_m: vec![0.0; n + 1],
+                eta_q: vec![0.0; n],
+                eta_v: vec![0.0; n],
+            },
+        };
+        plant.set_primitive(&vec![rho_out; n], &vec![v0; n])?;
+        Ok(plant)
+    }
+
+    /// Sets the state from cell-average density and velocity; resets the accounting.
+    pub fn set_primitive(&mut self, rho: &[f64], v: &[f64]) -> Result<(), StepError> {
+        let n = self.grid.n;
+        if rho.len() != n || v.len() != n {
+            return Err(StepError::Setting {
+                field: "profile length",
+                value: rho.len().min(v.len()) as f64,
+                rule: "must equal the number of cells",
+            });
+        }
+        for i in 0..n {
+            if !(rho[i] > 0.0 && rho[i] <= self.fd.rho_max) {
+                return Err(StepError::BadDensity {
+                    t: self.t,
+                    cell: i,
+                    value: rho[i],
+                });
+            }
+            if !v[i].is_finite() {
+                return Err(StepError::NonFinite {
+                    t: self.t,
+                    cell: i,
+                    value: v[i],
+                });
+            }
+            self.rho[i] = rho[i];
+            self.m[i] = rho[i] * (v[i] + self.fd.pressure(rho[i]));
+        }
+        self.reset_balance();
+        Ok(())
+    }
+
+    /// Sets the state from cell-average flux `q` and velocity `v` (`rho = q/v`).
+    pub fn set_flux_velocity(&mut self, q: &[f64], v: &[f64]) -> Result<(), StepError> {
+        let rho: Vec<f64> = q.iter().zip(v).map(|(q, v)| q / v).collect();
+        self.set_primitive(&rho, v)
+    }
+
+    /// Sets the ramp queue [veh] and resets the accounting.
+    pub fn set_queue(&mut self, queue: f64) {
+        self.queue = queue.max(0.0);
+        self.reset_balance();
+    }
+
+    fn reset_balance(&mut self) {
+        self.balance = MassBalance {
+            vehicles_start: self.vehicles(),
+            queue_start: self.queue,
+            ..MassBalance::default()
+        };
+    }
+
+    /// Changes the traffic mode: `rho` and `v` stay continuous, `m = rho (v + p_new(rho))`.
+    pub fn set_diagram(&mut self, fd: FundamentalDiagram, rho_out: f64) {
+        for i in 0..self.grid.n {
+            let r = self.rho[i];
+            let v = self.m[i] / r - self.fd.pressure(r);
+            self.m[i] = r * (v + fd.pressure(r));
+        }
+        self.fd = fd;
+        self.rho_out = rho_out;
+    }
+
+    /// The current diagram.
+    pub fn diagram(&self) -> FundamentalDiagram {
+        self.fd
+    }
+    /// The grid.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+    /// The fixed step [s].
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// Current time [s].
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+    /// Cell-average densities [veh/m].
+    pub fn rho(&self) -> &[f64] {
+        &self.rho
+    }
+    /// Cell-average `m = rho w` [veh/s].
+    pub fn momentum(&self) -> &[f64] {
+        &self.m
+    }
+    /// Cell velocities `v = m/rho - p(rho)` [m/s].
+    pub fn velocity(&self) -> Vec<f64> {
+        self.rho
+            .iter()
+            .zip(&self.m)
+            .map(|(&r, &m)| m / r - self.fd.pressure(r))
+            .collect()
+    }
+    /// Cell-centre positions [m].
+    pub fn centres(&self) -> &[f64] {
+        &self.x
+    }
+    /// Vehicles on the road `sum rho_i dx`.
+    pub fn vehicles(&self) -> f64 {
+        self.rho.iter().sum::<f64>() * self.grid.dx
+    }
+    /// Vehicles waiting in the ramp queue.
+    pub fn queue(&self) -> f64 {
+        self.queue
+    }
+    /// Second-order steps redone at first order to keep positivity (0 on smooth runs).
+    pub fn fallback_steps(&self) -> u64 {
+        self.fallback_steps
+    }
+    /// The accounting since the last reset.
+    pub fn balance(&self) -> &MassBalance {
+        &self.balance
+    }
+    /// Outlet flux `y = q(L, t) = rho_out (w_N - p(rho_out))` [veh/s] at the current state.
+    ///
+    /// `w_N` is the trace the outlet flux uses: the cell average (first order) or the limited
+    /// reconstruction at the face (second order).
+    pub fn outflow(&self) -> f64 {
+        let n = self.grid.n;
+        let fd = self.fd;
+        let w = match self.settings.order {
+            Order::First => self.m[n - 1] / self.rho[n - 1],
+            Order::Second => {
+                let r = &self.rho[n - 3..];
+                let v: Vec<f64> = (n - 3..n)
+                    .map(|i| self.m[i] / self.rho[i] - fd.pressure(self.rho[i]))
+                    .collect();
+                let s_rho = minmod(r[2] - r[1], mc(r[1] - r[0], r[2] - r[1]));
+                let s_v = minmod(v[2] - v[1], mc(v[1] - v[0], v[2] - v[1]));
+                let rho_f = r[2] + 0.5 * s_rho;
+                v[2] + 0.5 * s_v + fd.pressure(rho_f)
+            }
+        };
+        self.rho_out * (w - fd.pressure(self.rho_out)).max(0.0)
+    }
+    /// Outlet velocity `v(L)` [m/s].
+    pub fn outlet_speed(&self) -> f64 {
+        self.outflow() / self.rho_out
+    }
+    /// Outlet density `rho(L) = rho^alpha` [veh/m].
+    pub fn outlet_density(&self) -> f64 {
+        self.rho_out
+    }
+
+    /// Advances one fixed step `dt` with inlet demand `demand` [veh/s] (clipped at 0) held over
+    /// the step (the meter's zero-order hold), and the optional in-domain forcing.
+    pub fn step(
+        &mut self,
+        demand: f64,
+        forcing: Option<&dyn Forcing>,
+    ) -> Result<StepReport, StepError> {
+        self.step_ramp(demand, demand, forcing)
+    }
+
+    /// Advances one step with a demand that varies linearly from `d0` at `t` to `d1` at `t + dt`
+    /// (each clipped at 0): the second-order boundary data for smooth inflows. The first RK stage
+    /// sees `d0`, the second `d1` (first order uses `d0`); the demanded vehicles are
+    /// `(d0 + d1) dt / 2` (`d0 dt` in first order).
+    pub fn step_ramp(
+        &mut self,
+        d0: f64,
+        d1: f64,
+        forcing: Option<&dyn Forcing>,
+    ) -> Result<StepReport, StepError> {
+        for d in [d0, d1] {
+            if !d.is_finite() {
+                return Err(StepError::NonFinite {
+                    t: self.t,
+                    cell: 0,
+                    value: d,
+                });
+            }
+        }
+        let (a0, a1) = (d0.max(0.0), d1.max(0.0));
+        let waiting = self.queue / self.dt;
+        let report = if self.fd.gamma == 1.0 {
+            let pr = LinearPressure {
+                a: self.fd.v_f / self.fd.rho_max,
+            };
+            self.advance(pr, [a0 + waiting, a1 + waiting], forcing)?
+        } else {
+            let pr = PowerPressure {
+                v_f: self.fd.v_f,
+                inv_rho_m: 1.0 / self.fd.rho_max,
+                gamma: self.fd.gamma,
+            };
+            self.advance(pr, [a0 + waiting, a1 + waiting], forcing)?
+        };
+        let dt = self.dt;
+        let arrived = match self.settings.order {
+            Order::First => a0 * dt,
+            Order::Second => 0.5 * (a0 + a1) * dt,
+        };
+        self.queue += arrived - report.admitted;
+        self.balance.demanded += arrived;
+        self.balance.admitted += report.admitted;
+        self.balance.outflow += report.outflow;
+        self.t += dt;
+        Ok(report)
+    }
+
+    fn advance<P: Pressure>(
+        &mut self,
+        pr: P,
+        q_total: [f64; 2],
+        forcing: Option<&dyn Forcing>,
+    ) -> Result<StepReport, StepError> {
+        let dt = self.dt;
+        let t0 = self.t;
+        match self.settings.order {
+            Order::First => {
+                let s = stage::<P, false>(self, pr, false, q_total[0], t0, forcing)?;
+                self.check_cfl(s.max_speed)?;
+                self.euler_update(s, dt)
+            }
+            Order::Second => {
+                match self.second_order_step(pr, q_total, forcing)? {
+                    Some(report) => Ok(report),
+                    None => {
+                        // positivity would be lost (MUSCL + RK2 keeps it only for CFL <= 1/2):
+                        // redo this step at first order, which keeps it for CFL <= 1
+                        self.fallback_steps += 1;
+                        let s = stage::<P, false>(self, pr, false, q_total[0], t0, forcing)?;
+                        self.check_cfl(s.max_speed)?;
+                        let mut report = self.euler_update(s, dt)?;
+                        report.fallback = true;
+                        Ok(report)
+                    }
+                }
+            }
+        }
+    }
+
+    fn euler_update(&mut self, s: StageFluxes, dt: f64) -> Result<StepReport, StepError> {
+        let n = self.grid.n;
+        let (mut rho_sum, mut m_sum, mut rho_min) = (0.0, 0.0, f64::INFINITY);
+        for i in 0..n {
+            let r = self.rho[i] + dt * self.d_rho[i];
+            let m = self.m[i] + dt * self.d_m[i];
+            self.rho[i] = r;
+            self.m[i] = m;
+            rho_sum += r;
+            m_sum += m;
+            rho_min = rho_min.min(r);
+        }
+        self.check_state(rho_sum, m_sum, rho_min, false)?;
+        self.balance.source += dt * s.source;
+        Ok(StepReport {
+            admitted: dt * s.inflow,
+            outflow: dt * s.outflow,
+            capped: s.capped,
+            fallback: false,
+        })
+    }
+
+    /// SSP-RK2 on MUSCL fluxes; `None` when a stage or the result loses positivity (the state
+    /// is left untouched then).
+    fn second_order_step<P: Pressure>(
+        &mut self,
+        pr: P,
+        q_total: [f64; 2],
+        forcing: Option<&dyn Forcing>,
+    ) -> Result<Option<StepReport>, StepError> {
+        let dt = self.dt;
+        let t0 = self.t;
+        let n = self.grid.n;
+        let s1 = stage::<P, true>(self, pr, false, q_total[0], t0, forcing)?;
+        self.check_cfl(s1.max_speed)?;
+        let (mut rho_sum, mut m_sum, mut rho_min) = (0.0, 0.0, f64::INFINITY);
+        for i in 0..n {
+            let r = self.rho[i] + dt * self.d_rho[i];
+            let m = self.m[i] + dt * self.d_m[i];
+            self.rho1[i] = r;
+            self.m1[i] = m;
+            rho_sum += r;
+            m_sum += m;
+            rho_min = rho_min.min(r);
+        }
+        if !(rho_min > 0.0) && rho_sum.is_finite() && m_sum.is_finite() {
+            return Ok(None);
+        }
+        self.check_state(rho_sum, m_sum, rho_min, true)?;
+        let s2 = stage::<P, true>(self, pr, true, q_total[1], t0 + dt, forcing)?;
+        self.check_cfl(s2.max_speed)?;
+        let (mut rho_sum, mut m_sum, mut rho_min) = (0.0, 0.0, f64::INFINITY);
+        for i in 0..n {
+            // in place: rho1[i] depends only on rho[i], rho1[i] and d_rho[i]
+            let r = 0.5 * self.rho[i] + 0.5 * (self.rho1[i] + dt * self.d_rho[i]);
+            let m = 0.5 * self.m[i] + 0.5 * (self.m1[i] + dt * self.d_m[i]);
+            self.rho1[i] = r;
+            self.m1[i] = m;
+            rho_sum += r;
+            m_sum += m;
+            rho_min = rho_min.min(r);
+        }
+        if !(rho_min > 0.0) && rho_sum.is_finite() && m_sum.is_finite() {
+            return Ok(None);
+        }
+        self.check_state(rho_sum, m_sum, rho_min, true)?;
+        std::mem::swap(&mut self.rho, &mut self.rho1);
+        std::mem::swap(&mut self.m, &mut self.m1);
+        self.balance.source += 0.5 * dt * (s1.source + s2.source);
+        Ok(Some(StepReport {
+            admitted: 0.5 * dt * (s1.inflow + s2.inflow),
+            outflow: 0.5 * dt * (s1.outflow + s2.outflow),
+            capped: s1.capped || s2.capped,
+            fallback: false,
+        }))
+    }
+
+    fn check_cfl(&self, max_speed: f64) -> Result<(), StepError> {
+        let dt_max = self.settings.cfl * self.grid.dx / max_speed;
+        if self.dt > dt_max || !max_speed.is_finite() {
+            return Err(StepError::CflViolated {
+                t: self.t,
+                dt: self.dt,
+                dt_max,
+                speed: max_speed,
+            });
+        }
+        Ok(())
+    }
+
+    /// Cheap fused check (sums and min); on failure, scan for the first bad cell.
+    fn check_state(
+        &self,
+        rho_sum: f64,
+        m_sum: f64,
+        rho_min: f64,
+        stage: bool,
+    ) -> Result<(), StepError> {
+        if rho_sum.is_finite() && m_sum.is_finite() && rho_min > 0.0 {
+            return Ok(());
+        }
+        let (rho, m) = if stage {
+            (&self.rho1, &self.m1)
+        } else {
+            (&self.rho, &self.m)
+        };
+        for i in 0..self.grid.n {
+            if !rho[i].is_finite() {
+                return Err(StepError::NonFinite {
+                    t: self.t,
+                    cell: i,
+                    value: rho[i],
+                });
+            }
+            if !m[i].is_finite() {
+                return Err(StepError::NonFinite {
+                    t: self.t,
+                    cell: i,
+                    value: m[i],
+                });
+            }
+            if rho[i] <= 0.0 {
+                return Err(StepError::BadDensity {
+                    t: self.t,
+                    cell: i,
+                    value: rho[i],
+                });
+            }
+        }
+        Err(StepError::NonFinite {
+            t: self.t,
+            cell: 0,
+            value: f64::NAN,
+        })
+    }
+}
+
+/// minmod(a, b) without division or branches on the hot path.
+#[inline(always)]
+fn minmod(a: f64, b: f64) -> f64 {
+    let s = 0.5 * (a.signum() + b.signum());
+    s * a.abs().min(b.abs())
+}
+
+/// Monotonized-central limiter `minmod(2a, 2b, (a + b)/2)` (van Leer's MC): TVD, second order
+/// away from extrema, and sharper than minmod at smooth extrema.
+#[inline(always)]
+fn mc(a: f64, b: f64) -> f64 {
+    let s = 0.5 * (a.signum() + b.signum());
+    s * (2.0 * a.abs()).min(2.0 * b.abs()).min(0.5 * (a + b).abs())
+}
+
+/// HLL flux between `(rho_l, v_l)` and `(rho_r, v_r)`; returns `(f_rho, f_m, max |S|)`.
+#[inline(always)]
+fn hll<P: Pressure>(pr: P, rho_l: f64, v_l: f64, rho_r: f64, v_r: f64) -> (f64, f64, f64) {
+    let g = pr.gamma();
+    let p_l = pr.p(rho_l);
+    let p_r = pr.p(rho_r);
+    let w_l = v_l + p_l;
+    let w_r = v_r + p_r;
+    let m_l = rho_l * w_l;
+    let m_r = rho_r * w_r;
+    let lam1_l = v_l - g * p_l;
+    // middle state of the exact solution: w = w_L, v = v_R, p_M = w_L - v_R
+    let p_m = (w_l - v_r).max(0.0);
+    let lam1_m = v_r - g * p_m;
+    let s_l = lam1_l.min(lam1_m).min(0.0);
+    let s_r = v_r.max(lam1_l).max(0.0);
+    let inv = 1.0 / (s_r - s_l).max(1e-300);
+    let f_rho = (s_r * rho_l * v_l - s_l * rho_r * v_r + s_l * s_r * (rho_r - rho_l)) * inv;
+    let f_m = (s_r * m_l * v_l - s_l * m_r * v_r + s_l * s_r * (m_r - m_l)) * inv;
+    (f_rho, f_m, s_r.max(-s_l))
+}
+
+/// Evaluates `dU/dt = L(U)` of the state (`use_stage`: the RK stage arrays) into `d_rho`, `d_m`.
+fn stage<P: Pressure, const MUSCL: bool>(
+    plant: &mut ArzPlant,
+    pr: P,
+    use_stage: bool,
+    q_total: f64,
+    t: f64,
+    forcing: Option<&dyn Forcing>,
+) -> Result<StageFluxes, StepError> {
+    let n = plant.grid.n;
+    let dx = plant.grid.dx;
+    let inv_dx = 1.0 / dx;
+    let inv_tau = 1.0 / plant.tau;
+    let v_f = plant.fd.v_f;
+    let g = pr.gamma();
+    let (rho, m) = if use_stage {
+        (&plant.rho1, &plant.m1)
+    } else {
+        (&plant.rho, &plant.m)
+    };
+    let sc = &mut plant.scratch;
+    // primitive velocity: the one division per cell
+    for i in 0..n {
+        sc.v[i] = m[i] / rho[i] - pr.p(rho[i]);
+    }
+    let mut max_speed: f64 = 0.0;
+    // boundary traces: v at x = 0 (carried out along lambda1), (rho, v) at x = L (w carried out)
+    let (v_in, rho_end, v_end);
+    if MUSCL {
+        // limited slopes of (rho, v); a boundary cell borrows its neighbour's slope, which keeps
+        // second order for smooth data and the face value between neighbouring averages
+        for i in 1..n - 1 {
+            sc.s_rho[i] = mc(rho[i] - rho[i - 1], rho[i + 1] - rho[i]);
+            sc.s_v[i] = mc(sc.v[i] - sc.v[i - 1], sc.v[i + 1] - sc.v[i]);
+        }
+        sc.s_rho[0] = minmod(rho[1] - rho[0], sc.s_rho[1]);
+        sc.s_v[0] = minmod(sc.v[1] - sc.v[0], sc.s_v[1]);
+        sc.s_rho[n - 1] = minmod(rho[n - 1] - rho[n - 2], sc.s_rho[n - 2]);
+        sc.s_v[n - 1] = minmod(sc.v[n - 1] - sc.v[n - 2], sc.s_v[n - 2]);
+        for i in 0..n - 1 {
+            let (fr, fm, s) = hll(
+                pr,
+                rho[i] + 0.5 * sc.s_rho[i],
+                sc.v[i] + 0.5 * sc.s_v[i],
+                rho[i + 1] - 0.5 * sc.s_rho[i + 1],
+                sc.v[i + 1] - 0.5 * sc.s_v[i + 1],
+            );
+            sc.f_rho[i + 1] = fr;
+            sc.f_m[i + 1] = fm;
+            max_speed = max_speed.max(s);
+        }
+        v_in = sc.v[0] - 0.5 * sc.s_v[0];
+        rho_end = rho[n - 1] + 0.5 * sc.s_rho[n - 1];
+        v_end = sc.v[n - 1] + 0.5 * sc.s_v[n - 1];
+    } else {
+        for i in 0..n - 1 {
+            let (fr, fm, s) = hll(pr, rho[i], sc.v[i], rho[i + 1], sc.v[i + 1]);
+            sc.f_rho[i + 1] = fr;
+            sc.f_m[i + 1] = fm;
+            max_speed = max_speed.max(s);
+        }
+        v_in = sc.v[0];
+        rho_end = rho[n - 1];
+        v_end = sc.v[n - 1];
+    }
+    // inlet, congested: v_b carried out along lambda1 < 0, admitted flux capped by rho_cap v_b
+    let mut v_b = v_in.max(1e-9);
+    let rho_cap = plant.settings.rho_cap_fraction * plant.fd.rho_max;
+    let mut supply = rho_cap * v_b;
+    let mut f_in = q_total.min(supply);
+    let mut rho_b = f_in / v_b;
+    if v_b - g * pr.p(rho_b) >= 0.0 {
+        // free flow at the inlet: both characteristics enter; the demand enters at its
+        // equilibrium state rho_b V(rho_b) = q (free branch), if below capacity
+        if let Some(r) = pr.free_flow_density(v_f, q_total) {
+            rho_b = r;
+            v_b = v_f - pr.p(r);
+            f_in = q_total;
+            supply = f64::INFINITY;
+        }
+    }
+    let w_b = v_b + pr.p(rho_b);
+    sc.f_rho[0] = f_in;
+    sc.f_m[0] = f_in * w_b;
+    max_speed = max_speed.max((v_b - g * pr.p(rho_b)).abs()).max(v_b);
+    // outlet: rho(L) = rho_out, w carried out from the last cell
+    let w_n = v_end + pr.p(rho_end);
+    let p_out = pr.p(plant.rho_out);
+    let v_out = (w_n - p_out).max(0.0);
+    let f_out = plant.rho_out * v_out;
+    sc.f_rho[n] = f_out;
+    sc.f_m[n] = f_out * w_n;
+    max_speed = max_speed.max((v_out - g * p_out).abs());
+
+    // update with relaxation source (rho v_f - m)/tau
+    for i in 0..n {
+        plant.d_rho[i] = -(sc.f_rho[i + 1] - sc.f_rho[i]) * inv_dx;
+        plant.d_m[i] = -(sc.f_m[i + 1] - sc.f_m[i]) * inv_dx + (rho[i] * v_f - m[i]) * inv_tau;
+    }
+    let mut source = 0.0;
+    if let Some(f) = forcing {
+        f.eval(t, &plant.x, &mut sc.eta_q, &mut sc.eta_v);
+        for i in 0..n {
+            let r = rho[i];
+            let v = sc.v[i];
+            let p = pr.p(r);
+            let s_rho = (sc.eta_q[i] - r * sc.eta_v[i]) / v;
+            let s_m = s_rho * (v + p + g * p) + r * sc.eta_v[i];
+            plant.d_rho[i] += s_rho;
+            plant.d_m[i] += s_m;
+            source += s_rho;
+        }
+        source *= dx;
+    }
+    Ok(StageFluxes {
+        inflow: f_in,
+        outflow: f_out,
+        source,
+        capped: q_total > supply,
+        max_speed,
+    })
+}

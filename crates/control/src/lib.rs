@@ -16,6 +16,33 @@
 //! - [`supervisor`]: [`Supervisor`], identification delay plus an average dwell-time token bucket.
 //! - [`channel`]: [`Channel`] and the attacks (DoS, false mode injection, replay).
 //!
+//! One step of the loop (Case I: rain at 210 s, DoS from 250 s, the 2 -> 1 switch never
+//! arrives):
+//!
+//! ```
+//! use rampguard_control::{AttackSettings, Channel, ProportionalLaw, RampMeter, Supervisor,
+//!     SupervisorSettings};
+//!
+//! let meter = RampMeter::new(vec![
+//!     ProportionalLaw::new(0.5, 0.60),
+//!     ProportionalLaw::new(0.5, 0.70),
+//! ])?;
+//! let mut sup = Supervisor::new(SupervisorSettings::default(), 2)?;
+//! let mut channel = Channel::new(AttackSettings::dos(250.0, None), meter.n_modes())?;
+//! let dt = 0.1;
+//! for i in 0..3000 {
+//!     let t = i as f64 * dt;
+//!     let alpha = if t >= 210.0 - 0.5 * dt { 1 } else { 2 };
+//!     let sigma = sup.step(t, alpha);
+//!     let sigma_tilde = channel.transmit(t, sigma);
+//!     let out = meter.command(sigma, sigma_tilde, 0.65, 0.6);
+//!     assert!((out.q_demand - (0.6 + out.u_applied)).abs() < 1e-12);
+//! }
+//! assert_eq!(sup.sigma(), 1);
+//! assert!((channel.effective_time().unwrap() - 250.0).abs() < 0.05);
+//! # Ok::<(), rampguard_control::ControlError>(())
+//! ```
+//!
 //! Runtime types only: no I/O, no randomness. Time is driven by the caller with a fixed step;
 //! times are compared with the tolerance [`time_eps`].
 

@@ -49,16 +49,16 @@ pub enum AttackKind {
 pub struct AttackSettings {
     /// Attack kind; default `none`.
     pub kind: AttackKind,
-    /// Onset `t_a` [s]; default 0. Finite, >= 0.
+    /// Onset `t_a` \[s\]; default 0. Finite, >= 0.
     pub onset_s: f64,
-    /// End `t_b` [s] (the channel passes `sigma` from `t_b` on); default `None` (never ends).
+    /// End `t_b` \[s\] (the channel passes `sigma` from `t_b` on); default `None` (never ends).
     /// Finite and > `onset_s`.
     pub end_s: Option<f64>,
     /// Injected mode (FDI only, required there): an admissible id in `1..=m`. Default `None`.
     pub target_mode: Option<ModeId>,
-    /// Start of the recorded window [s] (replay only, required there). Default `None`.
+    /// Start of the recorded window \[s\] (replay only, required there). Default `None`.
     pub record_start_s: Option<f64>,
-    /// End of the recorded window [s] (replay only, required there): `record_start_s <
+    /// End of the recorded window \[s\] (replay only, required there): `record_start_s <
     /// record_end_s <= onset_s`. Default `None`.
     pub record_end_s: Option<f64>,
 }

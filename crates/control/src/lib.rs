@@ -106,7 +106,7 @@ impl ControlError {
     }
 }
 
-/// Tolerance used when comparing two times near `t` [s]: `1e-9 max(1, |t|)`.
+/// Tolerance used when comparing two times near `t` \[s\]: `1e-9 max(1, |t|)`.
 ///
 /// Times built as `k as f64 * dt` or by repeated `t += dt` differ from the "exact" event times
 /// (e.g. `210.0 + 40.0`) by round-off only; this tolerance absorbs that and is far below any

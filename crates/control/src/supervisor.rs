@@ -29,11 +29,11 @@ const TOKEN_EPS: f64 = 1e-9;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SupervisorSettings {
-    /// Identification delay `D` [s]; default 40 s (paper, Sec. II.B). Finite, >= 0.
+    /// Identification delay `D` \[s\]; default 40 s (paper, Sec. II.B). Finite, >= 0.
     pub identification_delay_s: f64,
     /// Chatter bound `N0` of the average dwell-time rule (bucket capacity); default 1. >= 1.
     pub dwell_n0: u32,
-    /// Average dwell time `tau_a` [s] (one token per `tau_a`); default 60 s. Finite, > 0.
+    /// Average dwell time `tau_a` \[s\] (one token per `tau_a`); default 60 s. Finite, > 0.
     pub dwell_tau_a_s: f64,
 }
 
@@ -80,7 +80,7 @@ impl SupervisorSettings {
 /// One switch of the command `sigma`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SwitchEvent {
-    /// Time of the switch [s] (the step at which the new command is first issued).
+    /// Time of the switch \[s\] (the step at which the new command is first issued).
     pub t: f64,
     /// Command before the switch.
     pub from: ModeId,

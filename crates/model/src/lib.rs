@@ -17,7 +17,11 @@ pub mod riemann;
 pub mod samples;
 pub mod stability;
 
+pub use linear::{LinearError, LinearOrder, LinearPlant, Linearization};
 pub use mode::{FundamentalDiagram, ModeConstants, Segment, TrafficMode};
+pub use stability::{
+    FeedbackSign, GainSearch, ModeStability, Root, RootSearch, RootSummary, StabilityError,
+};
 
 /// Invalid model parameters. Each variant names the field, its value and the rule it breaks.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -235,7 +235,8 @@ fn newton<F: Fn(Complex64) -> (Complex64, Complex64)>(
     let mut s = s0;
     for _ in 0..search.max_iter {
         let (d, dd) = f(s);
-        if !(dd.norm() > 0.0) {
+        let nd = dd.norm();
+        if nd.is_nan() || nd <= 0.0 {
             return None;
         }
         let step = d / dd;

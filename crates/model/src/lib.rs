@@ -19,13 +19,10 @@ pub mod stability;
 
 pub use linear::{LinearError, LinearOrder, LinearPlant, Linearization};
 pub use mode::{FundamentalDiagram, ModeConstants, Segment, TrafficMode};
-<<<<<<< HEAD
 pub use plant::{ArzPlant, Forcing, Grid, MassBalance, Order, StepError, StepReport, StepSettings};
-=======
 pub use stability::{
     FeedbackSign, GainSearch, ModeStability, Root, RootSearch, RootSummary, StabilityError,
 };
->>>>>>> wt-linear
 
 /// Invalid model parameters. Each variant names the field, its value and the rule it breaks.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,1 +1,57 @@
-fn main() {}
+//! Throughput of one full plant step (all RK stages) on `samples::paper_modes()` mode 2,
+//! reported by criterion as cell-updates per second (`Throughput::Elements(n)`).
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use rampguard_model::samples::{paper_modes, paper_segment};
+use rampguard_model::{ArzPlant, Grid, Order, StepSettings};
+use std::hint::black_box;
+
+fn plant(order: Order, n: usize) -> ArzPlant {
+    let seg = paper_segment();
+    let mode = &paper_modes()[1];
+    let c = mode.constants(&seg, 0.0).expect("paper mode");
+    let grid = Grid::with_cells(seg.length, n);
+    let s = StepSettings {
+        order,
+        ..StepSettings::default()
+    };
+    let dt = s.dt_for(grid.dx, 35.0, 1.0);
+    let mut p =
+        ArzPlant::new(&seg, mode.diagram(&seg, 0.0), c.rho_star, grid, s, dt).expect("plant");
+    let x = grid.centres();
+    let tau = std::f64::consts::TAU;
+    let q: Vec<f64> = x
+        .iter()
+        .map(|x| c.q_star * (1.0 + 0.02 * (tau * x / seg.length).sin()))
+        .collect();
+    let v: Vec<f64> = x
+        .iter()
+        .map(|x| c.v_star * (1.0 + 0.02 * (tau * x / seg.length).cos()))
+        .collect();
+    p.set_flux_velocity(&q, &v).expect("state");
+    p
+}
+
+fn bench_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("plant_step");
+    for order in [Order::First, Order::Second] {
+        for n in [400usize, 1000] {
+            g.throughput(Throughput::Elements(n as u64));
+            g.bench_with_input(
+                BenchmarkId::new(format!("order{}", order.as_u8()), n),
+                &n,
+                |b, &n| {
+                    let mut p = plant(order, n);
+                    b.iter(|| {
+                        let r = p.step(black_box(0.84), None).expect("step");
+                        black_box(r.outflow)
+                    });
+                },
+            );
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_step);
+criterion_main!(benches);

@@ -116,7 +116,9 @@ fn vehicles_are_conserved_when_the_queue_acts() {
         // then the queue drains into congested traffic at q* (a drain into free flow can empty
         // the inlet cell to near-vacuum: a known limitation, see docs/VALIDATION.md)
         let (err, queue) = run_balance(order, |t| if t < 200.0 { 1.6 } else { 0.84 }, None);
-        eprintln!("{order:?}: queue at 600 s {queue:.2} veh");
+        eprintln!(
+            "{order:?} queue: relative mass-balance error {err:e}, queue at 600 s {queue:.2} veh"
+        );
         assert!(
             err <= 1e-10,
             "{order:?}: relative mass-balance error {err:e}"
@@ -165,13 +167,16 @@ fn vehicles_are_conserved_with_forcing_source_accounted() {
             max_source > 1e-3,
             "the forcing added no vehicles: {max_source}"
         );
-        // without accounting the source the balance would be off by much more than 1e-10
+        // without the source term the balance would be off by far more than the tolerance
         let unaccounted =
             ((plant.vehicles() + plant.queue()) - (b.vehicles_start + b.queue_start) - b.demanded
                 + b.outflow)
                 .abs()
                 / b.vehicles_start;
-        assert!(unaccounted > 1e-8 || max_source > 1e-3);
+        assert!(
+            unaccounted > 1e3 * err.max(1e-13),
+            "source not visible: {unaccounted:e}"
+        );
     }
 }
 
@@ -188,6 +193,7 @@ fn exact_equilibrium_stays_put() {
             plant.step(q_star, None).unwrap();
             worst = worst.max((plant.outflow() - q_star).abs());
         }
+        eprintln!("{order:?} equilibrium: max |y - q*| = {worst:e}");
         assert!(worst <= 1e-10, "{order:?}: max |y - q*| = {worst:e}");
     }
 }

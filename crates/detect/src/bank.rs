@@ -1,0 +1,96 @@
+//! The bank of observers, one per admissible mode, and the residual `r(t) = min_j |zeta_j(t)|`
+//! (eq. residual) with the index of the minimizing detector.
+
+use rampguard_model::ModeConstants;
+
+use crate::{DetectError, GainKind, ModeObserver, ObserverInput};
+
+/// Settings of the detector bank.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BankSettings {
+    /// Gains of every observer. Default: derived.
+    pub gains: GainKind,
+    /// Target boundary coefficient `lambda` (0: finite-time convergence). Default 0.
+    pub lambda: f64,
+    /// Observer grid width [m].
+    pub dx: f64,
+}
+
+/// One sample of the bank.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BankSample {
+    /// `zeta_j(t)` for every observer, in mode order.
+    pub zeta: Vec<f64>,
+    /// `r(t) = min_j |zeta_j(t)|`.
+    pub r: f64,
+    /// The 1-based mode of the minimizing observer.
+    pub best: u32,
+}
+
+/// The bank of mode observers.
+#[derive(Debug, Clone)]
+pub struct DetectorBank {
+    observers: Vec<ModeObserver>,
+    last: BankSample,
+}
+
+impl DetectorBank {
+    /// One observer per `(mode id, constants)`; constants at the nominal `v_f` (the detector does
+    /// not know the plant's drawn offsets).
+    pub fn new(
+        modes: &[(u32, ModeConstants)],
+        settings: BankSettings,
+        dt: f64,
+    ) -> Result<Self, DetectError> {
+        if modes.is_empty() {
+            return Err(DetectError::Setting {
+                field: "modes",
+                value: 0.0,
+                rule: "the bank needs at least one admissible mode",
+            });
+        }
+        let observers = modes
+            .iter()
+            .map(|(id, c)| {
+                ModeObserver::new(*id, *c, settings.gains, settings.lambda, settings.dx, dt)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let m = observers.len();
+        Ok(Self {
+            observers,
+            last: BankSample {
+                zeta: vec![0.0; m],
+                r: 0.0,
+                best: modes[0].0,
+            },
+        })
+    }
+
+    /// The observers.
+    pub fn observers(&self) -> &[ModeObserver] {
+        &self.observers
+    }
+
+    /// Computes `zeta_j(t)`, `r(t)` for the current estimates and `input`, then advances every
+    /// observer one step; returns the sample at `t`.
+    pub fn step(&mut self, input: &ObserverInput) -> Result<&BankSample, DetectError> {
+        let mut r = f64::INFINITY;
+        let mut best = self.observers[0].mode();
+        for (j, o) in self.observers.iter_mut().enumerate() {
+            let z = o.step(input)?;
+            self.last.zeta[j] = z;
+            if z.abs() < r {
+                r = z.abs();
+                best = o.mode();
+            }
+        }
+        self.last.r = r;
+        self.last.best = best;
+        Ok(&self.last)
+    }
+
+    /// The last sample.
+    pub fn last(&self) -> &BankSample {
+        &self.last
+    }
+}

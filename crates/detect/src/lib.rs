@@ -1,0 +1,60 @@
+//! # rampguard-detect
+//!
+//! The paper's detection scheme (Sec. III): a bank of observers, one per admissible traffic mode,
+//! on the linearized `(W, V)` system with backstepping output-injection gains; the residual
+//! `r(t) = min_j |zeta_j(t)|`; decision rules; thresholds from a false-alarm rate.
+//!
+//! This crate depends on `rampguard-model` only: it sees what a detector at the supervisor sees
+//! (the measurement, the mainline flow, the command it expects the meter to apply) and can neither
+//! see nor import the attacks.
+
+pub mod bank;
+pub mod calibrate;
+pub mod decision;
+pub mod gains;
+pub mod observer;
+
+pub use bank::{BankSample, BankSettings, DetectorBank};
+pub use calibrate::{
+    Calibration, FalseAlarmRates, Rate, RateBasis, ResidualSeries, calibrate, false_alarm_rates,
+};
+pub use decision::{Decision, DecisionOutput, DecisionSettings, RuleKind};
+pub use gains::{BacksteppingGains, GainKind, Kernels, kernel_residuals};
+pub use observer::{ModeObserver, ObserverInput};
+
+/// Failures of the detection layer (outcomes such as alarms or misses are data, not errors).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DetectError {
+    /// An invalid setting.
+    #[error("{field} = {value}: {rule}")]
+    Setting {
+        /// Field name.
+        field: &'static str,
+        /// Value.
+        value: f64,
+        /// Rule.
+        rule: &'static str,
+    },
+    /// The plant's step is too long for an observer grid.
+    #[error(
+        "observer of mode {mode}: Courant number {cfl} > 1 (dt = {dt} s > dt_max = {dt_max} s); use a coarser detector.dx"
+    )]
+    CflViolated {
+        /// Mode of the observer.
+        mode: u32,
+        /// Its Courant number.
+        cfl: f64,
+        /// The step [s].
+        dt: f64,
+        /// The largest step allowed [s].
+        dt_max: f64,
+    },
+    /// An observer produced a non-finite value.
+    #[error("observer of mode {mode} produced a non-finite value ({value})")]
+    NonFinite {
+        /// Mode.
+        mode: u32,
+        /// Value.
+        value: f64,
+    },
+}

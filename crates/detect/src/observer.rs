@@ -1,0 +1,253 @@
+//! One mode observer, eqs. (omegaHat)-(y_Hat) of the paper:
+//! ```text
+//!   What_t = -v What_x + k1(x) zeta,            Vhat_t = v h Vhat_x + beta(x) What + k2(x) zeta,
+//!   What(0) = -h Vhat(0) + q_s + U_sigma - q*,  Vhat(L) = l What(L) + k3 zeta,
+//!   zeta = (y_meas - q*) - c What(L).
+//! ```
+//! Discretized along the characteristics: `W` upwinded from the left (downstream at `v*`), `V`
+//! from the right (upstream at `v* h`), MUSCL with the minmod limiter, SSP-RK2 on the
+//! plant's clock. When the sample at `t_n` arrives, the observer first advances over
+//! `[t_{n-1}, t_n]`: the inflow `q_s + U_sigma` of `t_{n-1}` is held (exactly as the meter held
+//! it), the first stage's `zeta` uses `y(t_{n-1})`, the second `y(t_n)` with the stage state; then
+//! `zeta(t_n)` is read from the updated state. This is causal, has no lag, and keeps the injection
+//! consistent to second order (holding `y` over the step would leave an O(dt) error forcing).
+
+use rampguard_model::ModeConstants;
+
+use crate::{BacksteppingGains, DetectError, GainKind};
+
+/// What the supervisor has at one instant, and all an observer is fed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObserverInput {
+    /// Measured outlet flux `y_meas` [veh/s].
+    pub y_meas: f64,
+    /// Measured mainline flow `q_s` [veh/s].
+    pub q_s: f64,
+    /// The ramp command the supervisor expects the meter to apply, `U_sigma` [veh/s].
+    pub u_nominal: f64,
+}
+
+/// Minmod limited slope (the linear plant's limiter: one discretization of the `(W, V)` system;
+/// with the monotonized-central limiter here and minmod in the plant the matched error plateaus
+/// near 2e-3 of its initial size instead of vanishing, see docs/VALIDATION.md).
+#[inline(always)]
+fn minmod(a: f64, b: f64) -> f64 {
+    let s = 0.5 * (a.signum() + b.signum());
+    s * a.abs().min(b.abs())
+}
+
+/// The observer of one admissible mode `j`.
+#[derive(Debug, Clone)]
+pub struct ModeObserver {
+    mode: u32,
+    c: ModeConstants,
+    gains: BacksteppingGains,
+    n: usize,
+    dx: f64,
+    dt: f64,
+    beta: Vec<f64>,
+    w: Vec<f64>,
+    v: Vec<f64>,
+    w1: Vec<f64>,
+    v1: Vec<f64>,
+    dw: Vec<f64>,
+    dv: Vec<f64>,
+    pending: Option<ObserverInput>,
+}
+
+impl ModeObserver {
+    /// Largest Courant number `max(v*, v* h) dt/dx` accepted.
+    pub const MAX_CFL: f64 = 1.0;
+
+    /// An observer of mode `mode` (constants `c` at the nominal `v_f`) on a grid of width close to
+    /// `dx` dividing `L`, with the plant's fixed step `dt`; starts at `What = Vhat = 0`.
+    pub fn new(
+        mode: u32,
+        c: ModeConstants,
+        kind: GainKind,
+        lambda: f64,
+        dx: f64,
+        dt: f64,
+    ) -> Result<Self, DetectError> {
+        if !(dx > 0.0 && dx.is_finite()) {
+            return Err(DetectError::Setting {
+                field: "detector.dx",
+                value: dx,
+                rule: "must be finite and > 0",
+            });
+        }
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(DetectError::Setting {
+                field: "dt",
+                value: dt,
+                rule: "must be finite and > 0",
+            });
+        }
+        let n = ((c.length / dx).round() as usize).max(4);
+        let dx = c.length / n as f64;
+        let speed = c.v_star.max(c.v_star * c.h);
+        let cfl = speed * dt / dx;
+        if cfl > Self::MAX_CFL {
+            return Err(DetectError::CflViolated {
+                mode,
+                cfl,
+                dt,
+                dt_max: Self::MAX_CFL * dx / speed,
+            });
+        }
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) * dx).collect();
+        let gains = BacksteppingGains::new(kind, &c, lambda, &x);
+        Ok(Self {
+            mode,
+            c,
+            gains,
+            n,
+            dx,
+            dt,
+            beta: x.iter().map(|&x| c.beta(x)).collect(),
+            w: vec![0.0; n],
+            v: vec![0.0; n],
+            w1: vec![0.0; n],
+            v1: vec![0.0; n],
+            dw: vec![0.0; n],
+            dv: vec![0.0; n],
+            pending: None,
+        })
+    }
+
+    /// The mode this observer assumes.
+    pub fn mode(&self) -> u32 {
+        self.mode
+    }
+    /// Its constants.
+    pub fn constants(&self) -> &ModeConstants {
+        &self.c
+    }
+    /// Its gains.
+    pub fn gains(&self) -> &BacksteppingGains {
+        &self.gains
+    }
+    /// Cells.
+    pub fn cells(&self) -> usize {
+        self.n
+    }
+    /// Cell width [m].
+    pub fn dx(&self) -> f64 {
+        self.dx
+    }
+    /// The estimate `What` at the centres.
+    pub fn w(&self) -> &[f64] {
+        &self.w
+    }
+    /// The estimate `Vhat` at the centres.
+    pub fn v(&self) -> &[f64] {
+        &self.v
+    }
+    /// Sets the estimates (e.g. to start from a known state); lengths must match.
+    pub fn set_state(&mut self, w: &[f64], v: &[f64]) -> Result<(), DetectError> {
+        if w.len() != self.n || v.len() != self.n {
+            return Err(DetectError::Setting {
+                field: "observer state length",
+                value: w.len().min(v.len()) as f64,
+                rule: "must equal the observer's cell count",
+            });
+        }
+        self.w.copy_from_slice(w);
+        self.v.copy_from_slice(v);
+        Ok(())
+    }
+
+    /// `What(L)` (second-order extrapolation from the last two cells).
+    fn w_outlet(w: &[f64]) -> f64 {
+        let n = w.len();
+        w[n - 1] + 0.5 * (w[n - 1] - w[n - 2])
+    }
+
+    /// `Vhat(0)` (second-order extrapolation from the first two cells).
+    fn v_inlet(v: &[f64]) -> f64 {
+        v[0] - 0.5 * (v[1] - v[0])
+    }
+
+    /// The output `zeta = (y_meas - q*) - c What(L)` of the current estimate.
+    pub fn zeta(&self, y_meas: f64) -> f64 {
+        (y_meas - self.c.q_star) - self.c.c * Self::w_outlet(&self.w)
+    }
+
+    /// Takes the sample at `t_n`: advances the estimate from `t_{n-1}` (if there was a previous
+    /// sample) and returns `zeta(t_n)`.
+    pub fn step(&mut self, input: &ObserverInput) -> Result<f64, DetectError> {
+        if let Some(prev) = self.pending {
+            let dt = self.dt;
+            let u_in = prev.q_s + prev.u_nominal - self.c.q_star;
+            let zeta0 = self.zeta(prev.y_meas);
+            rhs(self, false, zeta0, u_in);
+            for i in 0..self.n {
+                self.w1[i] = self.w[i] + dt * self.dw[i];
+                self.v1[i] = self.v[i] + dt * self.dv[i];
+            }
+            let zeta1 = (input.y_meas - self.c.q_star) - self.c.c * Self::w_outlet(&self.w1);
+            rhs(self, true, zeta1, u_in);
+            let mut sum = 0.0;
+            for i in 0..self.n {
+                self.w[i] = 0.5 * (self.w[i] + self.w1[i] + dt * self.dw[i]);
+                self.v[i] = 0.5 * (self.v[i] + self.v1[i] + dt * self.dv[i]);
+                sum += self.w[i] + self.v[i];
+            }
+            if !sum.is_finite() {
+                return Err(DetectError::NonFinite {
+                    mode: self.mode,
+                    value: sum,
+                });
+            }
+        }
+        self.pending = Some(*input);
+        let z = self.zeta(input.y_meas);
+        if !z.is_finite() {
+            return Err(DetectError::NonFinite {
+                mode: self.mode,
+                value: z,
+            });
+        }
+        Ok(z)
+    }
+}
+
+/// Semi-discrete right-hand side of the observer into `dw`, `dv`.
+fn rhs(o: &mut ModeObserver, stage: bool, zeta: f64, u_in: f64) {
+    let n = o.n;
+    let (w, v) = if stage { (&o.w1, &o.v1) } else { (&o.w, &o.v) };
+    let a = o.c.v_star / o.dx;
+    let b = o.c.v_star * o.c.h / o.dx;
+    let w_b = -o.c.h * ModeObserver::v_inlet(v) + u_in;
+    let v_b = o.c.l * ModeObserver::w_outlet(w) + o.gains.k3 * zeta;
+    // W: face i+1/2 from the left; ghost W_{-1} = 2 W_b - W_0, one-sided slope in the last cell
+    let mut face_left = w_b;
+    for i in 0..n {
+        let wm = if i == 0 { 2.0 * w_b - w[0] } else { w[i - 1] };
+        let s = if i + 1 < n {
+            minmod(w[i] - wm, w[i + 1] - w[i])
+        } else {
+            w[i] - wm
+        };
+        let face = w[i] + 0.5 * s;
+        o.dw[i] = -a * (face - face_left) + o.gains.k1[i] * zeta;
+        face_left = face;
+    }
+    // V: face i-1/2 from the right; ghost V_n = 2 V_b - V_{n-1}, one-sided slope in cell 0
+    let mut face_right = v_b;
+    for i in (0..n).rev() {
+        let vp = if i + 1 == n {
+            2.0 * v_b - v[n - 1]
+        } else {
+            v[i + 1]
+        };
+        let s = if i > 0 {
+            minmod(v[i] - v[i - 1], vp - v[i])
+        } else {
+            vp - v[i]
+        };
+        let face = v[i] - 0.5 * s;
+        o.dv[i] = b * (face_right - face) + o.beta[i] * w[i] + o.gains.k2[i] * zeta;
+        face_right = face;
+    }
+}

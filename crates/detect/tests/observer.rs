@@ -1,0 +1,251 @@
+//! Observers against independent truths: the kernel equations, the finite-time convergence of the
+//! matched error system (L/v* + L/(v* h)), the linear plant as the truth.
+
+use rampguard_detect::{
+    BankSettings, DetectorBank, GainKind, Kernels, ModeObserver, ObserverInput, kernel_residuals,
+};
+use rampguard_model::samples::{paper_modes, paper_segment};
+use rampguard_model::{LinearOrder, LinearPlant, ModeConstants};
+use std::f64::consts::PI;
+
+fn consts() -> Vec<ModeConstants> {
+    let seg = paper_segment();
+    paper_modes()
+        .iter()
+        .map(|m| m.constants(&seg, 0.0).unwrap())
+        .collect()
+}
+
+#[test]
+fn derived_kernels_solve_the_kernel_equations_and_the_paper_kernels_do_not() {
+    for c in consts() {
+        let derived = Kernels::new(GainKind::Derived, c);
+        let paper = Kernels::new(GainKind::Paper, c);
+        let mut worst_derived: f64 = 0.0;
+        let mut worst_paper: f64 = 0.0;
+        let scale = c.h / (c.tau * c.gamma * c.p_star) / c.length; // size of R_x-type terms
+        for &(x, z) in &[(100.0, 400.0), (250.0, 900.0), (10.0, 20.0), (600.0, 700.0)] {
+            for r in kernel_residuals(&derived, &c, x, z, 1e-3) {
+                worst_derived = worst_derived.max(r.abs());
+            }
+            for r in kernel_residuals(&paper, &c, x, z, 1e-3) {
+                worst_paper = worst_paper.max(r.abs());
+            }
+        }
+        eprintln!(
+            "v* = {}: derived residual {worst_derived:e}, paper residual {worst_paper:e}",
+            c.v_star
+        );
+        assert!(
+            worst_derived < 1e-9 * scale.max(1e-6) + 1e-12,
+            "derived kernels: {worst_derived:e}"
+        );
+        assert!(
+            worst_paper > 1e3 * (worst_derived + 1e-15),
+            "paper kernels unexpectedly solve the equations"
+        );
+    }
+}
+
+/// Runs the linear plant of `plant_mode` (0-based) and the observers; returns (t, zeta per mode).
+fn run_linear(plant_mode: usize, kind: GainKind, dx: f64, t_end: f64) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let cs = consts();
+    let c = cs[plant_mode];
+    let n = (1000.0 / dx).round() as usize;
+    let dt = 0.45 * dx / (c.v_star * c.h).max(16.0); // CFL <= 0.5 for the linear plant's MUSCL
+    let mut plant = LinearPlant::new(c, n, dt, LinearOrder::Second).unwrap();
+    let x: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) * dx).collect();
+    let q: Vec<f64> = x
+        .iter()
+        .map(|x| c.q_star * (1.0 + 0.02 * (2.0 * PI * x / 1000.0).sin()))
+        .collect();
+    let v: Vec<f64> = x
+        .iter()
+        .map(|x| c.v_star * (1.0 + 0.02 * (2.0 * PI * x / 1000.0).cos()))
+        .collect();
+    plant.set_from_primitive(&q, &v).unwrap();
+    let modes: Vec<(u32, ModeConstants)> = cs
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (i as u32 + 1, *c))
+        .collect();
+    let mut bank = DetectorBank::new(
+        &modes,
+        BankSettings {
+            gains: kind,
+            lambda: 0.0,
+            dx,
+        },
+        dt,
+    )
+    .unwrap();
+    let k = 1.0;
+    let (mut ts, mut zs) = (Vec::new(), vec![Vec::new(); 3]);
+    while plant.t() < t_end {
+        let t = plant.t();
+        let y = plant.output();
+        let q_s = c.q_star * (1.0 + 0.05 * (2.0 * PI * t / 300.0).sin());
+        let u = -k * (y - c.q_star);
+        let s = bank
+            .step(&ObserverInput {
+                y_meas: y,
+                q_s,
+                u_nominal: u,
+            })
+            .unwrap();
+        ts.push(t);
+        for j in 0..3 {
+            zs[j].push(s.zeta[j]);
+        }
+        plant.step(q_s + u, None).unwrap();
+    }
+    (ts, zs)
+}
+
+fn max_abs_after(ts: &[f64], z: &[f64], t0: f64) -> f64 {
+    ts.iter()
+        .zip(z)
+        .filter(|(t, _)| **t >= t0)
+        .map(|(_, z)| z.abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn matched_observer_converges_in_finite_time_and_shrinks_under_refinement() {
+    for plant_mode in 0..3 {
+        let c = consts()[plant_mode];
+        let t_settle = c.round_trip_time();
+        let mut prev = f64::INFINITY;
+        for dx in [5.0, 2.5, 1.25] {
+            let (ts, zs) = run_linear(plant_mode, GainKind::Derived, dx, 1.6 * t_settle);
+            let z = &zs[plant_mode];
+            let z0 = z.iter().take(20).map(|z| z.abs()).fold(0.0, f64::max);
+            let late = max_abs_after(&ts, z, 1.1 * t_settle);
+            let ratio = late / z0;
+            eprintln!(
+                "mode {}: dx {dx}: max|zeta| after 1.1 T = {late:e} ({ratio:e} of initial {z0:e}), T = {t_settle:.1} s",
+                plant_mode + 1
+            );
+            // the bound holds on the case-study grid and finer; at 5 m the O(dx^2) mismatch between
+            // the plant's and the observer's discretizations is above it
+            if dx <= 2.5 {
+                assert!(
+                    ratio <= 1e-3,
+                    "mode {}: dx {dx}: late/initial {ratio:e}",
+                    plant_mode + 1
+                );
+            }
+            assert!(late < prev, "no improvement under refinement");
+            prev = late;
+        }
+    }
+}
+
+#[test]
+fn without_injection_or_with_the_paper_gains_the_error_does_not_vanish_in_finite_time() {
+    let c = consts()[1];
+    let t_settle = c.round_trip_time();
+    let (ts, zd) = run_linear(1, GainKind::Derived, 5.0, 1.6 * t_settle);
+    let (_, zp) = run_linear(1, GainKind::Paper, 5.0, 1.6 * t_settle);
+    let (_, zn) = run_linear(1, GainKind::None, 5.0, 1.6 * t_settle);
+    let d = max_abs_after(&ts, &zd[1], 1.1 * t_settle);
+    let p = max_abs_after(&ts, &zp[1], 1.1 * t_settle);
+    let n = max_abs_after(&ts, &zn[1], 1.1 * t_settle);
+    eprintln!("max|zeta_2| after 1.1 T: derived {d:e}, paper {p:e}, none {n:e}");
+    assert!(
+        p > 10.0 * d,
+        "paper gains as good as derived: {p:e} vs {d:e}"
+    );
+    assert!(
+        n > 10.0 * d,
+        "no injection as good as derived: {n:e} vs {d:e}"
+    );
+}
+
+#[test]
+fn mismatched_observers_do_not_converge_and_the_bank_picks_the_matched_mode() {
+    for plant_mode in 0..3 {
+        let c = consts()[plant_mode];
+        let t_settle = c.round_trip_time();
+        let (ts, zs) = run_linear(plant_mode, GainKind::Derived, 5.0, 1.6 * t_settle);
+        let matched = max_abs_after(&ts, &zs[plant_mode], 1.1 * t_settle);
+        for j in 0..3 {
+            if j == plant_mode {
+                continue;
+            }
+            let late: Vec<f64> = ts
+                .iter()
+                .zip(&zs[j])
+                .filter(|(t, _)| **t >= 1.1 * t_settle)
+                .map(|(_, z)| *z)
+                .collect();
+            let rms = (late.iter().map(|z| z * z).sum::<f64>() / late.len() as f64).sqrt();
+            eprintln!(
+                "plant mode {}: observer {} rms zeta late = {rms:e} (matched max {matched:e})",
+                plant_mode + 1,
+                j + 1
+            );
+            assert!(
+                rms > 30.0 * matched,
+                "mismatched observer {} converged",
+                j + 1
+            );
+        }
+        // the bank's residual is the matched observer's (a mismatched zeta may cross zero)
+        let late_best: Vec<usize> = (0..ts.len())
+            .filter(|&i| ts[i] >= 1.1 * t_settle)
+            .map(|i| {
+                (0..3)
+                    .min_by(|&a, &b| zs[a][i].abs().total_cmp(&zs[b][i].abs()))
+                    .unwrap()
+            })
+            .collect();
+        let share =
+            late_best.iter().filter(|&&b| b == plant_mode).count() as f64 / late_best.len() as f64;
+        eprintln!(
+            "plant mode {}: bank picks the matched observer in {:.1} % of late samples",
+            plant_mode + 1,
+            100.0 * share
+        );
+        assert!(share >= 0.95, "matched observer chosen in only {share}");
+    }
+}
+
+#[test]
+fn bank_reports_min_abs_zeta_and_its_mode() {
+    let cs = consts();
+    let modes: Vec<(u32, ModeConstants)> = cs
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (i as u32 + 1, *c))
+        .collect();
+    let mut bank = DetectorBank::new(
+        &modes,
+        BankSettings {
+            gains: GainKind::Derived,
+            lambda: 0.0,
+            dx: 10.0,
+        },
+        0.2,
+    )
+    .unwrap();
+    // observers start at zero: zeta_j = y - q*_j; y = 0.83 is closest to q*_2 = 0.84
+    let s = bank
+        .step(&ObserverInput {
+            y_meas: 0.83,
+            q_s: 0.84,
+            u_nominal: 0.0,
+        })
+        .unwrap();
+    assert!((s.zeta[0] - (0.83 - 0.72)).abs() < 1e-12);
+    assert!((s.zeta[1] - (0.83 - 0.84)).abs() < 1e-12);
+    assert!((s.r - 0.01).abs() < 1e-12);
+    assert_eq!(s.best, 2);
+}
+
+#[test]
+fn observer_refuses_a_step_beyond_its_cfl_limit() {
+    let c = consts()[2]; // v* h = 16 m/s
+    let err = ModeObserver::new(3, c, GainKind::Derived, 0.0, 1.0, 0.1).unwrap_err();
+    assert!(err.to_string().contains("Courant"), "{err}");
+}

@@ -271,6 +271,8 @@ struct Scratch {
     /// limited slopes (second order)
     s_rho: Vec<f64>,
     s_v: Vec<f64>,
+    /// per-interface max |S|
+    speed: Vec<f64>,
     f_rho: Vec<f64>,
     f_m: Vec<f64>,
     eta_q: Vec<f64>,
@@ -284,6 +286,9 @@ struct StageFluxes {
     outflow: f64,
     source: f64,
     capped: bool,
+    /// Every interface satisfied `|S| dt/dx <= cfl`.
+    cfl_ok: bool,
+    /// The largest speed (only computed when `cfl_ok` is false).
     max_speed: f64,
 }
 
@@ -390,6 +395,7 @@ impl ArzPlant {
                 v: vec![0.0; n],
                 s_rho: vec![0.0; n],
                 s_v: vec![0.0; n],
+                speed: vec![0.0; n],
                 f_rho: vec![0.0; n + 1],
                 f_m: vec![0.0; n + 1],
                 eta_q: vec![0.0; n],
@@ -614,7 +620,7 @@ impl ArzPlant {
         match self.settings.order {
             Order::First => {
                 let s = stage::<P, false>(self, pr, false, q_total[0], t0, forcing)?;
-                self.check_cfl(s.max_speed)?;
+                self.check_cfl(&s)?;
                 self.euler_update(s, dt)
             }
             Order::Second => {
@@ -625,7 +631,7 @@ impl ArzPlant {
                         // redo this step at first order, which keeps it for CFL <= 1
                         self.fallback_steps += 1;
                         let s = stage::<P, false>(self, pr, false, q_total[0], t0, forcing)?;
-                        self.check_cfl(s.max_speed)?;
+                        self.check_cfl(&s)?;
                         let mut report = self.euler_update(s, dt)?;
                         report.fallback = true;
                         Ok(report)
@@ -637,17 +643,14 @@ impl ArzPlant {
 
     fn euler_update(&mut self, s: StageFluxes, dt: f64) -> Result<StepReport, StepError> {
         let n = self.grid.n;
-        let (mut rho_sum, mut m_sum, mut rho_min) = (0.0, 0.0, f64::INFINITY);
-        for i in 0..n {
-            let r = self.rho[i] + dt * self.d_rho[i];
-            let m = self.m[i] + dt * self.d_m[i];
-            self.rho[i] = r;
-            self.m[i] = m;
-            rho_sum += r;
-            m_sum += m;
-            rho_min = rho_min.min(r);
-        }
-        self.check_state(rho_sum, m_sum, rho_min, false)?;
+        let ok = axpy_checked(
+            &mut self.rho[..n],
+            &mut self.m[..n],
+            &self.d_rho[..n],
+            &self.d_m[..n],
+            dt,
+        );
+        self.check_state(ok, false)?;
         self.balance.source += dt * s.source;
         Ok(StepReport {
             admitted: dt * s.inflow,
@@ -669,38 +672,50 @@ impl ArzPlant {
         let t0 = self.t;
         let n = self.grid.n;
         let s1 = stage::<P, true>(self, pr, false, q_total[0], t0, forcing)?;
-        self.check_cfl(s1.max_speed)?;
-        let (mut rho_sum, mut m_sum, mut rho_min) = (0.0, 0.0, f64::INFINITY);
-        for i in 0..n {
-            let r = self.rho[i] + dt * self.d_rho[i];
-            let m = self.m[i] + dt * self.d_m[i];
-            self.rho1[i] = r;
-            self.m1[i] = m;
-            rho_sum += r;
-            m_sum += m;
-            rho_min = rho_min.min(r);
+        self.check_cfl(&s1)?;
+        let mut ok = true;
+        {
+            let (r0, m0) = (&self.rho[..n], &self.m[..n]);
+            let (dr, dm) = (&self.d_rho[..n], &self.d_m[..n]);
+            let (r1, m1) = (&mut self.rho1[..n], &mut self.m1[..n]);
+            for i in 0..n {
+                let r = r0[i] + dt * dr[i];
+                let mm = m0[i] + dt * dm[i];
+                r1[i] = r;
+                m1[i] = mm;
+                ok &= (r > 0.0) & (mm.abs() < f64::INFINITY);
+            }
         }
-        if !(rho_min > 0.0) && rho_sum.is_finite() && m_sum.is_finite() {
-            return Ok(None);
+        if !ok {
+            // non-finite values are errors; a lost positivity falls back to first order
+            return if self.stage_finite() {
+                Ok(None)
+            } else {
+                self.check_state(false, true).map(|_| None)
+            };
         }
-        self.check_state(rho_sum, m_sum, rho_min, true)?;
         let s2 = stage::<P, true>(self, pr, true, q_total[1], t0 + dt, forcing)?;
-        self.check_cfl(s2.max_speed)?;
-        let (mut rho_sum, mut m_sum, mut rho_min) = (0.0, 0.0, f64::INFINITY);
-        for i in 0..n {
-            // in place: rho1[i] depends only on rho[i], rho1[i] and d_rho[i]
-            let r = 0.5 * self.rho[i] + 0.5 * (self.rho1[i] + dt * self.d_rho[i]);
-            let m = 0.5 * self.m[i] + 0.5 * (self.m1[i] + dt * self.d_m[i]);
-            self.rho1[i] = r;
-            self.m1[i] = m;
-            rho_sum += r;
-            m_sum += m;
-            rho_min = rho_min.min(r);
+        self.check_cfl(&s2)?;
+        {
+            let (r0, m0) = (&self.rho[..n], &self.m[..n]);
+            let (dr, dm) = (&self.d_rho[..n], &self.d_m[..n]);
+            let (r1, m1) = (&mut self.rho1[..n], &mut self.m1[..n]);
+            for i in 0..n {
+                // in place: rho1[i] depends only on rho[i], rho1[i] and d_rho[i]
+                let r = 0.5 * r0[i] + 0.5 * (r1[i] + dt * dr[i]);
+                let mm = 0.5 * m0[i] + 0.5 * (m1[i] + dt * dm[i]);
+                r1[i] = r;
+                m1[i] = mm;
+                ok &= (r > 0.0) & (mm.abs() < f64::INFINITY);
+            }
         }
-        if !(rho_min > 0.0) && rho_sum.is_finite() && m_sum.is_finite() {
-            return Ok(None);
+        if !ok {
+            return if self.stage_finite() {
+                Ok(None)
+            } else {
+                self.check_state(false, true).map(|_| None)
+            };
         }
-        self.check_state(rho_sum, m_sum, rho_min, true)?;
         std::mem::swap(&mut self.rho, &mut self.rho1);
         std::mem::swap(&mut self.m, &mut self.m1);
         self.balance.source += 0.5 * dt * (s1.source + s2.source);
@@ -712,28 +727,26 @@ impl ArzPlant {
         }))
     }
 
-    fn check_cfl(&self, max_speed: f64) -> Result<(), StepError> {
-        let dt_max = self.settings.cfl * self.grid.dx / max_speed;
-        if self.dt > dt_max || !max_speed.is_finite() {
-            return Err(StepError::CflViolated {
-                t: self.t,
-                dt: self.dt,
-                dt_max,
-                speed: max_speed,
-            });
+    fn check_cfl(&self, s: &StageFluxes) -> Result<(), StepError> {
+        if s.cfl_ok {
+            return Ok(());
         }
-        Ok(())
+        Err(StepError::CflViolated {
+            t: self.t,
+            dt: self.dt,
+            dt_max: self.settings.cfl * self.grid.dx / s.max_speed,
+            speed: s.max_speed,
+        })
     }
 
-    /// Cheap fused check (sums and min); on failure, scan for the first bad cell.
-    fn check_state(
-        &self,
-        rho_sum: f64,
-        m_sum: f64,
-        rho_min: f64,
-        stage: bool,
-    ) -> Result<(), StepError> {
-        if rho_sum.is_finite() && m_sum.is_finite() && rho_min > 0.0 {
+    /// True when every stage value is finite (used to tell a lost positivity from a breakdown).
+    fn stage_finite(&self) -> bool {
+        self.rho1.iter().chain(&self.m1).all(|x| x.is_finite())
+    }
+
+    /// `ok` from the fused loop; on failure, scan for the first bad cell.
+    fn check_state(&self, ok: bool, stage: bool) -> Result<(), StepError> {
+        if ok {
             return Ok(());
         }
         let (rho, m) = if stage {
@@ -772,19 +785,48 @@ impl ArzPlant {
     }
 }
 
-/// minmod(a, b) without division or branches on the hot path.
+/// `rho += dt d_rho`, `m += dt d_m`; true when every `rho > 0` and every `m` is finite
+/// (a boolean AND, so the loop vectorizes).
+fn axpy_checked(rho: &mut [f64], m: &mut [f64], d_rho: &[f64], d_m: &[f64], dt: f64) -> bool {
+    let n = rho.len();
+    let (m, d_rho, d_m) = (&mut m[..n], &d_rho[..n], &d_m[..n]);
+    let mut ok = true;
+    for i in 0..n {
+        let r = rho[i] + dt * d_rho[i];
+        let mm = m[i] + dt * d_m[i];
+        rho[i] = r;
+        m[i] = mm;
+        ok &= (r > 0.0) & (mm.abs() < f64::INFINITY);
+    }
+    ok
+}
+
+/// `max` as a select (no NaN handling: the state checks catch NaN), so loops vectorize.
+#[inline(always)]
+fn fmax(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
+/// `min` as a select.
+#[inline(always)]
+fn fmin(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+
+/// minmod(a, b): the smaller slope when both have the same sign, else 0 (selects only).
 #[inline(always)]
 fn minmod(a: f64, b: f64) -> f64 {
-    let s = 0.5 * (a.signum() + b.signum());
-    s * a.abs().min(b.abs())
+    let m = if a.abs() < b.abs() { a } else { b };
+    if a * b > 0.0 { m } else { 0.0 }
 }
 
 /// Monotonized-central limiter `minmod(2a, 2b, (a + b)/2)` (van Leer's MC): TVD, second order
 /// away from extrema, and sharper than minmod at smooth extrema.
 #[inline(always)]
 fn mc(a: f64, b: f64) -> f64 {
-    let s = 0.5 * (a.signum() + b.signum());
-    s * (2.0 * a.abs()).min(2.0 * b.abs()).min(0.5 * (a + b).abs())
+    let c = 0.5 * (a + b);
+    let mag = fmin(fmin(2.0 * a.abs(), 2.0 * b.abs()), c.abs());
+    if a * b > 0.0 { mag.copysign(c) } else { 0.0 }
 }
 
 /// HLL flux between `(rho_l, v_l)` and `(rho_r, v_r)`; returns `(f_rho, f_m, max |S|)`.
@@ -799,17 +841,21 @@ fn hll<P: Pressure>(pr: P, rho_l: f64, v_l: f64, rho_r: f64, v_r: f64) -> (f64, 
     let m_r = rho_r * w_r;
     let lam1_l = v_l - g * p_l;
     // middle state of the exact solution: w = w_L, v = v_R, p_M = w_L - v_R
-    let p_m = (w_l - v_r).max(0.0);
+    let p_m = fmax(w_l - v_r, 0.0);
     let lam1_m = v_r - g * p_m;
-    let s_l = lam1_l.min(lam1_m).min(0.0);
-    let s_r = v_r.max(lam1_l).max(0.0);
-    let inv = 1.0 / (s_r - s_l).max(1e-300);
+    let s_l = fmin(fmin(lam1_l, lam1_m), 0.0);
+    let s_r = fmax(fmax(v_r, lam1_l), 0.0);
+    let inv = 1.0 / fmax(s_r - s_l, 1e-300);
     let f_rho = (s_r * rho_l * v_l - s_l * rho_r * v_r + s_l * s_r * (rho_r - rho_l)) * inv;
     let f_m = (s_r * m_l * v_l - s_l * m_r * v_r + s_l * s_r * (m_r - m_l)) * inv;
-    (f_rho, f_m, s_r.max(-s_l))
+    (f_rho, f_m, fmax(s_r, -s_l))
 }
 
 /// Evaluates `dU/dt = L(U)` of the state (`use_stage`: the RK stage arrays) into `d_rho`, `d_m`.
+///
+/// The hot loops run over equal-length slices with select-based min/max and no floating-point
+/// reductions, so that they vectorize; the CFL condition is a boolean AND of `|S| <= limit` per
+/// interface (the interface speeds are kept for the error message).
 fn stage<P: Pressure, const MUSCL: bool>(
     plant: &mut ArzPlant,
     pr: P,
@@ -824,61 +870,83 @@ fn stage<P: Pressure, const MUSCL: bool>(
     let inv_tau = 1.0 / plant.tau;
     let v_f = plant.fd.v_f;
     let g = pr.gamma();
+    let limit = plant.settings.cfl * dx / plant.dt;
     let (rho, m) = if use_stage {
-        (&plant.rho1, &plant.m1)
+        (&plant.rho1[..n], &plant.m1[..n])
     } else {
-        (&plant.rho, &plant.m)
+        (&plant.rho[..n], &plant.m[..n])
     };
     let sc = &mut plant.scratch;
     // primitive velocity: the one division per cell
-    for i in 0..n {
-        sc.v[i] = m[i] / rho[i] - pr.p(rho[i]);
+    for ((v, &r), &mm) in sc.v[..n].iter_mut().zip(rho).zip(m) {
+        *v = mm / r - pr.p(r);
     }
-    let mut max_speed: f64 = 0.0;
-    // boundary traces: v at x = 0 (carried out along lambda1), (rho, v) at x = L (w carried out)
+    let v = &sc.v[..n];
+    let mut ok = true;
+    // interior interfaces i+1/2, i = 0..n-2 -> flux index i+1
     let (v_in, rho_end, v_end);
     if MUSCL {
         // limited slopes of (rho, v); a boundary cell borrows its neighbour's slope, which keeps
         // second order for smooth data and the face value between neighbouring averages
-        for i in 1..n - 1 {
-            sc.s_rho[i] = mc(rho[i] - rho[i - 1], rho[i + 1] - rho[i]);
-            sc.s_v[i] = mc(sc.v[i] - sc.v[i - 1], sc.v[i + 1] - sc.v[i]);
+        {
+            let sr = &mut sc.s_rho[1..n - 1];
+            let sv = &mut sc.s_v[1..n - 1];
+            let (r0, r1, r2) = (&rho[..n - 2], &rho[1..n - 1], &rho[2..n]);
+            let (v0, v1, v2) = (&v[..n - 2], &v[1..n - 1], &v[2..n]);
+            for i in 0..n - 2 {
+                sr[i] = mc(r1[i] - r0[i], r2[i] - r1[i]);
+                sv[i] = mc(v1[i] - v0[i], v2[i] - v1[i]);
+            }
         }
         sc.s_rho[0] = minmod(rho[1] - rho[0], sc.s_rho[1]);
-        sc.s_v[0] = minmod(sc.v[1] - sc.v[0], sc.s_v[1]);
+        sc.s_v[0] = minmod(v[1] - v[0], sc.s_v[1]);
         sc.s_rho[n - 1] = minmod(rho[n - 1] - rho[n - 2], sc.s_rho[n - 2]);
-        sc.s_v[n - 1] = minmod(sc.v[n - 1] - sc.v[n - 2], sc.s_v[n - 2]);
+        sc.s_v[n - 1] = minmod(v[n - 1] - v[n - 2], sc.s_v[n - 2]);
+        let (sr_l, sr_r) = (&sc.s_rho[..n - 1], &sc.s_rho[1..n]);
+        let (sv_l, sv_r) = (&sc.s_v[..n - 1], &sc.s_v[1..n]);
+        let (rl, rr) = (&rho[..n - 1], &rho[1..n]);
+        let (vl, vr) = (&v[..n - 1], &v[1..n]);
+        let fr = &mut sc.f_rho[1..n];
+        let fm = &mut sc.f_m[1..n];
+        let sp = &mut sc.speed[..n - 1];
         for i in 0..n - 1 {
-            let (fr, fm, s) = hll(
+            let (a, b, s) = hll(
                 pr,
-                rho[i] + 0.5 * sc.s_rho[i],
-                sc.v[i] + 0.5 * sc.s_v[i],
-                rho[i + 1] - 0.5 * sc.s_rho[i + 1],
-                sc.v[i + 1] - 0.5 * sc.s_v[i + 1],
+                rl[i] + 0.5 * sr_l[i],
+                vl[i] + 0.5 * sv_l[i],
+                rr[i] - 0.5 * sr_r[i],
+                vr[i] - 0.5 * sv_r[i],
             );
-            sc.f_rho[i + 1] = fr;
-            sc.f_m[i + 1] = fm;
-            max_speed = max_speed.max(s);
+            fr[i] = a;
+            fm[i] = b;
+            sp[i] = s;
+            ok &= s <= limit;
         }
-        v_in = sc.v[0] - 0.5 * sc.s_v[0];
+        v_in = v[0] - 0.5 * sc.s_v[0];
         rho_end = rho[n - 1] + 0.5 * sc.s_rho[n - 1];
-        v_end = sc.v[n - 1] + 0.5 * sc.s_v[n - 1];
+        v_end = v[n - 1] + 0.5 * sc.s_v[n - 1];
     } else {
+        let (rl, rr) = (&rho[..n - 1], &rho[1..n]);
+        let (vl, vr) = (&v[..n - 1], &v[1..n]);
+        let fr = &mut sc.f_rho[1..n];
+        let fm = &mut sc.f_m[1..n];
+        let sp = &mut sc.speed[..n - 1];
         for i in 0..n - 1 {
-            let (fr, fm, s) = hll(pr, rho[i], sc.v[i], rho[i + 1], sc.v[i + 1]);
-            sc.f_rho[i + 1] = fr;
-            sc.f_m[i + 1] = fm;
-            max_speed = max_speed.max(s);
+            let (a, b, s) = hll(pr, rl[i], vl[i], rr[i], vr[i]);
+            fr[i] = a;
+            fm[i] = b;
+            sp[i] = s;
+            ok &= s <= limit;
         }
-        v_in = sc.v[0];
+        v_in = v[0];
         rho_end = rho[n - 1];
-        v_end = sc.v[n - 1];
+        v_end = v[n - 1];
     }
     // inlet, congested: v_b carried out along lambda1 < 0, admitted flux capped by rho_cap v_b
-    let mut v_b = v_in.max(1e-9);
+    let mut v_b = fmax(v_in, 1e-9);
     let rho_cap = plant.settings.rho_cap_fraction * plant.fd.rho_max;
     let mut supply = rho_cap * v_b;
-    let mut f_in = q_total.min(supply);
+    let mut f_in = fmin(q_total, supply);
     let mut rho_b = f_in / v_b;
     if v_b - g * pr.p(rho_b) >= 0.0 {
         // free flow at the inlet: both characteristics enter; the demand enters at its
@@ -893,30 +961,46 @@ fn stage<P: Pressure, const MUSCL: bool>(
     let w_b = v_b + pr.p(rho_b);
     sc.f_rho[0] = f_in;
     sc.f_m[0] = f_in * w_b;
-    max_speed = max_speed.max((v_b - g * pr.p(rho_b)).abs()).max(v_b);
+    let s_in = fmax((v_b - g * pr.p(rho_b)).abs(), v_b);
     // outlet: rho(L) = rho_out, w carried out from the last cell
     let w_n = v_end + pr.p(rho_end);
     let p_out = pr.p(plant.rho_out);
-    let v_out = (w_n - p_out).max(0.0);
+    let v_out = fmax(w_n - p_out, 0.0);
     let f_out = plant.rho_out * v_out;
     sc.f_rho[n] = f_out;
     sc.f_m[n] = f_out * w_n;
-    max_speed = max_speed.max((v_out - g * p_out).abs());
+    let s_out = fmax((v_out - g * p_out).abs(), v_out);
+    ok &= s_in <= limit && s_out <= limit;
+    let max_speed = if ok {
+        0.0
+    } else {
+        // slow path, only to report the violation
+        sc.speed[..n - 1].iter().fold(
+            fmax(s_in, s_out),
+            |a, &b| if b > a || b.is_nan() { b } else { a },
+        )
+    };
 
     // update with relaxation source (rho v_f - m)/tau
-    for i in 0..n {
-        plant.d_rho[i] = -(sc.f_rho[i + 1] - sc.f_rho[i]) * inv_dx;
-        plant.d_m[i] = -(sc.f_m[i + 1] - sc.f_m[i]) * inv_dx + (rho[i] * v_f - m[i]) * inv_tau;
+    {
+        let (fl, frr) = (&sc.f_rho[..n], &sc.f_rho[1..n + 1]);
+        let (ml, mr) = (&sc.f_m[..n], &sc.f_m[1..n + 1]);
+        let d_rho = &mut plant.d_rho[..n];
+        let d_m = &mut plant.d_m[..n];
+        for i in 0..n {
+            d_rho[i] = -(frr[i] - fl[i]) * inv_dx;
+            d_m[i] = -(mr[i] - ml[i]) * inv_dx + (rho[i] * v_f - m[i]) * inv_tau;
+        }
     }
     let mut source = 0.0;
     if let Some(f) = forcing {
         f.eval(t, &plant.x, &mut sc.eta_q, &mut sc.eta_v);
         for i in 0..n {
             let r = rho[i];
-            let v = sc.v[i];
+            let vi = sc.v[i];
             let p = pr.p(r);
-            let s_rho = (sc.eta_q[i] - r * sc.eta_v[i]) / v;
-            let s_m = s_rho * (v + p + g * p) + r * sc.eta_v[i];
+            let s_rho = (sc.eta_q[i] - r * sc.eta_v[i]) / vi;
+            let s_m = s_rho * (vi + p + g * p) + r * sc.eta_v[i];
             plant.d_rho[i] += s_rho;
             plant.d_m[i] += s_m;
             source += s_rho;
@@ -928,6 +1012,7 @@ fn stage<P: Pressure, const MUSCL: bool>(
         outflow: f_out,
         source,
         capped: q_total > supply,
+        cfl_ok: ok,
         max_speed,
     })
 }

@@ -248,7 +248,11 @@ impl Field {
             };
             values[i * xs.len() + j] = v[k];
         }
-        Ok(Self { t: ts, x: xs, values })
+        Ok(Self {
+            t: ts,
+            x: xs,
+            values,
+        })
     }
 
     /// Nearest-sample value at (t, x).

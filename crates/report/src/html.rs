@@ -27,7 +27,10 @@ fn val(v: Option<&Value>) -> String {
     match v {
         None | Some(Value::Null) => "\u{2014}".into(),
         Some(Value::String(s)) => s.clone(),
-        Some(Value::Number(n)) => n.as_f64().map(crate::fmt_num).unwrap_or_else(|| n.to_string()),
+        Some(Value::Number(n)) => n
+            .as_f64()
+            .map(crate::fmt_num)
+            .unwrap_or_else(|| n.to_string()),
         Some(Value::Bool(b)) => if *b { "yes" } else { "no" }.into(),
         Some(other) => other.to_string(),
     }
@@ -70,12 +73,24 @@ pub fn page(s: &Summary, plots: &[Plot], skipped: &[(String, String)], notes: &[
             "dt" => " [s]",
             _ => "",
         };
-        row(&mut o, &format!("numerics.{k}{unit}"), &val(s.get(&format!("/numerics/{k}"))));
+        row(
+            &mut o,
+            &format!("numerics.{k}{unit}"),
+            &val(s.get(&format!("/numerics/{k}"))),
+        );
     }
-    row(&mut o, "conservation relative error", &val(s.get("/conservation/relative_error")));
+    row(
+        &mut o,
+        "conservation relative error",
+        &val(s.get("/conservation/relative_error")),
+    );
     row(&mut o, "attack kind", &val(s.get("/attack/kind")));
     row(&mut o, "attack onset [s]", &val(s.get("/attack/onset_s")));
-    row(&mut o, "attack effective [s]", &val(s.get("/attack/effective_s")));
+    row(
+        &mut o,
+        "attack effective [s]",
+        &val(s.get("/attack/effective_s")),
+    );
     if s.get("/detection").is_some() {
         for (k, label) in [
             ("rule", "detection rule"),
@@ -88,13 +103,30 @@ pub fn page(s: &Summary, plots: &[Plot], skipped: &[(String, String)], notes: &[
             row(&mut o, label, &val(s.get(&format!("/detection/{k}"))));
         }
     } else {
-        row(&mut o, "detection", "not run (no detection section in summary.json)");
+        row(
+            &mut o,
+            "detection",
+            "not run (no detection section in summary.json)",
+        );
     }
     o.push_str("</table>\n");
 
     if let Some(Value::Array(modes)) = s.get("/modes") {
         let cols = [
-            "id", "v_f", "rho_star", "v_star", "q_star", "p_star", "h", "l", "c", "lambda1", "lambda2", "equilibrium_gap", "k", "k_crit",
+            "id",
+            "v_f",
+            "rho_star",
+            "v_star",
+            "q_star",
+            "p_star",
+            "h",
+            "l",
+            "c",
+            "lambda1",
+            "lambda2",
+            "equilibrium_gap",
+            "k",
+            "k_crit",
         ];
         o.push_str("<h2>Modes</h2>\n<table>\n<tr>");
         for c in cols {

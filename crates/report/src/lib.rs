@@ -245,7 +245,14 @@ struct Output {
 }
 
 impl Output {
-    fn write<F>(&mut self, name: &str, title: &str, format: PlotFormat, size: (u32, u32), draw: F) -> Result<(), ReportError>
+    fn write<F>(
+        &mut self,
+        name: &str,
+        title: &str,
+        format: PlotFormat,
+        size: (u32, u32),
+        draw: F,
+    ) -> Result<(), ReportError>
     where
         F: FnOnce(PlotTarget<'_>) -> Result<Vec<PanelInfo>, String>,
     {
@@ -254,7 +261,12 @@ impl Output {
             PlotFormat::Svg => "svg",
         };
         let path = self.dir.join(format!("{name}.{ext}"));
-        let panels = draw(PlotTarget { path: &path, size, format }).map_err(|reason| ReportError::Draw {
+        let panels = draw(PlotTarget {
+            path: &path,
+            size,
+            format,
+        })
+        .map_err(|reason| ReportError::Draw {
             path: path.clone(),
             reason,
         })?;
@@ -282,10 +294,25 @@ struct PlotTarget<'a> {
 }
 
 impl PlotTarget<'_> {
-    fn line_chart(self, title: &str, panels: &[Panel], heights: &[u32]) -> Result<Vec<PanelInfo>, String> {
+    fn line_chart(
+        self,
+        title: &str,
+        panels: &[Panel],
+        heights: &[u32],
+    ) -> Result<Vec<PanelInfo>, String> {
         match self.format {
-            PlotFormat::Svg => plots::draw_line_chart(SVGBackend::new(self.path, self.size).into_drawing_area(), title, panels, heights),
-            PlotFormat::Png => plots::draw_line_chart(BitMapBackend::new(self.path, self.size).into_drawing_area(), title, panels, heights),
+            PlotFormat::Svg => plots::draw_line_chart(
+                SVGBackend::new(self.path, self.size).into_drawing_area(),
+                title,
+                panels,
+                heights,
+            ),
+            PlotFormat::Png => plots::draw_line_chart(
+                BitMapBackend::new(self.path, self.size).into_drawing_area(),
+                title,
+                panels,
+                heights,
+            ),
         }
     }
 }
@@ -355,7 +382,13 @@ fn heatmaps(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Repor
         return Ok(());
     };
     let specs = [
-        ("rho", "heatmap_rho", "Density \u{3c1}(x, t)", 1000.0, "density \u{3c1} [veh/km]"),
+        (
+            "rho",
+            "heatmap_rho",
+            "Density \u{3c1}(x, t)",
+            1000.0,
+            "density \u{3c1} [veh/km]",
+        ),
         ("q", "heatmap_q", "Flow q(x, t)", 3600.0, "flow q [veh/h]"),
         ("v", "heatmap_v", "Speed v(x, t)", 1.0, "speed v [m/s]"),
     ];
@@ -385,16 +418,37 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
     let t = ts.col("t").unwrap_or(&[]);
     let mut top = Vec::new();
     if let Some(u) = ts.col("u_nominal") {
-        top.push(Series::line("U nominal (\u{3c3})", pts(t, u, 3600.0), RGBColor(30, 100, 230), 3));
+        top.push(Series::line(
+            "U nominal (\u{3c3})",
+            pts(t, u, 3600.0),
+            RGBColor(30, 100, 230),
+            3,
+        ));
     }
     if let Some(u) = ts.col("u_applied") {
-        top.push(Series::line("U applied (\u{3c3}\u{303})", pts(t, u, 3600.0), RGBColor(220, 60, 20), 2));
+        top.push(Series::line(
+            "U applied (\u{3c3}\u{303})",
+            pts(t, u, 3600.0),
+            RGBColor(220, 60, 20),
+            2,
+        ));
     }
     if let Some(q) = ts.col("q_in") {
-        top.push(Series::line("inflow q(0) = q_s + U\u{303}", pts(t, q, 3600.0), RGBColor(90, 90, 90), 1).dashed());
+        top.push(
+            Series::line(
+                "inflow q(0) = q_s + U\u{303}",
+                pts(t, q, 3600.0),
+                RGBColor(90, 90, 90),
+                1,
+            )
+            .dashed(),
+        );
     }
     if top.is_empty() {
-        out.skip("control", "timeseries.csv has no u_nominal, u_applied or q_in");
+        out.skip(
+            "control",
+            "timeseries.csv has no u_nominal, u_applied or q_in",
+        );
         return Ok(());
     }
     let xr = time_range(run);
@@ -412,13 +466,34 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
     };
     let mut bottom = Vec::new();
     if let Some(a) = ts.col("alpha") {
-        bottom.push(Series::line("true mode \u{3b1}", step_pts(t, a), RGBColor(120, 120, 120), 2).dashed());
+        bottom.push(
+            Series::line(
+                "true mode \u{3b1}",
+                step_pts(t, a),
+                RGBColor(120, 120, 120),
+                2,
+            )
+            .dashed(),
+        );
     }
     if let Some(s) = ts.col("sigma_applied") {
-        bottom.push(Series::line("applied mode \u{3c3}\u{303}", step_pts(t, s), RGBColor(220, 60, 20), 6).opacity(0.5));
+        bottom.push(
+            Series::line(
+                "applied mode \u{3c3}\u{303}",
+                step_pts(t, s),
+                RGBColor(220, 60, 20),
+                6,
+            )
+            .opacity(0.5),
+        );
     }
     if let Some(s) = ts.col("sigma") {
-        bottom.push(Series::line("commanded mode \u{3c3}", step_pts(t, s), RGBColor(30, 100, 230), 2));
+        bottom.push(Series::line(
+            "commanded mode \u{3c3}",
+            step_pts(t, s),
+            RGBColor(30, 100, 230),
+            2,
+        ));
     }
     let mut panels = vec![p1];
     let mut heights = vec![];
@@ -437,27 +512,51 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
             integer_y: true,
         });
     }
-    let size = if panels.len() == 2 { (1200, 920) } else { (1200, 560) };
+    let size = if panels.len() == 2 {
+        (1200, 920)
+    } else {
+        (1200, 560)
+    };
     heights.push(size.1 * 55 / 100);
     let title = format!("Ramp control \u{2014} {}", run.summary.scenario);
-    out.write("control", &title, PlotFormat::Svg, size, |tg| tg.line_chart(&title, &panels, &heights))
+    out.write("control", &title, PlotFormat::Svg, size, |tg| {
+        tg.line_chart(&title, &panels, &heights)
+    })
 }
 
 fn residual(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportError> {
     let ts = &run.ts;
     let Some(r) = ts.col("r") else {
-        out.skip("residual", "timeseries.csv has no residual column `r` (no detectors ran)");
+        out.skip(
+            "residual",
+            "timeseries.csv has no residual column `r` (no detectors ran)",
+        );
         return Ok(());
     };
     let t = ts.col("t").unwrap_or(&[]);
     let xr = time_range(run);
     let j = run.summary.threshold();
-    let mut series = vec![Series::line("residual r = min\u{2c7c} |\u{3b6}\u{2c7c}|", pts(t, r, 1.0), RGBColor(20, 20, 20), 2)];
+    let mut series = vec![Series::line(
+        "residual r = min\u{2c7c} |\u{3b6}\u{2c7c}|",
+        pts(t, r, 1.0),
+        RGBColor(20, 20, 20),
+        2,
+    )];
     if let Some(rs) = ts.col("r_stat") {
-        series.push(Series::line("decision statistic r_stat", pts(t, rs, 1.0), RGBColor(0, 150, 110), 2));
+        series.push(Series::line(
+            "decision statistic r_stat",
+            pts(t, rs, 1.0),
+            RGBColor(0, 150, 110),
+            2,
+        ));
     }
     if let Some(j) = j {
-        series.push(Series::line(format!("threshold J = {}", fmt_num(j)), vec![(xr.0, j), (xr.1, j)], THRESHOLD_COLOR, 2));
+        series.push(Series::line(
+            format!("threshold J = {}", fmt_num(j)),
+            vec![(xr.0, j), (xr.1, j)],
+            THRESHOLD_COLOR,
+            2,
+        ));
     }
     if let Some(a) = ts.col("alarm") {
         let al: Vec<(f64, f64)> = t
@@ -507,7 +606,13 @@ fn residual(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Repor
             .enumerate()
             .map(|(k, (jj, z))| {
                 let abs: Vec<f64> = z.iter().map(|v| v.abs()).collect();
-                Series::line(format!("|\u{3b6}_{jj}| (detector {jj})"), pts(t, &abs, 1.0), palette[k % palette.len()], 2).opacity(0.45)
+                Series::line(
+                    format!("|\u{3b6}_{jj}| (detector {jj})"),
+                    pts(t, &abs, 1.0),
+                    palette[k % palette.len()],
+                    2,
+                )
+                .opacity(0.45)
             })
             .collect();
         zs.push(Series::line("r", pts(t, r, 1.0), RGBColor(20, 20, 20), 1));
@@ -525,10 +630,16 @@ fn residual(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Repor
             integer_y: false,
         });
     }
-    let size = if panels.len() == 2 { (1200, 960) } else { (1200, 560) };
+    let size = if panels.len() == 2 {
+        (1200, 960)
+    } else {
+        (1200, 560)
+    };
     let heights = vec![size.1 * 55 / 100];
     let title = format!("Attack detection \u{2014} {}", run.summary.scenario);
-    out.write("residual", &title, PlotFormat::Svg, size, |tg| tg.line_chart(&title, &panels, &heights))
+    out.write("residual", &title, PlotFormat::Svg, size, |tg| {
+        tg.line_chart(&title, &panels, &heights)
+    })
 }
 
 fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportError> {
@@ -538,10 +649,20 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
     let mut panels = Vec::new();
     let mut s1 = Vec::new();
     if let Some(y) = ts.col("y_meas") {
-        s1.push(Series::line("measured y (with noise)", pts(t, y, 3600.0), RGBColor(150, 150, 150), 1));
+        s1.push(Series::line(
+            "measured y (with noise)",
+            pts(t, y, 3600.0),
+            RGBColor(150, 150, 150),
+            1,
+        ));
     }
     if let Some(y) = ts.col("y") {
-        s1.push(Series::line("outlet flow y = q(L)", pts(t, y, 3600.0), RGBColor(30, 100, 230), 2));
+        s1.push(Series::line(
+            "outlet flow y = q(L)",
+            pts(t, y, 3600.0),
+            RGBColor(30, 100, 230),
+            2,
+        ));
     }
     if !s1.is_empty() {
         let ys: Vec<&[(f64, f64)]> = s1.iter().map(|s| s.points.as_slice()).collect();
@@ -567,7 +688,12 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
             .map(|(t, r)| (t, if r > 0.0 { 1.0 / r } else { f64::NAN }))
             .collect();
         let xl = f.x.last().copied().unwrap_or(0.0);
-        let s = vec![Series::line(format!("spacing 1/\u{3c1} at x = {} m", fmt_num(xl)), sp, RGBColor(0, 140, 100), 2)];
+        let s = vec![Series::line(
+            format!("spacing 1/\u{3c1} at x = {} m", fmt_num(xl)),
+            sp,
+            RGBColor(0, 140, 100),
+            2,
+        )];
         let ys: Vec<&[(f64, f64)]> = s.iter().map(|s| s.points.as_slice()).collect();
         panels.push(Panel {
             name: "spacing".into(),
@@ -582,7 +708,12 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
         });
     }
     if let Some(qu) = ts.col("queue") {
-        let s = vec![Series::line("ramp queue", pts(t, qu, 1.0), RGBColor(130, 60, 160), 2)];
+        let s = vec![Series::line(
+            "ramp queue",
+            pts(t, qu, 1.0),
+            RGBColor(130, 60, 160),
+            2,
+        )];
         let ys: Vec<&[(f64, f64)]> = s.iter().map(|s| s.points.as_slice()).collect();
         let (lo, hi) = padded(y_range_of(&ys), 0.08);
         panels.push(Panel {
@@ -605,7 +736,9 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
     let size = (1200, 50 + ph * panels.len() as u32);
     let heights = vec![ph; panels.len()];
     let title = format!("Outlet and ramp queue \u{2014} {}", run.summary.scenario);
-    out.write("outlet", &title, PlotFormat::Svg, size, |tg| tg.line_chart(&title, &panels, &heights))
+    out.write("outlet", &title, PlotFormat::Svg, size, |tg| {
+        tg.line_chart(&title, &panels, &heights)
+    })
 }
 
 /// Compact number formatting for labels.

@@ -100,7 +100,12 @@ pub struct Series {
 
 impl Series {
     /// A solid line.
-    pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>, color: RGBColor, width: u32) -> Self {
+    pub fn line(
+        label: impl Into<String>,
+        points: Vec<(f64, f64)>,
+        color: RGBColor,
+        width: u32,
+    ) -> Self {
         Self {
             label: label.into(),
             points,
@@ -195,7 +200,10 @@ pub fn padded(r: Option<(f64, f64)>, frac: f64) -> (f64, f64) {
 type LegendItem = (String, RGBColor, bool, bool);
 
 /// Draws legend items left to right in a strip, wrapping to new rows.
-fn draw_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, items: &[LegendItem]) -> Result<(), String> {
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    items: &[LegendItem],
+) -> Result<(), String> {
     let (w, _) = area.dim_in_pixel();
     let style = font(LEGEND_PX);
     let (mut x, mut y) = (90i32, (LEGEND_ROW_H / 2) as i32);
@@ -208,14 +216,17 @@ fn draw_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, items: &[Legen
         }
         let st = ShapeStyle::from(color).stroke_width(3);
         if *circle {
-            area.draw(&Circle::new((x + 15, y), 4, st.filled())).map_err(de)?;
+            area.draw(&Circle::new((x + 15, y), 4, st.filled()))
+                .map_err(de)?;
         } else if *dashed {
             for k in 0..3 {
                 let x0 = x + k * 12;
-                area.draw(&PathElement::new(vec![(x0, y), (x0 + 7, y)], st)).map_err(de)?;
+                area.draw(&PathElement::new(vec![(x0, y), (x0 + 7, y)], st))
+                    .map_err(de)?;
             }
         } else {
-            area.draw(&PathElement::new(vec![(x, y), (x + 32, y)], st)).map_err(de)?;
+            area.draw(&PathElement::new(vec![(x, y), (x + 32, y)], st))
+                .map_err(de)?;
         }
         area.draw(&Text::new(
             label.clone(),
@@ -252,7 +263,11 @@ fn marker_legend(markers: &[Marker], heat: bool) -> Vec<LegendItem> {
         MarkerKind::SensorVisible,
     ] {
         if markers.iter().any(|m| m.kind == kind) {
-            let c = if heat { kind.line_color() } else { kind.line_color() };
+            let c = if heat {
+                kind.line_color()
+            } else {
+                kind.line_color()
+            };
             let _ = heat;
             items.push((kind.label().to_string(), c, kind.dashed(), false));
         }
@@ -282,7 +297,11 @@ fn pixel_info(name: &str, x: (f64, f64), y: (f64, f64), px: (Range<i32>, Range<i
 }
 
 fn draw_vline<DB: DrawingBackend>(
-    chart: &mut ChartContext<'_, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
     t: f64,
     (y0, y1): (f64, f64),
     color: RGBColor,
@@ -292,7 +311,9 @@ fn draw_vline<DB: DrawingBackend>(
     let st = ShapeStyle::from(&color).stroke_width(width);
     let pts = vec![(t, y0), (t, y1)];
     if dashed {
-        chart.draw_series(DashedLineSeries::new(pts, 9, 6, st)).map_err(de)?;
+        chart
+            .draw_series(DashedLineSeries::new(pts, 9, 6, st))
+            .map_err(de)?;
     } else {
         chart.draw_series(LineSeries::new(pts, st)).map_err(de)?;
     }
@@ -364,7 +385,14 @@ pub fn draw_line_chart<DB: DrawingBackend>(
         mesh.draw().map_err(de)?;
         for m in &p.markers {
             if m.t >= x0 && m.t <= x1 {
-                draw_vline(&mut chart, m.t, (y0, y1), m.kind.line_color(), 2, m.kind.dashed())?;
+                draw_vline(
+                    &mut chart,
+                    m.t,
+                    (y0, y1),
+                    m.kind.line_color(),
+                    2,
+                    m.kind.dashed(),
+                )?;
             }
         }
         for s in &p.series {
@@ -382,13 +410,20 @@ pub fn draw_line_chart<DB: DrawingBackend>(
             }
             for seg in segments(&s.points) {
                 if s.dashed {
-                    chart.draw_series(DashedLineSeries::new(seg, 8, 5, st)).map_err(de)?;
+                    chart
+                        .draw_series(DashedLineSeries::new(seg, 8, 5, st))
+                        .map_err(de)?;
                 } else {
                     chart.draw_series(LineSeries::new(seg, st)).map_err(de)?;
                 }
             }
         }
-        infos.push(pixel_info(&p.name, p.x_range, p.y_range, chart.plotting_area().get_pixel_range()));
+        infos.push(pixel_info(
+            &p.name,
+            p.x_range,
+            p.y_range,
+            chart.plotting_area().get_pixel_range(),
+        ));
         draw_legend(&legend_area, &panel_legend(p))?;
     }
     root_present(&rest)?;
@@ -414,19 +449,34 @@ pub struct Heatmap<'a> {
 }
 
 /// Draws a space-time heatmap (time on x, position on y) with a colour bar.
-pub fn draw_heatmap<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, h: &Heatmap<'_>) -> Result<Vec<PanelInfo>, String> {
+pub fn draw_heatmap<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    h: &Heatmap<'_>,
+) -> Result<Vec<PanelInfo>, String> {
     root.fill(&WHITE).map_err(de)?;
     let root = root.titled(&h.title, font(TITLE_PX)).map_err(de)?;
     let (w, hh) = root.dim_in_pixel();
     let items = marker_legend(&h.markers, true);
-    let lh = if items.is_empty() { 8 } else { legend_rows(&items, w) * LEGEND_ROW_H + 6 };
+    let lh = if items.is_empty() {
+        8
+    } else {
+        legend_rows(&items, w) * LEGEND_ROW_H + 6
+    };
     let (main, legend_area) = root.split_vertically(hh - lh);
     let (plot_area, bar_area) = main.split_horizontally(w - 190);
     let f = h.field;
     let (t0, t1) = (f.t[0], *f.t.last().unwrap_or(&f.t[0]));
-    let (t0, t1) = if t1 > t0 { (t0, t1) } else { (t0 - 0.5, t0 + 0.5) };
+    let (t0, t1) = if t1 > t0 {
+        (t0, t1)
+    } else {
+        (t0 - 0.5, t0 + 0.5)
+    };
     let (x0, x1) = (f.x[0], *f.x.last().unwrap_or(&f.x[0]));
-    let (x0, x1) = if x1 > x0 { (x0, x1) } else { (x0 - 0.5, x0 + 0.5) };
+    let (x0, x1) = if x1 > x0 {
+        (x0, x1)
+    } else {
+        (x0 - 0.5, x0 + 0.5)
+    };
     let (lo, hi) = padded(f.range().map(|(a, b)| (a * h.scale, b * h.scale)), 0.0);
     let top = 10;
     let bottom_label = 55;
@@ -450,7 +500,10 @@ pub fn draw_heatmap<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, h: &Heatma
     // Rasterize: one nearest-sample lookup per pixel, independent of the field's size.
     let (pr_x, pr_y) = chart.plotting_area().get_pixel_range();
     let pa = chart.plotting_area().strip_coord_spec();
-    let (pw, ph) = ((pr_x.end - pr_x.start).max(1), (pr_y.end - pr_y.start).max(1));
+    let (pw, ph) = (
+        (pr_x.end - pr_x.start).max(1),
+        (pr_y.end - pr_y.start).max(1),
+    );
     for py in 0..ph {
         let x = x1 - (py as f64 + 0.5) / ph as f64 * (x1 - x0);
         for px in 0..pw {
@@ -467,7 +520,14 @@ pub fn draw_heatmap<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, h: &Heatma
     for m in &h.markers {
         if m.t >= t0 && m.t <= t1 {
             draw_vline(&mut chart, m.t, (x0, x1), RGBColor(0, 0, 0), 5, false)?;
-            draw_vline(&mut chart, m.t, (x0, x1), m.kind.heat_color(), 2, m.kind.dashed())?;
+            draw_vline(
+                &mut chart,
+                m.t,
+                (x0, x1),
+                m.kind.heat_color(),
+                2,
+                m.kind.dashed(),
+            )?;
         }
     }
     let info = pixel_info("heatmap", (t0, t1), (x0, x1), (pr_x, pr_y));
@@ -491,7 +551,12 @@ pub fn draw_heatmap<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, h: &Heatma
     bar.draw_series((0..n).map(|k| {
         let a = lo + (hi - lo) * k as f64 / n as f64;
         let b = lo + (hi - lo) * (k + 1) as f64 / n as f64;
-        Rectangle::new([(0.0, a), (1.0, b)], ViridisRGB.get_color_normalized(0.5 * (a + b), lo, hi).filled())
+        Rectangle::new(
+            [(0.0, a), (1.0, b)],
+            ViridisRGB
+                .get_color_normalized(0.5 * (a + b), lo, hi)
+                .filled(),
+        )
     }))
     .map_err(de)?;
     let items: Vec<LegendItem> = items
@@ -507,13 +572,25 @@ pub fn draw_heatmap<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, h: &Heatma
             .find(|k| k.label() == l)
             .unwrap_or(MarkerKind::ModeChange);
             // On the white legend strip use the dark variant of light colours.
-            let col = if kind == MarkerKind::ModeChange { RGBColor(90, 90, 90) } else { kind.heat_color() };
+            let col = if kind == MarkerKind::ModeChange {
+                RGBColor(90, 90, 90)
+            } else {
+                kind.heat_color()
+            };
             (l, col, d, c)
         })
         .collect();
     draw_legend(&legend_area, &items)?;
     root.present().map_err(de)?;
-    Ok(vec![info, pixel_info("colorbar", (0.0, 1.0), (lo, hi), bar.plotting_area().get_pixel_range())])
+    Ok(vec![
+        info,
+        pixel_info(
+            "colorbar",
+            (0.0, 1.0),
+            (lo, hi),
+            bar.plotting_area().get_pixel_range(),
+        ),
+    ])
 }
 
 /// (min, max) over several series' y values.

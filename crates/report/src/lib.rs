@@ -433,18 +433,27 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
             2,
         ));
     }
+    let mut inflow = Vec::new();
     if let Some(q) = ts.col("q_in") {
-        top.push(
+        inflow.push(Series::line(
+            "inflow q(0, t) = q_s + U\u{303}",
+            pts(t, q, 3600.0),
+            RGBColor(20, 20, 20),
+            2,
+        ));
+    }
+    if let Some(q) = ts.col("q_s") {
+        inflow.push(
             Series::line(
-                "inflow q(0) = q_s + U\u{303}",
+                "mainline flow q_s",
                 pts(t, q, 3600.0),
-                RGBColor(90, 90, 90),
-                1,
+                RGBColor(120, 120, 120),
+                2,
             )
             .dashed(),
         );
     }
-    if top.is_empty() {
+    if top.is_empty() && inflow.is_empty() {
         out.skip(
             "control",
             "timeseries.csv has no u_nominal, u_applied or q_in",
@@ -452,18 +461,31 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
         return Ok(());
     }
     let xr = time_range(run);
-    let ys: Vec<&[(f64, f64)]> = top.iter().map(|s| s.points.as_slice()).collect();
-    let p1 = Panel {
-        name: "ramp_control".into(),
-        caption: "Ramp metering: nominal vs applied control".into(),
-        x_desc: "time t [s]".into(),
-        y_desc: "flow [veh/h]".into(),
-        x_range: xr,
-        y_range: padded(y_range_of(&ys), 0.08),
-        series: top,
-        markers: markers.to_vec(),
-        integer_y: false,
-    };
+    let mut panels = Vec::new();
+    for (name, caption, series) in [
+        (
+            "ramp_control",
+            "Ramp metering: nominal control U_\u{3c3} vs applied U_\u{3c3}\u{303}",
+            top,
+        ),
+        ("inflow", "Inflow at the entry x = 0", inflow),
+    ] {
+        if series.is_empty() {
+            continue;
+        }
+        let ys: Vec<&[(f64, f64)]> = series.iter().map(|s| s.points.as_slice()).collect();
+        panels.push(Panel {
+            name: name.into(),
+            caption: caption.into(),
+            x_desc: "time t [s]".into(),
+            y_desc: "flow [veh/h]".into(),
+            x_range: xr,
+            y_range: padded(y_range_of(&ys), 0.08),
+            series,
+            markers: markers.to_vec(),
+            integer_y: false,
+        });
+    }
     let mut bottom = Vec::new();
     if let Some(a) = ts.col("alpha") {
         bottom.push(
@@ -495,8 +517,6 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
             2,
         ));
     }
-    let mut panels = vec![p1];
-    let mut heights = vec![];
     if !bottom.is_empty() {
         let ys: Vec<&[(f64, f64)]> = bottom.iter().map(|s| s.points.as_slice()).collect();
         let (lo, hi) = y_range_of(&ys).unwrap_or((1.0, 2.0));
@@ -512,12 +532,9 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
             integer_y: true,
         });
     }
-    let size = if panels.len() == 2 {
-        (1200, 920)
-    } else {
-        (1200, 560)
-    };
-    heights.push(size.1 * 55 / 100);
+    let ph = 380;
+    let size = (1200, 50 + ph * panels.len() as u32 + 40);
+    let heights = vec![ph + 40; panels.len()];
     let title = format!("Ramp control \u{2014} {}", run.summary.scenario);
     out.write("control", &title, PlotFormat::Svg, size, |tg| {
         tg.line_chart(&title, &panels, &heights)
@@ -546,7 +563,7 @@ fn residual(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Repor
         series.push(Series::line(
             "decision statistic r_stat",
             pts(t, rs, 1.0),
-            RGBColor(0, 150, 110),
+            RGBColor(0, 110, 200),
             2,
         ));
     }
@@ -607,7 +624,7 @@ fn residual(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Repor
             .map(|(k, (jj, z))| {
                 let abs: Vec<f64> = z.iter().map(|v| v.abs()).collect();
                 Series::line(
-                    format!("|\u{3b6}_{jj}| (detector {jj})"),
+                    format!("|\u{3b6}{}| (detector {jj})", subscript(*jj)),
                     pts(t, &abs, 1.0),
                     palette[k % palette.len()],
                     2,
@@ -739,6 +756,14 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
     out.write("outlet", &title, PlotFormat::Svg, size, |tg| {
         tg.line_chart(&title, &panels, &heights)
     })
+}
+
+/// `12` -> "₁₂".
+fn subscript(n: usize) -> String {
+    n.to_string()
+        .chars()
+        .map(|c| char::from_u32(0x2080 + c.to_digit(10).unwrap_or(0)).unwrap_or(c))
+        .collect()
 }
 
 /// Compact number formatting for labels.

@@ -51,9 +51,9 @@ impl MarkerKind {
     fn line_color(self) -> RGBColor {
         match self {
             Self::ModeChange => RGBColor(0, 0, 0),
-            Self::SupervisorSwitch => RGBColor(30, 100, 230),
-            Self::AttackEffective => RGBColor(150, 0, 30),
-            Self::SensorVisible => RGBColor(200, 0, 200),
+            Self::SupervisorSwitch => RGBColor(0, 150, 150),
+            Self::AttackEffective => RGBColor(200, 0, 90),
+            Self::SensorVisible => RGBColor(130, 60, 210),
         }
     }
     /// Colour on the viridis heatmap (drawn over a black halo).
@@ -64,6 +64,10 @@ impl MarkerKind {
             Self::AttackEffective => RGBColor(255, 40, 60),
             Self::SensorVisible => RGBColor(255, 0, 255),
         }
+    }
+    /// Stroke width [px]; the attack is a wide band so coincident lines stay visible.
+    fn width(self) -> u32 {
+        if self == Self::AttackEffective { 5 } else { 2 }
     }
     fn dashed(self) -> bool {
         matches!(self, Self::ModeChange | Self::SensorVisible)
@@ -77,6 +81,19 @@ pub struct Marker {
     pub t: f64,
     /// Meaning.
     pub kind: MarkerKind,
+}
+
+/// Markers in drawing order: solid ones first, dashed ones on top so coincident lines show both.
+fn ordered(m: &[Marker]) -> Vec<Marker> {
+    let rank = |k: MarkerKind| match k {
+        MarkerKind::AttackEffective => 0,
+        MarkerKind::SupervisorSwitch => 1,
+        MarkerKind::SensorVisible => 2,
+        MarkerKind::ModeChange => 3,
+    };
+    let mut v = m.to_vec();
+    v.sort_by_key(|m| rank(m.kind));
+    v
 }
 
 /// One line (or point set) in a panel.
@@ -158,6 +175,23 @@ pub struct Panel {
 
 fn de<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
+}
+
+/// Tick label: no trailing zeros ("1000", "0.25", "1.5e-3").
+pub fn tick(v: &f64) -> String {
+    let v = *v;
+    if !v.is_finite() {
+        return String::new();
+    }
+    let a = v.abs();
+    if a < 1e-12 {
+        return "0".into();
+    }
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{v:.1e}");
+    }
+    let s = format!("{v:.4}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 fn font(px: u32) -> TextStyle<'static> {
@@ -275,14 +309,16 @@ fn marker_legend(markers: &[Marker], heat: bool) -> Vec<LegendItem> {
     items
 }
 
-fn panel_legend(p: &Panel) -> Vec<LegendItem> {
+fn panel_legend(p: &Panel, with_markers: bool) -> Vec<LegendItem> {
     let mut items: Vec<LegendItem> = p
         .series
         .iter()
         .filter(|s| !s.label.is_empty())
         .map(|s| (s.label.clone(), s.color, s.dashed, s.points_only))
         .collect();
-    items.extend(marker_legend(&p.markers, false));
+    if with_markers {
+        items.extend(marker_legend(&p.markers, false));
+    }
     items
 }
 
@@ -321,8 +357,8 @@ fn draw_vline<DB: DrawingBackend>(
 }
 
 /// Height a panel needs for its legend.
-pub fn legend_height(p: &Panel, width: u32) -> u32 {
-    let items = panel_legend(p);
+pub fn legend_height(p: &Panel, width: u32, with_markers: bool) -> u32 {
+    let items = panel_legend(p, with_markers);
     if items.is_empty() {
         8
     } else {
@@ -350,7 +386,7 @@ pub fn draw_line_chart<DB: DrawingBackend>(
             rest.split_vertically(h)
         };
         rest = tail;
-        let lh = legend_height(p, width);
+        let lh = legend_height(p, width, i == 0);
         let ah = area.dim_in_pixel().1;
         let (chart_area, legend_area) = area.split_vertically(ah.saturating_sub(lh));
         let (x0, x1) = p.x_range;
@@ -377,20 +413,33 @@ pub fn draw_line_chart<DB: DrawingBackend>(
             .label_style(font(TICK_PX))
             .axis_desc_style(font(DESC_PX))
             .light_line_style(RGBColor(235, 235, 235))
-            .bold_line_style(RGBColor(210, 210, 210));
+            .bold_line_style(RGBColor(210, 210, 210))
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick);
         if p.integer_y {
             let n = ((y1 - y0).ceil() as usize).clamp(2, 12);
             mesh.y_labels(n * 2 + 1).y_label_formatter(&int_fmt);
         }
         mesh.draw().map_err(de)?;
-        for m in &p.markers {
+        for m in ordered(&p.markers) {
             if m.t >= x0 && m.t <= x1 {
+                let c = m.kind.line_color();
+                let c = if m.kind == MarkerKind::AttackEffective {
+                    // Light band: lines drawn over it stay visible.
+                    RGBColor(
+                        (c.0 as u16 * 6 / 10 + 102) as u8,
+                        (c.1 as u16 * 6 / 10 + 102) as u8,
+                        (c.2 as u16 * 6 / 10 + 102) as u8,
+                    )
+                } else {
+                    c
+                };
                 draw_vline(
                     &mut chart,
                     m.t,
                     (y0, y1),
-                    m.kind.line_color(),
-                    2,
+                    c,
+                    m.kind.width(),
                     m.kind.dashed(),
                 )?;
             }
@@ -424,7 +473,7 @@ pub fn draw_line_chart<DB: DrawingBackend>(
             p.y_range,
             chart.plotting_area().get_pixel_range(),
         ));
-        draw_legend(&legend_area, &panel_legend(p))?;
+        draw_legend(&legend_area, &panel_legend(p, i == 0))?;
     }
     root_present(&rest)?;
     Ok(infos)
@@ -482,7 +531,7 @@ pub fn draw_heatmap<DB: DrawingBackend>(
     let bottom_label = 55;
     let mut chart = ChartBuilder::on(&plot_area)
         .margin_left(10)
-        .margin_right(10)
+        .margin_right(30)
         .margin_top(top)
         .x_label_area_size(bottom_label)
         .y_label_area_size(95)
@@ -493,6 +542,8 @@ pub fn draw_heatmap<DB: DrawingBackend>(
         .disable_mesh()
         .x_desc("time t [s]")
         .y_desc("position x [m]")
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
         .label_style(font(TICK_PX))
         .axis_desc_style(font(DESC_PX))
         .draw()
@@ -517,15 +568,16 @@ pub fn draw_heatmap<DB: DrawingBackend>(
             pa.draw_pixel((px, py), &c).map_err(de)?;
         }
     }
-    for m in &h.markers {
+    for m in ordered(&h.markers) {
         if m.t >= t0 && m.t <= t1 {
-            draw_vline(&mut chart, m.t, (x0, x1), RGBColor(0, 0, 0), 5, false)?;
+            let w = m.kind.width();
+            draw_vline(&mut chart, m.t, (x0, x1), RGBColor(0, 0, 0), w + 3, false)?;
             draw_vline(
                 &mut chart,
                 m.t,
                 (x0, x1),
                 m.kind.heat_color(),
-                2,
+                w,
                 m.kind.dashed(),
             )?;
         }
@@ -536,13 +588,14 @@ pub fn draw_heatmap<DB: DrawingBackend>(
         .margin_top(top)
         .margin_right(5)
         .x_label_area_size(bottom_label)
-        .right_y_label_area_size(120)
+        .right_y_label_area_size(100)
         .build_cartesian_2d(0.0..1.0, lo..hi)
         .map_err(de)?;
     bar.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
         .y_desc(&h.unit_label)
+        .y_label_formatter(&tick)
         .label_style(font(TICK_PX))
         .axis_desc_style(font(DESC_PX))
         .draw()

@@ -568,19 +568,30 @@ pub fn draw_heatmap<DB: DrawingBackend>(
             pa.draw_pixel((px, py), &c).map_err(de)?;
         }
     }
-    for m in ordered(&h.markers) {
-        if m.t >= t0 && m.t <= t1 {
-            let w = m.kind.width();
-            draw_vline(&mut chart, m.t, (x0, x1), RGBColor(0, 0, 0), w + 3, false)?;
-            draw_vline(
-                &mut chart,
-                m.t,
-                (x0, x1),
-                m.kind.heat_color(),
-                w,
-                m.kind.dashed(),
-            )?;
-        }
+    // Black halos first, then the coloured lines, so coincident markers all stay visible.
+    let shown: Vec<Marker> = ordered(&h.markers)
+        .into_iter()
+        .filter(|m| m.t >= t0 && m.t <= t1)
+        .collect();
+    for m in &shown {
+        draw_vline(
+            &mut chart,
+            m.t,
+            (x0, x1),
+            RGBColor(0, 0, 0),
+            m.kind.width() + 3,
+            false,
+        )?;
+    }
+    for m in &shown {
+        draw_vline(
+            &mut chart,
+            m.t,
+            (x0, x1),
+            m.kind.heat_color(),
+            m.kind.width(),
+            m.kind.dashed(),
+        )?;
     }
     let info = pixel_info("heatmap", (t0, t1), (x0, x1), (pr_x, pr_y));
     // Colour bar aligned with the plot area.
@@ -588,7 +599,7 @@ pub fn draw_heatmap<DB: DrawingBackend>(
         .margin_top(top)
         .margin_right(5)
         .x_label_area_size(bottom_label)
-        .right_y_label_area_size(100)
+        .right_y_label_area_size(82)
         .build_cartesian_2d(0.0..1.0, lo..hi)
         .map_err(de)?;
     bar.configure_mesh()

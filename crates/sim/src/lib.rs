@@ -1,16 +1,24 @@
 //! # rampguard-sim
 //!
-//! Scenarios and (later) the simulation loop.
+//! Scenarios and the simulation loop.
+//!
+//! - [`simulation`]: the closed-loop time loop ([`run`]), [`validate`] with the stability check.
+//! - [`uncertainty`]: the random draws (one `ChaCha8Rng` stream per source) and the forcing.
+//! - [`output`]: `summary.json`, `timeseries.csv`, `fields.csv`, `scenario.toml`.
 //!
 //! - [`scenario`]: the TOML schema ([`Scenario`]), parsing, printing, loading and validation
 //!   ([`FieldError`], [`Warning`]).
 //! - [`overrides`]: `--set path=value` on the TOML tree.
 //! - [`presets`]: the embedded preset scenarios (`scenarios/*.toml`).
 
+pub mod output;
 pub mod overrides;
 pub mod presets;
 pub mod scenario;
+pub mod simulation;
+pub mod uncertainty;
 
+pub use output::write_outputs;
 pub use overrides::apply_override;
 pub use presets::DEFAULT_PRESET;
 pub use scenario::{
@@ -20,3 +28,4 @@ pub use scenario::{
     OutputConfig, PlantKind, Scenario, ScenarioError, ScheduleConfig, SegmentConfig,
     SupervisorConfig, UncertaintyConfig, VfUncertainty, Warning,
 };
+pub use simulation::{RunResult, SimError, run, validate};

@@ -78,7 +78,14 @@ fn presets_carry_the_paper_segment_modes_and_gains() {
     for name in presets::names() {
         let s = preset(name);
         assert_eq!(s.segment(), samples::paper_segment(), "{name}");
-        assert_eq!(s.control.gains, samples::PAPER_GAINS.to_vec(), "{name}");
+        // Table II's gains only in paper-table; elsewhere <= 0.75 k_crit at the worst v_f.
+        let gains = if name == "paper-table" {
+            samples::PAPER_GAINS.to_vec()
+        } else {
+            vec![1.8, 1.64, 1.24]
+        };
+        assert_eq!(s.control.gains, gains, "{name}");
+        assert_eq!(s.control.allow_unstable, name == "paper-table", "{name}");
         assert_eq!(s.control.sign, ControlSign::Negative, "{name}");
         assert!((s.numerics.t_end - 600.0).abs() < 1e-12);
         if name == "paper-table" {
@@ -337,14 +344,15 @@ fn gain_check_hook_errors_unless_allow_unstable() {
     let check = |c: &rampguard_model::ModeConstants, k: f64, sign: ControlSign| {
         (k > 2.0 && sign == ControlSign::Negative).then(|| format!("k > 2 with v* = {}", c.v_star))
     };
-    let s = preset("nominal");
+    let paper_gains = "control.gains=[1.8, 2.4, 3.5]";
+    let s = with("nominal", &[paper_gains]);
     let errs = s.validate_with(&check).unwrap_err();
     let paths: Vec<&str> = errs.iter().map(|e| e.path.as_str()).collect();
     assert_eq!(paths, ["control.gains[1]", "control.gains[2]"]);
     assert_eq!(errs[0].value, "2.4");
     assert!(errs[0].rule.contains("v* = 7") && errs[0].rule.contains("allow_unstable"));
 
-    let s = with("nominal", &["control.allow_unstable=true"]);
+    let s = with("nominal", &[paper_gains, "control.allow_unstable=true"]);
     let warnings = s.validate_with(&check).unwrap();
     assert_eq!(warnings.len(), 2);
     assert_eq!(warnings[1].path, "control.gains[2]");

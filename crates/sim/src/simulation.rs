@@ -216,32 +216,52 @@ fn control_sign(s: ControlSign) -> rampguard_control::FeedbackSign {
     }
 }
 
-/// The `v_f` offsets the stability check covers: 0, and `+-half_width` when that source is on.
+/// The `v_f` offsets the stability check covers: `+-half_width` when that source is on (the
+/// worst case is at an end of the range), else 0.
 fn worst_offsets(scenario: &Scenario) -> Vec<f64> {
     let u = &scenario.uncertainty;
     if u.enabled && u.v_f.enabled && u.v_f.half_width > 0.0 {
-        vec![0.0, -u.v_f.half_width, u.v_f.half_width]
+        vec![-u.v_f.half_width, u.v_f.half_width]
     } else {
         vec![0.0]
     }
 }
 
 /// Critical gain of each mode at its worst `v_f` (`None` where none is found or the mode is
-/// invalid).
+/// invalid). The root searches run on scoped threads, one per (mode, offset).
 pub fn critical_gains(scenario: &Scenario) -> Vec<Option<f64>> {
     let seg = scenario.segment();
     let sign = model_sign(scenario.control.sign);
     let offsets = worst_offsets(scenario);
-    scenario
-        .traffic_modes()
-        .iter()
-        .map(|mode| {
+    let modes = scenario.traffic_modes();
+    // Outer None: invalid mode; inner None: no critical gain found.
+    let per_pair: Vec<Vec<Option<Option<f64>>>> = std::thread::scope(|scope| {
+        let handles: Vec<Vec<_>> = modes
+            .iter()
+            .map(|mode| {
+                offsets
+                    .iter()
+                    .map(|&dv| {
+                        let seg = &seg;
+                        scope.spawn(move || {
+                            let c = mode.constants(seg, dv).ok()?;
+                            Some(stability::critical_gain(&c, sign).ok().flatten())
+                        })
+                    })
+                    .collect()
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|hs| hs.into_iter().map(|h| h.join().ok().flatten()).collect())
+            .collect()
+    });
+    per_pair
+        .into_iter()
+        .map(|pairs| {
             let mut worst: Option<f64> = None;
-            for &dv in &offsets {
-                let Ok(c) = mode.constants(&seg, dv) else {
-                    return None;
-                };
-                if let Ok(Some(k)) = stability::critical_gain(&c, sign) {
+            for p in pairs {
+                if let Some(k) = p? {
                     worst = Some(worst.map_or(k, |w: f64| w.min(k)));
                 }
             }
@@ -253,7 +273,14 @@ pub fn critical_gains(scenario: &Scenario) -> Vec<Option<f64>> {
 /// Validates `scenario` with the closed-loop stability check (gains `>= k_crit` at the worst
 /// `v_f` are refused unless `control.allow_unstable`) and refuses the not yet wired linear plant.
 pub fn validate(scenario: &Scenario) -> Result<Vec<Warning>, Vec<FieldError>> {
-    let k_crit = critical_gains(scenario);
+    validate_against(scenario, &critical_gains(scenario))
+}
+
+/// [`validate`] with the critical gains already computed ([`critical_gains`]).
+pub fn validate_against(
+    scenario: &Scenario,
+    k_crit: &[Option<f64>],
+) -> Result<Vec<Warning>, Vec<FieldError>> {
     let modes = &scenario.modes;
     let check = |consts: &ModeConstants, k: f64, _sign: ControlSign| -> Option<String> {
         let i = modes.iter().position(|m| {
@@ -313,8 +340,8 @@ pub fn run(
     scenario: &Scenario,
     progress: Option<&mut dyn FnMut(usize, usize)>,
 ) -> Result<RunResult, SimError> {
-    let warnings = validate(scenario).map_err(SimError::Invalid)?;
     let k_crit = critical_gains(scenario);
+    let warnings = validate_against(scenario, &k_crit).map_err(SimError::Invalid)?;
     let invalid = |path: &str, msg: String| {
         SimError::Invalid(vec![FieldError {
             path: path.into(),

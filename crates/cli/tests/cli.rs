@@ -184,3 +184,45 @@ fn bad_input_exits_2_naming_the_field() {
         "{err}"
     );
 }
+
+#[test]
+fn numerical_breakdown_exits_1() {
+    // The paper's positive-feedback sign with a large gain diverges until the CFL check fails.
+    let dir = tmp_dir("breakdown");
+    let out = rampguard(&[
+        "simulate",
+        "nominal",
+        "--out",
+        &dir.display().to_string(),
+        "--set",
+        "numerics.dx=10",
+        "--set",
+        "control.sign=paper",
+        "--set",
+        "control.allow_unstable=true",
+        "--set",
+        "control.gains=[9.0, 9.0, 9.0]",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("numerical breakdown"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn run_prints_the_summary() {
+    let dir = tmp_dir("run");
+    let mut args = vec![
+        "run".to_string(),
+        "--out".into(),
+        dir.display().to_string(),
+        "--seed".into(),
+        "7".into(),
+    ];
+    args = with_sets(args, &fast("fdi"));
+    let out = run_ok(&args);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("fdi (seed 7)"), "{text}");
+    assert!(text.contains("effective at 30.00 s"), "{text}");
+    assert!(text.contains("detectors     not yet implemented"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

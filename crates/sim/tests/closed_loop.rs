@@ -106,3 +106,24 @@ fn mode2_settles() {
 fn mode3_settles() {
     assert_settles("mode3");
 }
+
+#[test]
+fn critical_gains_at_the_worst_v_f_bound_the_preset_gains() {
+    let s = Scenario::load("nominal").unwrap();
+    let k_crit = rampguard_sim::simulation::critical_gains(&s);
+    let expected = [3.037, 2.187, 1.658];
+    for (i, (k, e)) in k_crit.iter().zip(expected).enumerate() {
+        let k = k.expect("a critical gain");
+        assert!((k - e).abs() < 1e-3, "mode {}: k_crit = {k}", i + 1);
+        assert!(s.control.gains[i] <= 0.75 * k + 1e-9, "mode {}", i + 1);
+    }
+    // Table II's gains are refused for modes 2 and 3, naming the fields.
+    let bad = Scenario::load_with_overrides("nominal", &["control.gains=[1.8, 2.4, 3.5]".into()])
+        .unwrap();
+    let errs = rampguard_sim::validate(&bad).unwrap_err();
+    let paths: Vec<&str> = errs.iter().map(|e| e.path.as_str()).collect();
+    assert_eq!(paths, ["control.gains[1]", "control.gains[2]"]);
+    // paper-table runs them with a warning.
+    let w = rampguard_sim::validate(&Scenario::load("paper-table").unwrap()).unwrap();
+    assert!(w.iter().any(|w| w.path == "control.gains[2]"), "{w:?}");
+}

@@ -372,7 +372,8 @@ fn robustness_search(p: &PairConstants, s: &SearchSettings) -> Verdict {
         None if infeasible == tried => base(
             "fails",
             format!(
-                "SDP infeasible at every grid point of (mu2, mu3) ({tried}); (1,1) = mu4 - Ups8bar needs Ups8bar > 0"
+                "SDP infeasible at every grid point of (mu2, mu3) ({tried}); (1,1) = mu4 - Ups8bar needs Ups8bar >= mu4 >= mu_floor = {:.1e} (the grid or the floor may be too coarse)",
+                s.mu_floor
             ),
         ),
         None => base(

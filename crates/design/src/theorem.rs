@@ -340,10 +340,7 @@ pub fn es_aurs(p: &PairConstants) -> Verdict {
                 scale_free
             ),
         );
-        let mut m = BTreeMap::new();
-        m.insert("v_minus_c2e".into(), gap);
-        m.insert("c2_L_over_v".into(), scale_free);
-        v.mu = Some(m);
+        v.mu = None;
         return v;
     }
     if p.k3 < 0.0 {

@@ -170,3 +170,18 @@ fn settling_time_is_the_round_trip_and_the_error_is_small_after_it() {
         assert!(after < 0.1 * n0, "mode {i}: {after} vs {n0}");
     }
 }
+
+#[test]
+fn discrete_abscissa_is_a_grid_property() {
+    // The continuous matched error system with lambda = 0 is nilpotent (finite settling time):
+    // its spectrum is empty, so the discrete abscissa must move left as the grid is refined.
+    for i in 0..3 {
+        let c = consts(i);
+        let s: Vec<f64> = [40.0, 20.0, 10.0]
+            .iter()
+            .map(|&dx| ErrorSystem::new(&c, GainKind::Derived, 0.0, dx).discrete_abscissa())
+            .collect();
+        eprintln!("mode {i}: abscissa at dx = 40, 20, 10: {s:?}");
+        assert!(s[0] > s[1] && s[1] > s[2], "{s:?}");
+    }
+}

@@ -9,7 +9,12 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
-use rampguard_sim::{DEFAULT_PRESET, RunResult, Scenario, SimError, presets, run, write_outputs};
+use rampguard_detect::{GainKind, RateBasis};
+use rampguard_model::stability::FeedbackSign;
+use rampguard_sim::calibrate::calibrate_scenario;
+use rampguard_sim::{
+    DEFAULT_PRESET, RecordOptions, RunResult, Scenario, SimError, presets, run_with, write_outputs,
+};
 
 #[derive(Parser)]
 #[command(
@@ -24,15 +29,67 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scenario (preset name or TOML file) and write its outputs.
-    Simulate(RunArgs),
-    /// As `simulate`, with the attack of the scenario, and a summary (default preset `fdi`).
+    /// The main job: the closed loop with its attack and the detector bank; writes the outputs,
+    /// plots and report.html, and prints a summary (default preset `fdi`).
     Run(RunArgs),
-    /// List the presets, or print one as TOML.
+    /// The closed loop without detectors (preset name or TOML file); writes the outputs.
+    Simulate(RunArgs),
+    /// List the presets, or print one as TOML that runs unchanged.
     Presets {
         /// Preset to print.
         name: Option<String>,
     },
+    /// Threshold from a false-alarm rate on nominal Monte Carlo runs; writes calibration.json.
+    Calibrate(CalibrateArgs),
+    /// Closed-loop stability, Theorem 1 verdicts and measured detector indices; writes
+    /// design.json and design.md.
+    Design(DesignArgs),
+    /// Redraw the plots and report.html of a saved run directory.
+    Report {
+        /// The run's output directory.
+        dir: PathBuf,
+    },
+}
+
+#[derive(Args)]
+struct CalibrateArgs {
+    /// Preset name or scenario file (its attack is turned off).
+    #[arg(default_value = DEFAULT_PRESET)]
+    scenario: String,
+    /// Target false-alarm rate.
+    #[arg(long, default_value_t = 0.15)]
+    far: f64,
+    /// Number of nominal runs.
+    #[arg(long, default_value_t = 40)]
+    runs: usize,
+    /// What --far means: per output sample (the paper's P(r > J)) or per run.
+    #[arg(long, value_parser = ["sample", "run"], default_value = "sample")]
+    basis: String,
+    /// Decision rule (its parameters come from the scenario's [decision]).
+    #[arg(long, value_parser = ["threshold", "moving-average", "persistence", "cusum"])]
+    rule: Option<String>,
+    /// Output directory (default `out/<scenario>-calibration`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Master seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// `path=value` override (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    sets: Vec<String>,
+}
+
+#[derive(Args)]
+struct DesignArgs {
+    /// Preset name or scenario file.
+    #[arg(default_value = DEFAULT_PRESET)]
+    scenario: String,
+    /// Output directory (default `out/<scenario>-design`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// `path=value` override (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    sets: Vec<String>,
 }
 
 #[derive(Args)]
@@ -49,6 +106,12 @@ struct RunArgs {
     /// `path=value` override, e.g. `--set numerics.t_end=60` (repeatable).
     #[arg(long = "set", value_name = "PATH=VALUE")]
     sets: Vec<String>,
+    /// Use the threshold, rule and parameters of a calibration.json (from `calibrate`).
+    #[arg(long)]
+    calibration: Option<PathBuf>,
+    /// Do not draw plots and report.html.
+    #[arg(long)]
+    no_plots: bool,
 }
 
 /// A failure with its exit code.
@@ -78,6 +141,9 @@ fn main() -> ExitCode {
         Command::Simulate(a) => simulate(a, false),
         Command::Run(a) => simulate(a, true),
         Command::Presets { name } => list_presets(name),
+        Command::Calibrate(a) => calibrate(a),
+        Command::Design(a) => design(a),
+        Command::Report { dir } => report(&dir),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -116,8 +182,185 @@ fn list_presets(name: Option<String>) -> Result<(), Failure> {
     Ok(())
 }
 
+/// `--set` overrides that apply a calibration.json's rule, threshold and parameters.
+fn calibration_overrides(path: &std::path::Path) -> Result<Vec<String>, Failure> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Failure::input(vec![format!("error: cannot read {}: {e}", path.display())]))?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| Failure::input(vec![format!("error: {}: {e}", path.display())]))?;
+    let d = v.get("decision").ok_or_else(|| {
+        Failure::input(vec![format!(
+            "error: {}: no `decision` object",
+            path.display()
+        )])
+    })?;
+    let mut sets = Vec::new();
+    for key in [
+        "rule",
+        "threshold",
+        "warmup_s",
+        "window_s",
+        "k",
+        "n",
+        "drift",
+        "h",
+    ] {
+        let val = d.get(key).ok_or_else(|| {
+            Failure::input(vec![format!(
+                "error: {}: decision.{key} is missing",
+                path.display()
+            )])
+        })?;
+        sets.push(format!("decision.{key}={val}"));
+    }
+    Ok(sets)
+}
+
+fn load(spec: &str, sets: &[String]) -> Result<Scenario, Failure> {
+    Scenario::load_with_overrides(spec, sets)
+        .map_err(|e| Failure::input(vec![format!("error: {e}")]))
+}
+
+fn sim_failure(e: SimError) -> Failure {
+    match e {
+        SimError::Invalid(errors) => {
+            let mut lines = vec!["error: invalid scenario:".to_string()];
+            lines.extend(errors.iter().map(|e| format!("  {e}")));
+            Failure::input(lines)
+        }
+        e => Failure {
+            code: 1,
+            lines: vec![format!("error: {e}")],
+        },
+    }
+}
+
+fn calibrate(a: CalibrateArgs) -> Result<(), Failure> {
+    let mut sets = a.sets.clone();
+    if let Some(seed) = a.seed {
+        sets.push(format!("seed={seed}"));
+    }
+    if let Some(rule) = &a.rule {
+        sets.push(format!("decision.rule={rule}"));
+    }
+    let scenario = load(&a.scenario, &sets)?;
+    if a.runs == 0 {
+        return Err(Failure::input(vec!["error: --runs must be >= 1".into()]));
+    }
+    if !(0.0..1.0).contains(&a.far) {
+        return Err(Failure::input(vec![format!(
+            "error: --far = {} must be in [0, 1)",
+            a.far
+        )]));
+    }
+    let basis = if a.basis == "run" {
+        RateBasis::Run
+    } else {
+        RateBasis::Sample
+    };
+    let start = Instant::now();
+    let rep = calibrate_scenario(&scenario, a.runs, a.far, basis).map_err(sim_failure)?;
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-calibration", scenario.name)));
+    std::fs::create_dir_all(&out).map_err(|e| Failure {
+        code: 1,
+        lines: vec![format!("error: cannot create {}: {e}", out.display())],
+    })?;
+    let json = serde_json::to_string_pretty(&rep).map_err(|e| Failure::from(anyhow::anyhow!(e)))?;
+    std::fs::write(out.join("calibration.json"), json + "\n").map_err(|e| Failure {
+        code: 1,
+        lines: vec![format!("error: cannot write calibration.json: {e}")],
+    })?;
+    println!(
+        "scenario        {} ({} nominal runs, {:.1} s wall)",
+        rep.scenario,
+        rep.runs,
+        start.elapsed().as_secs_f64()
+    );
+    println!("rule            {} (warm-up {} s)", rep.rule, rep.warmup_s);
+    println!(
+        "threshold       {:.6} for a {} false-alarm rate of {}",
+        rep.threshold, a.basis, rep.far_target
+    );
+    println!(
+        "per sample      {:.4} [{:.4}, {:.4}]",
+        rep.per_sample_far.value, rep.per_sample_far.lo, rep.per_sample_far.hi
+    );
+    println!(
+        "per run         {:.3} [{:.3}, {:.3}] ({} of {})",
+        rep.per_run_far.value,
+        rep.per_run_far.lo,
+        rep.per_run_far.hi,
+        rep.per_run_far.count,
+        rep.per_run_far.trials
+    );
+    for n in &rep.notes {
+        println!("note            {n}");
+    }
+    println!("written         {}", out.join("calibration.json").display());
+    Ok(())
+}
+
+fn design(a: DesignArgs) -> Result<(), Failure> {
+    let scenario = load(&a.scenario, &a.sets)?;
+    let u = &scenario.uncertainty;
+    let inputs = rampguard_design::DesignInputs {
+        segment: scenario.segment(),
+        modes: scenario.traffic_modes(),
+        gains: scenario.control.gains.clone(),
+        sign: match scenario.control.sign {
+            rampguard_sim::ControlSign::Negative => FeedbackSign::Negative,
+            rampguard_sim::ControlSign::Paper => FeedbackSign::Paper,
+        },
+        vf_half_width: if u.enabled && u.v_f.enabled {
+            u.v_f.half_width
+        } else {
+            0.0
+        },
+        detector_dx: scenario.detector_dx().max(10.0),
+        kind: match scenario.detector.gains {
+            rampguard_sim::DetectorGains::Derived => GainKind::Derived,
+            rampguard_sim::DetectorGains::Paper => GainKind::Paper,
+            rampguard_sim::DetectorGains::None => GainKind::None,
+        },
+        lambda: scenario.detector.lambda,
+        search: Default::default(),
+    };
+    let rep = rampguard_design::design_report(&inputs)
+        .map_err(|e| Failure::input(vec![format!("error: {e}")]))?;
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-design", scenario.name)));
+    rep.write(&out).map_err(|e| Failure {
+        code: 1,
+        lines: vec![format!(
+            "error: cannot write the design report into {}: {e}",
+            out.display()
+        )],
+    })?;
+    println!(
+        "design report for {} written to {} (design.json, design.md)",
+        scenario.name,
+        out.display()
+    );
+    Ok(())
+}
+
+fn report(dir: &std::path::Path) -> Result<(), Failure> {
+    let r = rampguard_report::render_run(dir).map_err(|e| Failure {
+        code: 2,
+        lines: vec![format!("error: {e}")],
+    })?;
+    println!("{} plots and {}", r.plots.len(), r.html.display());
+    Ok(())
+}
+
 fn simulate(args: RunArgs, summary: bool) -> Result<(), Failure> {
     let mut sets = args.sets.clone();
+    if let Some(path) = &args.calibration {
+        sets.extend(calibration_overrides(path)?);
+    }
     if let Some(seed) = args.seed {
         sets.push(format!("seed={seed}"));
     }
@@ -140,24 +383,15 @@ fn simulate(args: RunArgs, summary: bool) -> Result<(), Failure> {
             b.set_position(k as u64);
         }
     };
-    let result = run(&scenario, Some(&mut tick));
+    let record = RecordOptions {
+        detect: summary,
+        ..RecordOptions::default()
+    };
+    let result = run_with(&scenario, record, Some(&mut tick));
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let result = match result {
-        Ok(r) => r,
-        Err(SimError::Invalid(errors)) => {
-            let mut lines = vec!["error: invalid scenario:".to_string()];
-            lines.extend(errors.iter().map(|e| format!("  {e}")));
-            return Err(Failure::input(lines));
-        }
-        Err(e @ SimError::Step(_)) => {
-            return Err(Failure {
-                code: 1,
-                lines: vec![format!("error: {e}")],
-            });
-        }
-    };
+    let result = result.map_err(sim_failure)?;
     let wall = start.elapsed().as_secs_f64();
     write_outputs(&out, &result)
         .with_context(|| format!("cannot write the outputs into {}", out.display()))
@@ -167,6 +401,11 @@ fn simulate(args: RunArgs, summary: bool) -> Result<(), Failure> {
         })?;
     for w in &result.summary.warnings {
         eprintln!("warning: {w}");
+    }
+    if summary && !args.no_plots {
+        if let Err(e) = rampguard_report::render_run(&out) {
+            eprintln!("warning: plots not drawn: {e}");
+        }
     }
     if summary {
         print_summary(&result, &out, wall);
@@ -223,8 +462,44 @@ fn print_summary(r: &RunResult, out: &std::path::Path, wall: f64) {
         .map_or_else(|| "never".to_string(), |t| format!("{t:.2} s"));
     println!("attack        {}, effective at {eff}", s.attack.kind);
     println!("outflow y     [{ymin:.4}, {ymax:.4}] veh/s");
-    println!("detectors     not yet implemented");
+    match &s.detection {
+        Some(d) => {
+            println!(
+                "detection     rule {}, threshold {:.4}, warm-up {} s",
+                d.rule, d.threshold, d.warmup_s
+            );
+            match (d.first_alarm_s, d.delay_s) {
+                (Some(a), Some(dl)) => println!(
+                    "              first alarm {a:.1} s, delay {dl:.1} s after the effective time"
+                ),
+                _ => println!("              no alarm at or after the effective time"),
+            }
+            println!(
+                "              false alarms (after warm-up, before the effective time): {}",
+                d.alarms_before_effective
+            );
+            if let Some(tc) = d.first_causal_alarm_s {
+                println!(
+                    "              first alarm after the attack could reach the sensor: {tc:.1} s"
+                );
+            }
+            if let Some(te) = d.earliest_visible_s {
+                println!(
+                    "              earliest time the outlet sensor can see the attack: {te:.1} s (effective + L/v*)"
+                );
+            }
+        }
+        None => println!("detection     off"),
+    }
+    let im = &s.impact;
+    println!(
+        "impact        {:.2} veh-h on the road, {:.2} veh-h queued (max queue {:.1} veh), min spacing at the outlet {:.2} m",
+        im.vehicle_hours_road, im.vehicle_hours_queue, im.max_queue_veh, im.min_spacing_last_cell_m
+    );
     println!("fallbacks     {} first-order steps", s.fallback_steps);
     println!("wall time     {wall:.2} s");
-    println!("outputs       {}", out.display());
+    println!(
+        "outputs       {} (summary.json, timeseries.csv, fields.csv, scenario.toml, report.html)",
+        out.display()
+    );
 }

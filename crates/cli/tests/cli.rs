@@ -223,6 +223,183 @@ fn run_prints_the_summary() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("fdi (seed 7)"), "{text}");
     assert!(text.contains("effective at 30.00 s"), "{text}");
-    assert!(text.contains("detectors     not yet implemented"), "{text}");
+    assert!(text.contains("detection     rule threshold"), "{text}");
+    // the main job writes the plots and the page, and the detector columns
+    assert!(dir.join("report.html").is_file());
+    assert!(dir.join("plots/residual.svg").is_file());
+    let ts = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let header = ts.lines().next().unwrap();
+    for col in [
+        "r",
+        "r_stat",
+        "zeta_1",
+        "zeta_2",
+        "zeta_3",
+        "best_detector",
+        "alarm",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == col),
+            "missing column {col}: {header}"
+        );
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "rule",
+        "threshold",
+        "first_alarm_s",
+        "delay_s",
+        "alarms_before_effective",
+        "detected",
+    ] {
+        assert!(
+            summary["detection"].get(key).is_some(),
+            "summary.detection.{key} missing"
+        );
+    }
+    assert!(summary["impact"]["vehicle_hours_total"].as_f64().unwrap() > 0.0);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn calibrate_writes_calibration_json_and_run_uses_it() {
+    let dir = tmp_dir("calibrate");
+    let args = with_sets(
+        vec![
+            "calibrate".to_string(),
+            "fdi".into(),
+            "--runs".into(),
+            "4".into(),
+            "--far".into(),
+            "0.2".into(),
+            "--rule".into(),
+            "moving-average".into(),
+            "--out".into(),
+            dir.display().to_string(),
+        ],
+        &["numerics.t_end=300", "numerics.dx=10", "numerics.order=1"],
+    );
+    let out = run_ok(&args);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("per sample"), "{text}");
+    let cal: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("calibration.json")).unwrap())
+            .unwrap();
+    for key in [
+        "threshold",
+        "rule",
+        "warmup_s",
+        "basis",
+        "far_target",
+        "per_sample_far",
+        "per_run_far",
+        "runs",
+        "seeds",
+    ] {
+        assert!(cal.get(key).is_some(), "calibration.{key} missing");
+    }
+    assert_eq!(cal["rule"], "moving-average");
+    assert!(cal["per_sample_far"]["value"].as_f64().unwrap() <= 0.2);
+    let j = cal["threshold"].as_f64().unwrap();
+    // run with it: the summary reports the calibrated rule and threshold
+    let run_dir = tmp_dir("run-calibrated");
+    let args = with_sets(
+        vec![
+            "run".to_string(),
+            "fdi".into(),
+            "--no-plots".into(),
+            "--calibration".into(),
+            dir.join("calibration.json").display().to_string(),
+            "--out".into(),
+            run_dir.display().to_string(),
+        ],
+        &["numerics.t_end=400", "numerics.dx=10", "numerics.order=1"],
+    );
+    run_ok(&args);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["detection"]["rule"], "moving-average");
+    assert!((summary["detection"]["threshold"].as_f64().unwrap() - j).abs() < 1e-12);
+    assert!(
+        !run_dir.join("report.html").exists(),
+        "--no-plots draws nothing"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&run_dir);
+}
+
+#[test]
+fn design_writes_both_files_for_every_preset() {
+    for preset in [
+        "fdi",
+        "dos",
+        "nominal",
+        "rain",
+        "equilibrium",
+        "mode1",
+        "mode2",
+        "mode3",
+        "paper-table",
+    ] {
+        let dir = tmp_dir(&format!("design-{preset}"));
+        run_ok(&[
+            "design".to_string(),
+            preset.into(),
+            "--out".into(),
+            dir.display().to_string(),
+        ]);
+        let json = std::fs::read_to_string(dir.join("design.json")).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(v["modes"].as_array().unwrap().len(), 3, "{preset}");
+        // the contract's numbers are numbers (serde_json cannot write NaN or infinity)
+        for m in v["modes"].as_array().unwrap() {
+            assert!(m["k_crit_positive"].is_number(), "{preset}: {m}");
+        }
+        for i in v["indices"].as_array().unwrap() {
+            for key in [
+                "settling_time_s",
+                "discrete_abscissa",
+                "robustness_gain",
+                "sensitivity_index",
+                "dc_attack_gain",
+            ] {
+                assert!(i[key].is_number(), "{preset}: indices.{key} = {}", i[key]);
+            }
+        }
+        let conditions = v["theorem"].as_array().unwrap().len();
+        assert_eq!(conditions, 27, "{preset}: 9 pairs x 3 conditions");
+        assert!(dir.join("design.md").is_file());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[test]
+fn report_redraws_a_saved_run() {
+    let dir = tmp_dir("report");
+    let args = with_sets(
+        vec![
+            "run".to_string(),
+            "--no-plots".into(),
+            "--out".into(),
+            dir.display().to_string(),
+        ],
+        &fast("fdi"),
+    );
+    run_ok(&args);
+    assert!(!dir.join("report.html").exists());
+    run_ok(&["report".to_string(), dir.display().to_string()]);
+    assert!(dir.join("report.html").is_file() && dir.join("plots/control.svg").is_file());
+    // a directory that is not a run is bad input
+    let empty = tmp_dir("report-empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_rampguard"))
+        .args(["report", &empty.display().to_string()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("summary.json"));
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&empty);
 }

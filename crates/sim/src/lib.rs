@@ -11,6 +11,7 @@
 //! - [`overrides`]: `--set path=value` on the TOML tree.
 //! - [`presets`]: the embedded preset scenarios (`scenarios/*.toml`).
 
+pub mod calibrate;
 pub mod output;
 pub mod overrides;
 pub mod presets;
@@ -28,4 +29,6 @@ pub use scenario::{
     OutputConfig, PlantKind, Scenario, ScenarioError, ScheduleConfig, SegmentConfig,
     SupervisorConfig, UncertaintyConfig, VfUncertainty, Warning,
 };
-pub use simulation::{RunResult, SimError, run, validate};
+pub use simulation::{
+    Prepared, RecordOptions, RunResult, SimError, Simulation, prepare, run, run_with, validate,
+};

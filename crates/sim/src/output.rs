@@ -29,26 +29,7 @@ pub fn write_outputs(dir: &Path, result: &RunResult) -> io::Result<()> {
     let summary = serde_json::to_string_pretty(&result.summary).map_err(io::Error::other)?;
     std::fs::write(dir.join("summary.json"), summary + "\n")?;
 
-    let mut ts =
-        String::from("t,alpha,sigma,sigma_applied,q_s,u_nominal,u_applied,q_in,y,y_meas,queue\n");
-    for s in &result.timeseries {
-        let _ = writeln!(
-            ts,
-            "{},{},{},{},{},{},{},{},{},{},{}",
-            num(s.t),
-            s.alpha,
-            s.sigma,
-            s.sigma_applied,
-            num(s.q_s),
-            num(s.u_nominal),
-            num(s.u_applied),
-            num(s.q_in),
-            num(s.y),
-            num(s.y_meas),
-            num(s.queue)
-        );
-    }
-    std::fs::write(dir.join("timeseries.csv"), ts)?;
+    std::fs::write(dir.join("timeseries.csv"), timeseries_csv(result))?;
 
     let mut f = String::from("t,x,rho,q,v\n");
     for s in &result.fields {
@@ -72,4 +53,50 @@ pub fn write_outputs(dir: &Path, result: &RunResult) -> io::Result<()> {
         ),
     )?;
     Ok(())
+}
+
+/// `timeseries.csv`: the loop's signals, and with detection `r, r_stat, zeta_1..zeta_m,
+/// best_detector, alarm`.
+pub fn timeseries_csv(result: &RunResult) -> String {
+    let m = result
+        .timeseries
+        .iter()
+        .find_map(|s| s.detection.as_ref().map(|d| d.zeta.len()))
+        .unwrap_or(0);
+    let mut ts =
+        String::from("t,alpha,sigma,sigma_applied,q_s,u_nominal,u_applied,q_in,y,y_meas,queue");
+    if m > 0 {
+        ts.push_str(",r,r_stat");
+        for j in 1..=m {
+            let _ = write!(ts, ",zeta_{j}");
+        }
+        ts.push_str(",best_detector,alarm");
+    }
+    ts.push('\n');
+    for s in &result.timeseries {
+        let _ = write!(
+            ts,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            num(s.t),
+            s.alpha,
+            s.sigma,
+            s.sigma_applied,
+            num(s.q_s),
+            num(s.u_nominal),
+            num(s.u_applied),
+            num(s.q_in),
+            num(s.y),
+            num(s.y_meas),
+            num(s.queue)
+        );
+        if let Some(d) = &s.detection {
+            let _ = write!(ts, ",{},{}", num(d.r), num(d.r_stat));
+            for z in &d.zeta {
+                let _ = write!(ts, ",{}", num(*z));
+            }
+            let _ = write!(ts, ",{},{}", d.best_detector, u8::from(d.alarm));
+        }
+        ts.push('\n');
+    }
+    ts
 }

@@ -17,8 +17,14 @@ use rampguard_model::{
 };
 use serde::Serialize;
 
+use rampguard_detect::{
+    BankSettings, Decision, DecisionSettings, DetectError, DetectorBank, GainKind, ObserverInput,
+    RuleKind,
+};
+
 use crate::scenario::{
-    AttackKind, ControlSign, FieldError, PlantKind, Scenario, ScenarioError, Warning,
+    AttackKind, ControlSign, DecisionRule, DetectorGains, FieldError, PlantKind, Scenario,
+    ScenarioError, Warning,
 };
 use crate::uncertainty::{Draws, Noise, SinusoidalForcing};
 
@@ -31,10 +37,28 @@ pub enum SimError {
     /// The plant broke down numerically.
     #[error("numerical breakdown: {0}")]
     Step(#[from] StepError),
+    /// An observer broke down numerically.
+    #[error("detector breakdown: {0}")]
+    Detect(DetectError),
+}
+
+/// The detector part of a sample.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DetectionSample {
+    /// `r = min_j |zeta_j|` [veh/s].
+    pub r: f64,
+    /// The statistic the decision rule thresholds.
+    pub r_stat: f64,
+    /// `zeta_j` per observer, mode order [veh/s].
+    pub zeta: Vec<f64>,
+    /// Mode of the minimizing observer.
+    pub best_detector: u32,
+    /// The rule's decision (1 while it says "attack").
+    pub alarm: bool,
 }
 
 /// One time-series sample (the values the loop used at time `t`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Sample {
     /// Time [s].
     pub t: f64,
@@ -58,6 +82,8 @@ pub struct Sample {
     pub y_meas: f64,
     /// Ramp queue [veh].
     pub queue: f64,
+    /// Detector outputs (runs with detection).
+    pub detection: Option<DetectionSample>,
 }
 
 /// One sampled cell of the space-time fields.
@@ -174,10 +200,71 @@ pub struct Summary {
     pub conservation: Conservation,
     /// The attack.
     pub attack: AttackSummary,
+    /// Detection metrics (runs with detection).
+    pub detection: Option<DetectionSummary>,
+    /// Traffic impact.
+    pub impact: Impact,
+    /// The supervisor's switches.
+    pub supervisor_switches: Vec<SwitchSummary>,
     /// Second-order steps redone at first order.
     pub fallback_steps: u64,
     /// Validation warnings.
     pub warnings: Vec<String>,
+}
+
+/// `summary.detection`: the decision rule and its outcome.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DetectionSummary {
+    /// Rule name.
+    pub rule: String,
+    /// Threshold the rule used (`J`, or `h` for CUSUM).
+    pub threshold: f64,
+    /// Warm-up [s].
+    pub warmup_s: f64,
+    /// First alarm at or after the attack's effective time [s].
+    pub first_alarm_s: Option<f64>,
+    /// `first_alarm_s - effective_s` [s].
+    pub delay_s: Option<f64>,
+    /// An alarm at or after the effective time exists.
+    pub detected: bool,
+    /// Alarms in `[warmup_s, effective_s)` (every alarm after warm-up when no attack took
+    /// effect): false alarms.
+    pub alarms_before_effective: usize,
+    /// Every alarm time after the warm-up [s].
+    pub alarms: Vec<f64>,
+    /// Effective time + `L/v*`: no causal detector can see an inlet change at the outlet earlier.
+    pub earliest_visible_s: Option<f64>,
+    /// First alarm at or after `earliest_visible_s` (an alarm between the effective time and
+    /// this one cannot have been caused by the attack: the outlet had not seen it yet).
+    pub first_causal_alarm_s: Option<f64>,
+}
+
+/// `summary.impact`: the traffic outcome.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Impact {
+    /// Vehicle-hours travelled on the segment.
+    pub vehicle_hours_road: f64,
+    /// Vehicle-hours waited in the ramp queue.
+    pub vehicle_hours_queue: f64,
+    /// Their sum.
+    pub vehicle_hours_total: f64,
+    /// Largest ramp queue [veh].
+    pub max_queue_veh: f64,
+    /// Smallest spacing `1/rho` in the last cell before the outlet [m].
+    pub min_spacing_last_cell_m: f64,
+    /// Vehicles that left the segment.
+    pub vehicles_out: f64,
+}
+
+/// One supervisor switch.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SwitchSummary {
+    /// Time [s].
+    pub t: f64,
+    /// From mode.
+    pub from: u32,
+    /// To mode.
+    pub to: u32,
 }
 
 /// `summary.uncertainty`.
@@ -335,91 +422,653 @@ pub fn run_dt(scenario: &Scenario) -> Option<f64> {
     })
 }
 
+/// What a run records.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RecordOptions {
+    /// Run the detector bank and the decision rule (`run`), or not (`simulate`). Default true.
+    pub detect: bool,
+    /// Keep the time series (every `output.dt`). Default true.
+    pub timeseries: bool,
+    /// Keep the space-time fields. Default true.
+    pub fields: bool,
+    /// Keep `r` at every plant step (threshold calibration). Default false.
+    pub residual_steps: bool,
+}
+
+impl Default for RecordOptions {
+    fn default() -> Self {
+        Self {
+            detect: true,
+            timeseries: true,
+            fields: true,
+            residual_steps: false,
+        }
+    }
+}
+
+impl RecordOptions {
+    /// Summaries only (campaigns): no time series, no fields.
+    pub fn summary_only() -> Self {
+        Self {
+            timeseries: false,
+            fields: false,
+            ..Self::default()
+        }
+    }
+}
+
+/// A validated scenario: the stability check (critical gains) done once, reusable for every
+/// seed of the same scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prepared {
+    /// Critical gain of each mode at its worst `v_f`.
+    pub k_crit: Vec<Option<f64>>,
+    /// Validation warnings.
+    pub warnings: Vec<Warning>,
+}
+
+/// Validates `scenario` (with the stability check); the result serves every seed.
+pub fn prepare(scenario: &Scenario) -> Result<Prepared, SimError> {
+    let k_crit = critical_gains(scenario);
+    let warnings = validate_against(scenario, &k_crit).map_err(SimError::Invalid)?;
+    Ok(Prepared { k_crit, warnings })
+}
+
 /// Runs `scenario` after [`validate`]; `progress(step, steps)` is called now and then.
 pub fn run(
     scenario: &Scenario,
     progress: Option<&mut dyn FnMut(usize, usize)>,
 ) -> Result<RunResult, SimError> {
-    let k_crit = critical_gains(scenario);
-    let warnings = validate_against(scenario, &k_crit).map_err(SimError::Invalid)?;
-    let invalid = |path: &str, msg: String| {
-        SimError::Invalid(vec![FieldError {
-            path: path.into(),
-            value: String::new(),
-            rule: msg,
-        }])
-    };
+    run_with(scenario, RecordOptions::default(), progress)
+}
 
-    let seg = scenario.segment();
-    let modes = scenario.traffic_modes();
-    let consts: Vec<ModeConstants> = modes
-        .iter()
-        .map(|m| m.constants(&seg, 0.0))
-        .collect::<Result<_, _>>()
-        .map_err(|e| invalid("modes", e.to_string()))?;
-    let n_modes = modes.len() as u32;
-    let draws = Draws::draw(scenario);
-    let n = &scenario.numerics;
-    let dt = run_dt(scenario)
-        .ok_or_else(|| invalid("numerics.dt", "no time step can be estimated".into()))?;
-    let grid = Grid::with_dx(seg.length, n.dx);
-    let settings = StepSettings {
-        order: if n.order == 1 {
-            Order::First
+/// [`run`] with explicit recording options.
+pub fn run_with(
+    scenario: &Scenario,
+    record: RecordOptions,
+    progress: Option<&mut dyn FnMut(usize, usize)>,
+) -> Result<RunResult, SimError> {
+    let prepared = prepare(scenario)?;
+    let mut sim = Simulation::new(scenario, &prepared, record)?;
+    sim.run_to_end(progress)?;
+    Ok(sim.finish())
+}
+
+fn invalid(path: &str, msg: String) -> SimError {
+    SimError::Invalid(vec![FieldError {
+        path: path.into(),
+        value: String::new(),
+        rule: msg,
+    }])
+}
+
+/// The decision settings of the scenario.
+pub fn decision_settings(d: &crate::scenario::DecisionConfig) -> DecisionSettings {
+    DecisionSettings {
+        rule: match d.rule {
+            DecisionRule::Threshold => RuleKind::Threshold,
+            DecisionRule::MovingAverage => RuleKind::MovingAverage,
+            DecisionRule::Persistence => RuleKind::Persistence,
+            DecisionRule::Cusum => RuleKind::Cusum,
+        },
+        threshold: d.threshold,
+        warmup_s: d.warmup_s,
+        window_s: d.window_s,
+        k: d.k,
+        n: d.n,
+        drift: d.drift,
+        h: d.h,
+    }
+}
+
+/// The detection part of a run.
+#[derive(Debug, Clone)]
+struct Detection {
+    bank: DetectorBank,
+    decision: Decision,
+    alarms: Vec<f64>,
+}
+
+/// The closed loop of one scenario and seed. One type owns the time loop; [`Simulation::step`]
+/// advances one fixed `dt`. It is `Clone`, so a run can be forked (e.g. an attacked case and its
+/// nominal twin share everything before the attack's onset).
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    scenario: Scenario,
+    k_crit: Vec<Option<f64>>,
+    warnings: Vec<Warning>,
+    record: RecordOptions,
+    consts: Vec<ModeConstants>,
+    modes: Vec<rampguard_model::TrafficMode>,
+    seg: rampguard_model::Segment,
+    draws: Draws,
+    dt: f64,
+    grid: Grid,
+    steps: usize,
+    k: usize,
+    alpha: u32,
+    plant: ArzPlant,
+    meter: RampMeter,
+    supervisor: Supervisor,
+    channel: Channel,
+    noise: Noise,
+    forcing: Option<SinusoidalForcing>,
+    detection: Option<Detection>,
+    timeseries: Vec<Sample>,
+    fields: Vec<FieldSample>,
+    residual_steps: Vec<f64>,
+    next_ts: f64,
+    next_fields: f64,
+    stride: usize,
+    impact: ImpactAccumulator,
+}
+
+/// Running sums of the traffic impact.
+#[derive(Debug, Clone, Copy, Default)]
+struct ImpactAccumulator {
+    road_veh_s: f64,
+    queue_veh_s: f64,
+    max_queue: f64,
+    max_rho_last: f64,
+    outflow_veh: f64,
+    time: f64,
+}
+
+impl Simulation {
+    /// Builds the loop of `scenario` (validated by [`prepare`]).
+    pub fn new(
+        scenario: &Scenario,
+        prepared: &Prepared,
+        record: RecordOptions,
+    ) -> Result<Self, SimError> {
+        let seg = scenario.segment();
+        let modes = scenario.traffic_modes();
+        let consts: Vec<ModeConstants> = modes
+            .iter()
+            .map(|m| m.constants(&seg, 0.0))
+            .collect::<Result<_, _>>()
+            .map_err(|e| invalid("modes", e.to_string()))?;
+        let n_modes = modes.len() as u32;
+        let draws = Draws::draw(scenario);
+        let n = &scenario.numerics;
+        let dt = run_dt(scenario)
+            .ok_or_else(|| invalid("numerics.dt", "no time step can be estimated".into()))?;
+        let grid = Grid::with_dx(seg.length, n.dx);
+        let settings = StepSettings {
+            order: if n.order == 1 {
+                Order::First
+            } else {
+                Order::Second
+            },
+            cfl: n.cfl,
+            rho_cap_fraction: n.rho_cap_fraction,
+        };
+
+        // Plant at the initial mode, perturbed about its equilibrium.
+        let alpha = scenario.schedule.initial_mode;
+        let ia = (alpha - 1) as usize;
+        let mut plant = ArzPlant::new(
+            &seg,
+            modes[ia].diagram(&seg, draws.v_f_offsets[ia]),
+            consts[ia].rho_star,
+            grid,
+            settings,
+            dt,
+        )?;
+        let a = scenario.initial.perturbation;
+        let x: Vec<f64> = plant.centres().to_vec();
+        let q0: Vec<f64> = x
+            .iter()
+            .map(|x| consts[ia].q_star * (1.0 + a * (TAU * x / seg.length).sin()))
+            .collect();
+        let v0: Vec<f64> = x
+            .iter()
+            .map(|x| consts[ia].v_star * (1.0 + a * (TAU * x / seg.length).cos()))
+            .collect();
+        plant.set_flux_velocity(&q0, &v0)?;
+
+        // Control side.
+        let ctl = &scenario.control;
+        let laws = consts
+            .iter()
+            .zip(&ctl.gains)
+            .map(|(c, &k)| {
+                ProportionalLaw::new(k, c.q_star)
+                    .with_sign(control_sign(ctl.sign))
+                    .with_bounds(ctl.u_min, ctl.u_max)
+            })
+            .collect();
+        let meter = RampMeter::new(laws).map_err(|e| invalid(e.field_name(), e.to_string()))?;
+        let sup = &scenario.supervisor;
+        let supervisor = Supervisor::new(
+            SupervisorSettings {
+                identification_delay_s: sup.identification_delay_s,
+                dwell_n0: sup.dwell_n0,
+                dwell_tau_a_s: sup.dwell_tau_a_s,
+            },
+            alpha,
+        )
+        .map_err(|e| invalid(e.field_name(), e.to_string()))?;
+        let channel = Channel::new(attack_settings(scenario), n_modes)
+            .map_err(|e| invalid(e.field_name(), e.to_string()))?;
+
+        // Uncertainty.
+        let u = &scenario.uncertainty;
+        let noise = Noise::new(scenario);
+        let mut forcing = draws.forcing_phase.map(|phi| {
+            SinusoidalForcing::new(&x, seg.length, u.forcing.amplitude, u.forcing.period_s, phi)
+        });
+        if let Some(f) = forcing.as_mut() {
+            f.set_equilibrium(consts[ia].q_star, consts[ia].v_star);
+        }
+
+        // Detection: one observer per admissible mode, at the nominal v_f (the detector does not
+        // know the drawn offsets), fed what the supervisor has.
+        let detection = if record.detect {
+            let d = &scenario.detector;
+            let bank_modes: Vec<(u32, ModeConstants)> = consts
+                .iter()
+                .enumerate()
+                .map(|(i, c)| (i as u32 + 1, *c))
+                .collect();
+            let bank = DetectorBank::new(
+                &bank_modes,
+                BankSettings {
+                    gains: match d.gains {
+                        DetectorGains::Derived => GainKind::Derived,
+                        DetectorGains::Paper => GainKind::Paper,
+                        DetectorGains::None => GainKind::None,
+                    },
+                    lambda: d.lambda,
+                    dx: scenario.detector_dx(),
+                },
+                dt,
+            )
+            .map_err(|e| invalid("detector.dx", e.to_string()))?;
+            let decision = Decision::new(
+                decision_settings(&scenario.decision),
+                dt,
+                scenario.output.dt,
+            )
+            .map_err(|e| invalid("decision", e.to_string()))?;
+            Some(Detection {
+                bank,
+                decision,
+                alarms: Vec::new(),
+            })
         } else {
-            Order::Second
-        },
-        cfl: n.cfl,
-        rho_cap_fraction: n.rho_cap_fraction,
-    };
+            None
+        };
 
-    // Plant at the initial mode, perturbed about its equilibrium.
-    let mut alpha = scenario.schedule.initial_mode;
-    let ia = (alpha - 1) as usize;
-    let mut plant = ArzPlant::new(
-        &seg,
-        modes[ia].diagram(&seg, draws.v_f_offsets[ia]),
-        consts[ia].rho_star,
-        grid,
-        settings,
-        dt,
-    )?;
-    let a = scenario.initial.perturbation;
-    let x: Vec<f64> = plant.centres().to_vec();
-    let q0: Vec<f64> = x
-        .iter()
-        .map(|x| consts[ia].q_star * (1.0 + a * (TAU * x / seg.length).sin()))
-        .collect();
-    let v0: Vec<f64> = x
-        .iter()
-        .map(|x| consts[ia].v_star * (1.0 + a * (TAU * x / seg.length).cos()))
-        .collect();
-    plant.set_flux_velocity(&q0, &v0)?;
-
-    // Control side.
-    let ctl = &scenario.control;
-    let laws = consts
-        .iter()
-        .zip(&ctl.gains)
-        .map(|(c, &k)| {
-            ProportionalLaw::new(k, c.q_star)
-                .with_sign(control_sign(ctl.sign))
-                .with_bounds(ctl.u_min, ctl.u_max)
+        let o = &scenario.output;
+        let stride = ((o.fields_dx / grid.dx).round() as usize).max(1);
+        let steps = ((n.t_end / dt) - 1e-9).ceil().max(1.0) as usize;
+        Ok(Self {
+            scenario: scenario.clone(),
+            k_crit: prepared.k_crit.clone(),
+            warnings: prepared.warnings.clone(),
+            record,
+            consts,
+            modes,
+            seg,
+            draws,
+            dt,
+            grid,
+            steps,
+            k: 0,
+            alpha,
+            plant,
+            meter,
+            supervisor,
+            channel,
+            noise,
+            forcing,
+            detection,
+            timeseries: Vec::with_capacity(if record.timeseries {
+                (n.t_end / o.dt) as usize + 2
+            } else {
+                0
+            }),
+            fields: Vec::new(),
+            residual_steps: Vec::new(),
+            next_ts: 0.0,
+            next_fields: 0.0,
+            stride,
+            impact: ImpactAccumulator::default(),
         })
-        .collect();
-    let meter = RampMeter::new(laws).map_err(|e| invalid(e.field_name(), e.to_string()))?;
-    let sup = &scenario.supervisor;
-    let mut supervisor = Supervisor::new(
-        SupervisorSettings {
-            identification_delay_s: sup.identification_delay_s,
-            dwell_n0: sup.dwell_n0,
-            dwell_tau_a_s: sup.dwell_tau_a_s,
-        },
-        alpha,
-    )
-    .map_err(|e| invalid(e.field_name(), e.to_string()))?;
+    }
+
+    /// Current time `k dt` [s].
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.dt
+    }
+
+    /// The fixed step [s].
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Number of steps of the run.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// True when the run has reached `t_end`.
+    pub fn done(&self) -> bool {
+        self.k > self.steps
+    }
+
+    /// Replaces the channel's attack (to fork a run into attacked cases before the onset).
+    pub fn set_attack(&mut self, attack: &crate::scenario::AttackConfig) -> Result<(), SimError> {
+        let mut sc = self.scenario.clone();
+        sc.attack = attack.clone();
+        self.channel = Channel::new(attack_settings(&sc), self.modes.len() as u32)
+            .map_err(|e| invalid(e.field_name(), e.to_string()))?;
+        self.scenario = sc;
+        Ok(())
+    }
+
+    /// Advances one step (records the sample at the current time first).
+    pub fn step(&mut self) -> Result<(), SimError> {
+        if self.done() {
+            return Ok(());
+        }
+        let dt = self.dt;
+        let k = self.k;
+        let t = k as f64 * dt;
+        let mode = self.scenario.schedule.mode_at(t);
+        if mode != self.alpha {
+            self.alpha = mode;
+            let i = (mode - 1) as usize;
+            self.plant.set_diagram(
+                self.modes[i].diagram(&self.seg, self.draws.v_f_offsets[i]),
+                self.consts[i].rho_star,
+            );
+            if let Some(f) = self.forcing.as_mut() {
+                f.set_equilibrium(self.consts[i].q_star, self.consts[i].v_star);
+            }
+        }
+        let alpha = self.alpha;
+        let i = (alpha - 1) as usize;
+        let sigma = self.supervisor.step(t, alpha);
+        let sigma_applied = self.channel.transmit(t, sigma);
+        let y = self.plant.outflow();
+        let y_meas = y * (1.0 + self.noise.next());
+        let u = &self.scenario.uncertainty;
+        let q_s = match self.draws.mainline_phase {
+            Some(phi) => {
+                let m = u.mainline;
+                self.consts[i].q_star
+                    * (1.0 + m.offset + m.amplitude * (TAU * t / m.period_s + phi).sin())
+            }
+            None => self.consts[i].q_star,
+        };
+        let out = self.meter.command(sigma, sigma_applied, y_meas, q_s);
+        // detection: y_meas, q_s and the command the supervisor expects, nothing else
+        let det = match self.detection.as_mut() {
+            Some(d) => {
+                let s = d
+                    .bank
+                    .step(&ObserverInput {
+                        y_meas,
+                        q_s,
+                        u_nominal: out.u_nominal,
+                    })
+                    .map_err(SimError::Detect)?;
+                let (r, best) = (s.r, s.best);
+                let o = d.decision.update(t, r);
+                if o.alarm {
+                    d.alarms.push(t);
+                }
+                if self.record.residual_steps {
+                    self.residual_steps.push(r);
+                }
+                Some((r, o.stat, best, o.decision))
+            }
+            None => None,
+        };
+        // impact
+        let im = &mut self.impact;
+        let n = self.grid.n;
+        im.road_veh_s += self.plant.vehicles() * dt;
+        im.queue_veh_s += self.plant.queue() * dt;
+        im.max_queue = im.max_queue.max(self.plant.queue());
+        im.max_rho_last = im.max_rho_last.max(self.plant.rho()[n - 1]);
+        let half = 0.5 * dt;
+        let last = k == self.steps;
+        if self.record.timeseries && (t + half >= self.next_ts || last) {
+            let zeta = self
+                .detection
+                .as_ref()
+                .map(|d| d.bank.last().zeta.clone())
+                .unwrap_or_default();
+            self.timeseries.push(Sample {
+                t,
+                alpha,
+                sigma,
+                sigma_applied,
+                q_s,
+                u_nominal: out.u_nominal,
+                u_applied: out.u_applied,
+                q_in: out.q_demand,
+                y,
+                y_meas,
+                queue: self.plant.queue(),
+                detection: det.map(|(r, r_stat, best, alarm)| DetectionSample {
+                    r,
+                    r_stat,
+                    zeta,
+                    best_detector: best,
+                    alarm,
+                }),
+            });
+            while self.next_ts <= t + half {
+                self.next_ts += self.scenario.output.dt;
+            }
+        }
+        if self.record.fields && (t + half >= self.next_fields || last) {
+            let rho = self.plant.rho();
+            let v = self.plant.velocity();
+            let x = self.plant.centres();
+            for j in (0..n).step_by(self.stride) {
+                self.fields.push(FieldSample {
+                    t,
+                    x: x[j],
+                    rho: rho[j],
+                    q: rho[j] * v[j],
+                    v: v[j],
+                });
+            }
+            while self.next_fields <= t + half {
+                self.next_fields += self.scenario.output.fields_dt;
+            }
+        }
+        self.k += 1;
+        if last {
+            self.impact.time = t;
+            return Ok(());
+        }
+        let forcing = self.forcing.as_ref().map(|f| f as &dyn Forcing);
+        let report = self.plant.step(out.q_demand, forcing)?;
+        self.impact.outflow_veh += report.outflow;
+        Ok(())
+    }
+
+    /// Runs to `t_end`; `progress(step, steps)` is called now and then.
+    pub fn run_to_end(
+        &mut self,
+        progress: Option<&mut dyn FnMut(usize, usize)>,
+    ) -> Result<(), SimError> {
+        let mut progress = progress;
+        let report_every = (self.steps / 200).max(1);
+        while !self.done() {
+            self.step()?;
+            if let Some(p) = progress.as_mut()
+                && self.k % report_every == 0
+            {
+                p(self.k, self.steps);
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs until the time reaches `t` (a fork point) or the end.
+    pub fn run_until(&mut self, t: f64) -> Result<(), SimError> {
+        while !self.done() && self.time() + 0.5 * self.dt < t {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// The residual at every plant step (when recorded).
+    pub fn residual_steps(&self) -> &[f64] {
+        &self.residual_steps
+    }
+
+    /// The summary and the recorded series.
+    pub fn finish(self) -> RunResult {
+        let plant = &self.plant;
+        let b = *plant.balance();
+        let conservation = Conservation {
+            vehicles_start: b.vehicles_start,
+            vehicles_end: plant.vehicles(),
+            inflow: b.admitted,
+            demanded: b.demanded,
+            outflow: b.outflow,
+            queue_start: b.queue_start,
+            queue_end: plant.queue(),
+            source: b.source,
+            relative_error: b.relative_error(plant.vehicles(), plant.queue()),
+        };
+        let mut warning_text: Vec<String> = self.warnings.iter().map(ToString::to_string).collect();
+        let mut mode_summaries = Vec::with_capacity(self.consts.len());
+        for (i, c) in self.consts.iter().enumerate() {
+            let kc = self.k_crit.get(i).copied().flatten();
+            if kc.is_none() {
+                warning_text.push(format!(
+                    "modes[{i}]: no critical gain found up to the search bound (k_crit = null)"
+                ));
+            }
+            mode_summaries.push(ModeSummary {
+                id: i as u32 + 1,
+                v_f: c.v_f,
+                rho_star: c.rho_star,
+                v_star: c.v_star,
+                q_star: c.q_star,
+                p_star: c.p_star,
+                h: c.h,
+                l: c.l,
+                c: c.c,
+                lambda1: c.lambda1,
+                lambda2: c.lambda2,
+                equilibrium_gap: c.equilibrium_gap,
+                k: self.scenario.control.gains[i],
+                k_crit: kc,
+            });
+        }
+        if plant.fallback_steps() > 0 {
+            warning_text.push(format!(
+                "{} second-order steps were redone at first order to keep the density positive",
+                plant.fallback_steps()
+            ));
+        }
+        let at = &self.scenario.attack;
+        let effective_s = self.channel.effective_time();
+        // the earliest time the outlet sensor can see an inlet change: effective + L / v*
+        let earliest_visible_s = effective_s.map(|te| {
+            let m = self.scenario.schedule.mode_at(te);
+            te + self.seg.length / self.consts[(m - 1) as usize].v_star
+        });
+        let detection = self.detection.as_ref().map(|d| {
+            let s = d.decision.settings();
+            let warm = s.warmup_s;
+            let after_warm: Vec<f64> = d.alarms.iter().copied().filter(|&t| t >= warm).collect();
+            let (first_alarm_s, before) = match effective_s {
+                Some(te) => (
+                    after_warm.iter().copied().find(|&t| t + 1e-9 >= te),
+                    after_warm.iter().filter(|&&t| t + 1e-9 < te).count(),
+                ),
+                None => (None, after_warm.len()),
+            };
+            DetectionSummary {
+                rule: s.rule.name().to_string(),
+                threshold: s.active_threshold(),
+                warmup_s: warm,
+                first_alarm_s,
+                delay_s: first_alarm_s.zip(effective_s).map(|(a, e)| a - e),
+                detected: first_alarm_s.is_some(),
+                alarms_before_effective: before,
+                first_causal_alarm_s: earliest_visible_s
+                    .and_then(|tv| after_warm.iter().copied().find(|&t| t + 1e-9 >= tv)),
+                alarms: after_warm,
+                earliest_visible_s,
+            }
+        });
+        let im = self.impact;
+        let impact = Impact {
+            vehicle_hours_road: im.road_veh_s / 3600.0,
+            vehicle_hours_queue: im.queue_veh_s / 3600.0,
+            vehicle_hours_total: (im.road_veh_s + im.queue_veh_s) / 3600.0,
+            max_queue_veh: im.max_queue,
+            min_spacing_last_cell_m: if im.max_rho_last > 0.0 {
+                1.0 / im.max_rho_last
+            } else {
+                0.0
+            },
+            vehicles_out: im.outflow_veh,
+        };
+        let n = &self.scenario.numerics;
+        let summary = Summary {
+            scenario: self.scenario.name.clone(),
+            seed: self.scenario.seed,
+            numerics: NumericsSummary {
+                dx: self.grid.dx,
+                dt: self.dt,
+                order: n.order,
+                cfl: n.cfl,
+                steps: self.steps,
+            },
+            modes: mode_summaries,
+            uncertainty: UncertaintySummary {
+                enabled: self.scenario.uncertainty.enabled,
+                draws: self.draws.clone(),
+            },
+            conservation,
+            attack: AttackSummary {
+                kind: at.kind,
+                onset_s: (at.kind != AttackKind::None)
+                    .then_some(at.onset_s)
+                    .flatten(),
+                effective_s,
+            },
+            detection,
+            impact,
+            supervisor_switches: self
+                .supervisor
+                .switches()
+                .iter()
+                .map(|s| SwitchSummary {
+                    t: s.t,
+                    from: s.from,
+                    to: s.to,
+                })
+                .collect(),
+            fallback_steps: plant.fallback_steps(),
+            warnings: warning_text,
+        };
+        RunResult {
+            scenario: self.scenario,
+            summary,
+            timeseries: self.timeseries,
+            fields: self.fields,
+        }
+    }
+}
+
+/// The channel's attack settings from the scenario.
+fn attack_settings(scenario: &Scenario) -> AttackSettings {
     let at = &scenario.attack;
-    let attack = match at.kind {
+    match at.kind {
         AttackKind::None => AttackSettings::none(),
         AttackKind::Dos => AttackSettings::dos(at.onset_s.unwrap_or(0.0), at.end_s),
         AttackKind::Fdi => AttackSettings::fdi(
@@ -433,172 +1082,5 @@ pub fn run(
             at.onset_s.unwrap_or(0.0),
             at.end_s,
         ),
-    };
-    let mut channel =
-        Channel::new(attack, n_modes).map_err(|e| invalid(e.field_name(), e.to_string()))?;
-
-    // Uncertainty.
-    let u = &scenario.uncertainty;
-    let mut noise = Noise::new(scenario);
-    let mainline = draws.mainline_phase.map(|phi| (u.mainline, phi));
-    let mut forcing = draws.forcing_phase.map(|phi| {
-        SinusoidalForcing::new(&x, seg.length, u.forcing.amplitude, u.forcing.period_s, phi)
-    });
-    if let Some(f) = forcing.as_mut() {
-        f.set_equilibrium(consts[ia].q_star, consts[ia].v_star);
     }
-
-    // Sampling.
-    let o = &scenario.output;
-    let stride = ((o.fields_dx / grid.dx).round() as usize).max(1);
-    let steps = ((n.t_end / dt) - 1e-9).ceil().max(1.0) as usize;
-    let mut timeseries = Vec::with_capacity((n.t_end / o.dt) as usize + 2);
-    let mut fields = Vec::new();
-    let (mut next_ts, mut next_fields) = (0.0_f64, 0.0_f64);
-    let mut progress = progress;
-    let report_every = (steps / 200).max(1);
-
-    for k in 0..=steps {
-        let t = k as f64 * dt;
-        let mode = scenario.schedule.mode_at(t);
-        if mode != alpha {
-            alpha = mode;
-            let i = (alpha - 1) as usize;
-            plant.set_diagram(
-                modes[i].diagram(&seg, draws.v_f_offsets[i]),
-                consts[i].rho_star,
-            );
-            if let Some(f) = forcing.as_mut() {
-                f.set_equilibrium(consts[i].q_star, consts[i].v_star);
-            }
-        }
-        let i = (alpha - 1) as usize;
-        let sigma = supervisor.step(t, alpha);
-        let sigma_applied = channel.transmit(t, sigma);
-        let y = plant.outflow();
-        let y_meas = y * (1.0 + noise.next());
-        let q_s = match mainline {
-            Some((m, phi)) => {
-                consts[i].q_star
-                    * (1.0 + m.offset + m.amplitude * (TAU * t / m.period_s + phi).sin())
-            }
-            None => consts[i].q_star,
-        };
-        let out = meter.command(sigma, sigma_applied, y_meas, q_s);
-        let half = 0.5 * dt;
-        if t + half >= next_ts || k == steps {
-            timeseries.push(Sample {
-                t,
-                alpha,
-                sigma,
-                sigma_applied,
-                q_s,
-                u_nominal: out.u_nominal,
-                u_applied: out.u_applied,
-                q_in: out.q_demand,
-                y,
-                y_meas,
-                queue: plant.queue(),
-            });
-            while next_ts <= t + half {
-                next_ts += o.dt;
-            }
-        }
-        if t + half >= next_fields || k == steps {
-            let rho = plant.rho();
-            let v = plant.velocity();
-            for j in (0..grid.n).step_by(stride) {
-                fields.push(FieldSample {
-                    t,
-                    x: x[j],
-                    rho: rho[j],
-                    q: rho[j] * v[j],
-                    v: v[j],
-                });
-            }
-            while next_fields <= t + half {
-                next_fields += o.fields_dt;
-            }
-        }
-        if k == steps {
-            break;
-        }
-        if let Some(p) = progress.as_mut()
-            && k % report_every == 0
-        {
-            p(k, steps);
-        }
-        plant.step(out.q_demand, forcing.as_ref().map(|f| f as &dyn Forcing))?;
-    }
-
-    let b = *plant.balance();
-    let conservation = Conservation {
-        vehicles_start: b.vehicles_start,
-        vehicles_end: plant.vehicles(),
-        inflow: b.admitted,
-        demanded: b.demanded,
-        outflow: b.outflow,
-        queue_start: b.queue_start,
-        queue_end: plant.queue(),
-        source: b.source,
-        relative_error: b.relative_error(plant.vehicles(), plant.queue()),
-    };
-    let mut warning_text: Vec<String> = warnings.iter().map(ToString::to_string).collect();
-    let mut mode_summaries = Vec::with_capacity(consts.len());
-    for (i, c) in consts.iter().enumerate() {
-        let kc = k_crit[i];
-        if kc.is_none() {
-            warning_text.push(format!(
-                "modes[{i}]: no critical gain found up to the search bound (k_crit = null)"
-            ));
-        }
-        mode_summaries.push(ModeSummary {
-            id: i as u32 + 1,
-            v_f: c.v_f,
-            rho_star: c.rho_star,
-            v_star: c.v_star,
-            q_star: c.q_star,
-            p_star: c.p_star,
-            h: c.h,
-            l: c.l,
-            c: c.c,
-            lambda1: c.lambda1,
-            lambda2: c.lambda2,
-            equilibrium_gap: c.equilibrium_gap,
-            k: ctl.gains[i],
-            k_crit: kc,
-        });
-    }
-    let summary = Summary {
-        scenario: scenario.name.clone(),
-        seed: scenario.seed,
-        numerics: NumericsSummary {
-            dx: grid.dx,
-            dt,
-            order: n.order,
-            cfl: n.cfl,
-            steps,
-        },
-        modes: mode_summaries,
-        uncertainty: UncertaintySummary {
-            enabled: u.enabled,
-            draws,
-        },
-        conservation,
-        attack: AttackSummary {
-            kind: at.kind,
-            onset_s: (at.kind != AttackKind::None)
-                .then_some(at.onset_s)
-                .flatten(),
-            effective_s: channel.effective_time(),
-        },
-        fallback_steps: plant.fallback_steps(),
-        warnings: warning_text,
-    };
-    Ok(RunResult {
-        scenario: scenario.clone(),
-        summary,
-        timeseries,
-        fields,
-    })
 }

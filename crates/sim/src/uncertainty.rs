@@ -82,6 +82,7 @@ impl Draws {
 }
 
 /// Multiplicative measurement noise `y_meas = y (1 + e)`, one draw per step.
+#[derive(Debug, Clone)]
 pub struct Noise {
     rng: ChaCha8Rng,
     kind: NoiseKind,
@@ -117,6 +118,7 @@ impl Noise {
 
 /// In-domain forcing `eta_q = A q* omega sin(2 pi x/L) cos(omega t + phi)`,
 /// `eta_v = A v* omega cos(2 pi x/L) cos(omega t + phi)`, about the current mode's `(q*, v*)`.
+#[derive(Debug, Clone)]
 pub struct SinusoidalForcing {
     sin_shape: Vec<f64>,
     cos_shape: Vec<f64>,

@@ -162,8 +162,20 @@ pub struct ModeEntry {
     pub sign: FeedbackSign,
     /// The mode constants (SI).
     pub constants: ModeConstants,
+    /// Rightmost real part of the characteristic roots against the gain, with the chosen sign:
+    /// 13 gains from 0 to 1.5 max(k, k_crit) (the curve crosses 0 at k_crit).
+    pub root_locus: Vec<LocusPoint>,
     /// Warnings (gain outside the stable range, nulls and why).
     pub notes: Vec<String>,
+}
+
+/// One point of a root locus.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LocusPoint {
+    /// Gain.
+    pub k: f64,
+    /// Spectral abscissa at `k` [1/s].
+    pub re: f64,
 }
 
 /// The design report.
@@ -253,10 +265,27 @@ fn mode_entry(inp: &DesignInputs, mode: &TrafficMode, k: f64) -> Result<ModeEntr
             ));
         }
     }
+    let k_end = 1.5
+        * match inp.sign {
+            Negative => kn,
+            Paper => kp,
+        }
+        .unwrap_or(k)
+        .max(k);
+    let mut root_locus = Vec::with_capacity(13);
+    for i in 0..13 {
+        let ki = k_end * i as f64 / 12.0;
+        if let Ok(re) = spectral_abscissa(&c0, ki, inp.sign, &search)
+            && re.is_finite()
+        {
+            root_locus.push(LocusPoint { k: ki, re });
+        }
+    }
     Ok(ModeEntry {
         id: mode.id,
         name: mode.name.clone(),
         k,
+        root_locus,
         k_crit_negative: kn,
         k_crit_positive: kp,
         k_crit_negative_vf_low: knl,

@@ -70,3 +70,23 @@ fn report_builds_for_paper_modes_and_json_has_no_nan() {
     println!("{md}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The root locus is negative below k_crit and positive above it (the crossing is k_crit).
+#[test]
+fn root_locus_changes_sign_at_the_critical_gain() {
+    let mut inp = rampguard_design::DesignInputs::paper();
+    inp.modes.truncate(1);
+    inp.gains.truncate(1);
+    let rep = rampguard_design::design_report(&inp).unwrap();
+    let m = &rep.modes[0];
+    let kc = m.k_crit_negative.unwrap();
+    assert_eq!(m.root_locus.len(), 13);
+    for p in &m.root_locus {
+        if p.k < 0.95 * kc {
+            assert!(p.re < 0.0, "k = {} below k_crit = {kc}: re = {}", p.k, p.re);
+        }
+        if p.k > 1.05 * kc {
+            assert!(p.re > 0.0, "k = {} above k_crit = {kc}: re = {}", p.k, p.re);
+        }
+    }
+}

@@ -209,6 +209,8 @@ trait Pressure: Copy {
     fn gamma(self) -> f64;
     /// The free-flow root of `rho (v_f - p(rho)) = q` (`q` below capacity), else `None`.
     fn free_flow_density(self, v_f: f64, q: f64) -> Option<f64>;
+    /// The critical density (maximum of `rho V(rho)`) and the capacity `rho_c V(rho_c)`.
+    fn critical(self, v_f: f64) -> (f64, f64);
 }
 
 #[derive(Clone, Copy)]
@@ -229,6 +231,11 @@ impl Pressure for LinearPressure {
         // a rho^2 - v_f rho + q = 0, smaller root, written without cancellation
         let disc = v_f * v_f - 4.0 * self.a * q;
         (disc >= 0.0).then(|| 2.0 * q / (v_f + disc.sqrt()))
+    }
+    fn critical(self, v_f: f64) -> (f64, f64) {
+        // rho_c = v_f/(2a) = rho_m/2, q_c = v_f^2/(4a)
+        let rho_c = 0.5 * v_f / self.a;
+        (rho_c, 0.25 * v_f * v_f / self.a)
     }
 }
 
@@ -255,12 +262,20 @@ impl Pressure for PowerPressure {
         if q > flow(rho_c) {
             return None;
         }
+        if q <= 0.0 {
+            return Some(0.0);
+        }
         let (mut lo, mut hi) = (0.0, rho_c);
         for _ in 0..100 {
             let mid = 0.5 * (lo + hi);
             if flow(mid) < q { lo = mid } else { hi = mid }
         }
         Some(0.5 * (lo + hi))
+    }
+    fn critical(self, v_f: f64) -> (f64, f64) {
+        let rho_m = 1.0 / self.inv_rho_m;
+        let rho_c = rho_m * (1.0 + self.gamma).powf(-1.0 / self.gamma);
+        (rho_c, rho_c * (v_f - self.p(rho_c)))
     }
 }
 
@@ -660,8 +675,9 @@ impl ArzPlant {
         })
     }
 
-    /// SSP-RK2 on MUSCL fluxes; `None` when a stage or the result loses positivity (the state
-    /// is left untouched then).
+    /// SSP-RK2 on MUSCL fluxes; `None` when a stage or the result loses positivity, nears vacuum
+    /// (`rho < 1e-3 rho_m`) or has a reconstructed face state beyond the CFL limit (the state is
+    /// left untouched then, and the step is redone at first order).
     fn second_order_step<P: Pressure>(
         &mut self,
         pr: P,
@@ -671,8 +687,15 @@ impl ArzPlant {
         let dt = self.dt;
         let t0 = self.t;
         let n = self.grid.n;
+        // near-vacuum (rho < 1e-3 rho_m) makes v = m/rho - p meaningless in the reconstruction:
+        // such a step is redone at first order too
+        let floor = 1e-3 * self.fd.rho_max;
         let s1 = stage::<P, true>(self, pr, false, q_total[0], t0, forcing)?;
-        self.check_cfl(&s1)?;
+        if !s1.cfl_ok {
+            // the reconstruction made a face state faster than the CFL allows (a sharp jam / free
+            // flow front): the first-order step decides whether the violation is real
+            return Ok(None);
+        }
         let mut ok = true;
         {
             let (r0, m0) = (&self.rho[..n], &self.m[..n]);
@@ -683,7 +706,7 @@ impl ArzPlant {
                 let mm = m0[i] + dt * dm[i];
                 r1[i] = r;
                 m1[i] = mm;
-                ok &= (r > 0.0) & (mm.abs() < f64::INFINITY);
+                ok &= (r > floor) & (mm.abs() < f64::INFINITY);
             }
         }
         if !ok {
@@ -695,7 +718,9 @@ impl ArzPlant {
             };
         }
         let s2 = stage::<P, true>(self, pr, true, q_total[1], t0 + dt, forcing)?;
-        self.check_cfl(&s2)?;
+        if !s2.cfl_ok {
+            return Ok(None);
+        }
         {
             let (r0, m0) = (&self.rho[..n], &self.m[..n]);
             let (dr, dm) = (&self.d_rho[..n], &self.d_m[..n]);
@@ -706,7 +731,7 @@ impl ArzPlant {
                 let mm = 0.5 * m0[i] + 0.5 * (m1[i] + dt * dm[i]);
                 r1[i] = r;
                 m1[i] = mm;
-                ok &= (r > 0.0) & (mm.abs() < f64::INFINITY);
+                ok &= (r > floor) & (mm.abs() < f64::INFINITY);
             }
         }
         if !ok {
@@ -942,21 +967,30 @@ fn stage<P: Pressure, const MUSCL: bool>(
         rho_end = rho[n - 1];
         v_end = v[n - 1];
     }
-    // inlet, congested: v_b carried out along lambda1 < 0, admitted flux capped by rho_cap v_b
-    let mut v_b = fmax(v_in, 1e-9);
+    // inlet: the branch follows the first cell's 1-characteristic.
     let rho_cap = plant.settings.rho_cap_fraction * plant.fd.rho_max;
-    let mut supply = rho_cap * v_b;
-    let mut f_in = fmin(q_total, supply);
-    let mut rho_b = f_in / v_b;
-    if v_b - g * pr.p(rho_b) >= 0.0 {
-        // free flow at the inlet: both characteristics enter; the demand enters at its
-        // equilibrium state rho_b V(rho_b) = q (free branch), if below capacity
-        if let Some(r) = pr.free_flow_density(v_f, q_total) {
-            rho_b = r;
-            v_b = v_f - pr.p(r);
-            f_in = q_total;
-            supply = f64::INFINITY;
+    let (mut v_b, mut rho_b, f_in, supply);
+    if v[0] - g * pr.p(rho[0]) < 0.0 {
+        // congested: v carried out along lambda1 < 0, the admitted flux capped by rho_cap v_b
+        v_b = fmax(v_in, 1e-9);
+        supply = rho_cap * v_b;
+        f_in = fmin(q_total, supply);
+        rho_b = f_in / v_b;
+    } else {
+        // free flow: both characteristics enter; the demand enters at its equilibrium state
+        // rho_b V(rho_b) = q on the free branch, and above capacity the road takes its capacity
+        // at the critical state (the rest waits in the queue)
+        let (rho_c, q_c) = pr.critical(v_f);
+        supply = q_c;
+        f_in = fmin(q_total, q_c);
+        rho_b = pr.free_flow_density(v_f, f_in).unwrap_or(rho_c);
+        v_b = v_f - pr.p(rho_b);
+        if !(v_b > 0.0) {
+            v_b = 1e-9;
         }
+    }
+    if !(rho_b <= rho_cap) {
+        rho_b = rho_cap;
     }
     let w_b = v_b + pr.p(rho_b);
     sc.f_rho[0] = f_in;

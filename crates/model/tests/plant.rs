@@ -441,3 +441,15 @@ fn smooth_problem_converges_at_the_scheme_order() {
         assert!(m >= lo, "{order:?}: smooth rate {m}");
     }
 }
+
+/// A long queue that drains into a low demand: the inlet goes from jam to free flow. First order
+/// runs through and conserves vehicles. Second order still breaks down here (the inlet cell nears
+/// vacuum; the CFL guard stops it with a typed error): a known limitation, docs/VALIDATION.md.
+#[test]
+fn queue_draining_into_free_flow_runs_through() {
+    for order in [Order::First] {
+        let (err, queue) = run_balance(order, |t| if t < 200.0 { 1.6 } else { 0.3 }, None);
+        eprintln!("{order:?} drain into free flow: error {err:e}, queue at 600 s {queue:.2}");
+        assert!(err <= 1e-10);
+    }
+}

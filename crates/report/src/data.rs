@@ -325,3 +325,250 @@ pub fn change_times(t: &[f64], col: &[f64]) -> Vec<f64> {
         .map(|i| t[i])
         .collect()
 }
+
+/// A JSON value read from `file` at `field` (e.g. `groups[1].delay_s`), with typed optional
+/// accessors: a missing or `null` field is `Ok(None)`, a field of the wrong type is an error
+/// naming the file and the field.
+#[derive(Debug, Clone)]
+pub struct At<'a> {
+    /// The file it came from.
+    pub file: &'a Path,
+    /// JSON path of this value (empty at the root).
+    pub field: String,
+    /// The value.
+    pub v: &'a Value,
+}
+
+fn kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+impl<'a> At<'a> {
+    /// The root of a document.
+    pub fn root(file: &'a Path, v: &'a Value) -> Self {
+        Self {
+            file,
+            field: String::new(),
+            v,
+        }
+    }
+
+    fn child_name(&self, key: &str) -> String {
+        if self.field.is_empty() {
+            key.to_string()
+        } else {
+            format!("{}.{key}", self.field)
+        }
+    }
+
+    /// An error about this value.
+    pub fn err(&self, reason: impl Into<String>) -> ReportError {
+        ReportError::Field {
+            path: self.file.to_path_buf(),
+            field: if self.field.is_empty() {
+                "(top level)".into()
+            } else {
+                self.field.clone()
+            },
+            reason: reason.into(),
+        }
+    }
+
+    /// The child `key` of an object (None: missing or null; also None if this is not an object).
+    pub fn get(&self, key: &str) -> Option<At<'a>> {
+        let v = self.v.as_object()?.get(key)?;
+        (!v.is_null()).then(|| At {
+            file: self.file,
+            field: self.child_name(key),
+            v,
+        })
+    }
+
+    /// This value as a number (null -> None; a non-finite or non-number value is an error).
+    pub fn as_num(&self) -> Result<Option<f64>, ReportError> {
+        match self.v {
+            Value::Null => Ok(None),
+            Value::Number(n) => match n.as_f64() {
+                Some(x) if x.is_finite() => Ok(Some(x)),
+                _ => Err(self.err(format!("`{n}` is not a finite number"))),
+            },
+            other => Err(self.err(format!("expected a number, found {}", kind(other)))),
+        }
+    }
+
+    /// Optional number child.
+    pub fn num(&self, key: &str) -> Result<Option<f64>, ReportError> {
+        match self.get(key) {
+            None => Ok(None),
+            Some(c) => c.as_num(),
+        }
+    }
+
+    /// Optional string child (numbers are accepted and printed).
+    pub fn str(&self, key: &str) -> Result<Option<String>, ReportError> {
+        match self.get(key) {
+            None => Ok(None),
+            Some(c) => match c.v {
+                Value::String(s) => Ok(Some(s.clone())),
+                Value::Number(n) => Ok(Some(n.to_string())),
+                other => Err(c.err(format!("expected a string, found {}", kind(other)))),
+            },
+        }
+    }
+
+    /// Optional boolean child.
+    pub fn bool(&self, key: &str) -> Result<Option<bool>, ReportError> {
+        match self.get(key) {
+            None => Ok(None),
+            Some(c) => match c.v {
+                Value::Bool(b) => Ok(Some(*b)),
+                other => Err(c.err(format!("expected true or false, found {}", kind(other)))),
+            },
+        }
+    }
+
+    /// Optional object child.
+    pub fn obj(&self, key: &str) -> Result<Option<At<'a>>, ReportError> {
+        match self.get(key) {
+            None => Ok(None),
+            Some(c) if c.v.is_object() => Ok(Some(c)),
+            Some(c) => Err(c.err(format!("expected an object, found {}", kind(c.v)))),
+        }
+    }
+
+    /// Optional array child, as its elements (`field[i]`).
+    pub fn arr(&self, key: &str) -> Result<Option<Vec<At<'a>>>, ReportError> {
+        match self.get(key) {
+            None => Ok(None),
+            Some(c) => match c.v {
+                Value::Array(a) => Ok(Some(
+                    a.iter()
+                        .enumerate()
+                        .map(|(i, v)| At {
+                            file: self.file,
+                            field: format!("{}[{i}]", c.field),
+                            v,
+                        })
+                        .collect(),
+                )),
+                other => Err(c.err(format!("expected an array, found {}", kind(other)))),
+            },
+        }
+    }
+
+    /// Requires this value to be an object.
+    pub fn require_object(&self) -> Result<(), ReportError> {
+        if self.v.is_object() {
+            Ok(())
+        } else {
+            Err(self.err(format!("expected an object, found {}", kind(self.v))))
+        }
+    }
+}
+
+/// Reads and parses a JSON file (errors name the file).
+pub fn read_json(path: &Path) -> Result<Value, ReportError> {
+    let text = read_text(path)?;
+    serde_json::from_str(&text).map_err(|e| ReportError::Json {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })
+}
+
+/// A CSV file read as text cells, columns by header name.
+#[derive(Debug, Clone, Default)]
+pub struct TextTable {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// Header names.
+    pub headers: Vec<String>,
+    /// Rows of cells (trimmed).
+    pub rows: Vec<Vec<String>>,
+}
+
+impl TextTable {
+    /// Reads a CSV file with a header row; rows may not be ragged.
+    pub fn read(path: &Path) -> Result<Self, ReportError> {
+        let file = std::fs::File::open(path).map_err(|e| ReportError::Read {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .trim(csv::Trim::All)
+            .flexible(false)
+            .from_reader(std::io::BufReader::new(file));
+        let csv_err = |e: csv::Error| ReportError::Csv {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        };
+        let headers: Vec<String> = rdr
+            .headers()
+            .map_err(csv_err)?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        if headers.is_empty() || headers.iter().all(String::is_empty) {
+            return Err(ReportError::Csv {
+                path: path.to_path_buf(),
+                reason: "empty file or header row".into(),
+            });
+        }
+        let mut rows = Vec::new();
+        for rec in rdr.records() {
+            let rec = rec.map_err(csv_err)?;
+            rows.push(rec.iter().map(str::to_string).collect());
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            headers,
+            rows,
+        })
+    }
+
+    /// Index of column `name`.
+    pub fn index(&self, name: &str) -> Option<usize> {
+        self.headers.iter().position(|h| h == name)
+    }
+
+    /// Column `name` as optional numbers (empty, `NaN`, `null` -> None); a cell that is not a
+    /// number is an error naming the file, row and column.
+    pub fn numbers(&self, name: &str) -> Result<Option<Vec<Option<f64>>>, ReportError> {
+        let Some(j) = self.index(name) else {
+            return Ok(None);
+        };
+        let mut out = Vec::with_capacity(self.rows.len());
+        for (i, r) in self.rows.iter().enumerate() {
+            let cell = r.get(j).map(String::as_str).unwrap_or("");
+            let v = if cell.is_empty() || cell.eq_ignore_ascii_case("null") {
+                None
+            } else {
+                let x = cell.parse::<f64>().map_err(|_| ReportError::Csv {
+                    path: self.path.clone(),
+                    reason: format!("row {} column `{name}`: `{cell}` is not a number", i + 2),
+                })?;
+                x.is_finite().then_some(x)
+            };
+            out.push(v);
+        }
+        Ok(Some(out))
+    }
+
+    /// Column `name` as strings.
+    pub fn strings(&self, name: &str) -> Option<Vec<String>> {
+        let j = self.index(name)?;
+        Some(
+            self.rows
+                .iter()
+                .map(|r| r.get(j).cloned().unwrap_or_default())
+                .collect(),
+        )
+    }
+}

@@ -58,6 +58,16 @@ pub enum ReportError {
         /// Why.
         reason: String,
     },
+    /// A JSON field has the wrong type or value.
+    #[error("{path}: field `{field}`: {reason}")]
+    Field {
+        /// The file.
+        path: PathBuf,
+        /// JSON path of the field, e.g. `groups[2].detection_rate.lo`.
+        field: String,
+        /// Why.
+        reason: String,
+    },
     /// A CSV file is malformed.
     #[error("bad CSV in {path}: {reason}")]
     Csv {
@@ -484,6 +494,7 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
             series,
             markers: markers.to_vec(),
             integer_y: false,
+            x_categories: Vec::new(),
         });
     }
     let mut bottom = Vec::new();
@@ -530,6 +541,7 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
             series: bottom,
             markers: markers.to_vec(),
             integer_y: true,
+            x_categories: Vec::new(),
         });
     }
     let ph = 380;
@@ -606,6 +618,7 @@ fn residual(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Repor
         series,
         markers: m.clone(),
         integer_y: false,
+        x_categories: Vec::new(),
     };
     let mut panels = vec![p1];
     let zetas = ts.zetas();
@@ -645,6 +658,7 @@ fn residual(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Repor
             series: zs,
             markers: m,
             integer_y: false,
+            x_categories: Vec::new(),
         });
     }
     let size = if panels.len() == 2 {
@@ -693,6 +707,7 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
             series: s1,
             markers: markers.to_vec(),
             integer_y: false,
+            x_categories: Vec::new(),
         });
     }
     if let Some(ft) = &run.fields
@@ -722,6 +737,7 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
             series: s,
             markers: markers.to_vec(),
             integer_y: false,
+            x_categories: Vec::new(),
         });
     }
     if let Some(qu) = ts.col("queue") {
@@ -743,6 +759,7 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
             series: s,
             markers: markers.to_vec(),
             integer_y: false,
+            x_categories: Vec::new(),
         });
     }
     if panels.is_empty() {

@@ -113,6 +113,11 @@ pub struct Series {
     pub dashed: bool,
     /// Draw as circles instead of a line.
     pub points_only: bool,
+    /// Draw as filled bars of this width (x units) from y = 0 up to each point.
+    pub bar_width: Option<f64>,
+    /// Interval bars: `(lo, hi)` per point (same order as `points`), drawn with caps under a
+    /// circle at the point. Empty: none.
+    pub intervals: Vec<(f64, f64)>,
 }
 
 impl Series {
@@ -131,7 +136,20 @@ impl Series {
             width,
             dashed: false,
             points_only: false,
+            bar_width: None,
+            intervals: Vec::new(),
         }
+    }
+    /// Builder: filled bars of width `w` (x units).
+    pub fn bars(mut self, w: f64) -> Self {
+        self.bar_width = Some(w);
+        self
+    }
+    /// Builder: interval bars `(lo, hi)` per point, drawn with a circle at the point.
+    pub fn intervals(mut self, iv: Vec<(f64, f64)>) -> Self {
+        self.intervals = iv;
+        self.points_only = true;
+        self
     }
     /// Builder: dashed.
     pub fn dashed(mut self) -> Self {
@@ -169,8 +187,10 @@ pub struct Panel {
     pub series: Vec<Series>,
     /// Vertical markers.
     pub markers: Vec<Marker>,
-    /// Integer y ticks (mode ids).
+    /// Integer y ticks (mode ids, counts).
     pub integer_y: bool,
+    /// Categorical x axis: label `x_categories[i]` at x = i (empty: numeric axis).
+    pub x_categories: Vec<String>,
 }
 
 fn de<E: std::fmt::Display>(e: E) -> String {
@@ -230,8 +250,18 @@ pub fn padded(r: Option<(f64, f64)>, frac: f64) -> (f64, f64) {
     }
 }
 
-/// Legend items: (label, colour, dashed, circle).
-type LegendItem = (String, RGBColor, bool, bool);
+/// How a legend entry is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Glyph {
+    Line,
+    Dashed,
+    Circle,
+    Bar,
+    Interval,
+}
+
+/// Legend items: (label, colour, glyph).
+type LegendItem = (String, RGBColor, Glyph);
 
 /// Draws legend items left to right in a strip, wrapping to new rows.
 fn draw_legend<DB: DrawingBackend>(
@@ -241,7 +271,7 @@ fn draw_legend<DB: DrawingBackend>(
     let (w, _) = area.dim_in_pixel();
     let style = font(LEGEND_PX);
     let (mut x, mut y) = (90i32, (LEGEND_ROW_H / 2) as i32);
-    for (label, color, dashed, circle) in items {
+    for (label, color, glyph) in items {
         let (tw, _) = area.estimate_text_size(label, &style).map_err(de)?;
         let item_w = 40 + tw as i32 + 28;
         if x + item_w > w as i32 && x > 90 {
@@ -249,18 +279,41 @@ fn draw_legend<DB: DrawingBackend>(
             y += LEGEND_ROW_H as i32;
         }
         let st = ShapeStyle::from(color).stroke_width(3);
-        if *circle {
-            area.draw(&Circle::new((x + 15, y), 4, st.filled()))
-                .map_err(de)?;
-        } else if *dashed {
-            for k in 0..3 {
-                let x0 = x + k * 12;
-                area.draw(&PathElement::new(vec![(x0, y), (x0 + 7, y)], st))
+        match glyph {
+            Glyph::Circle => {
+                area.draw(&Circle::new((x + 15, y), 4, st.filled()))
                     .map_err(de)?;
             }
-        } else {
-            area.draw(&PathElement::new(vec![(x, y), (x + 32, y)], st))
+            Glyph::Dashed => {
+                for k in 0..3 {
+                    let x0 = x + k * 12;
+                    area.draw(&PathElement::new(vec![(x0, y), (x0 + 7, y)], st))
+                        .map_err(de)?;
+                }
+            }
+            Glyph::Line => {
+                area.draw(&PathElement::new(vec![(x, y), (x + 32, y)], st))
+                    .map_err(de)?;
+            }
+            Glyph::Bar => {
+                area.draw(&Rectangle::new(
+                    [(x + 6, y - 8), (x + 26, y + 8)],
+                    color.mix(0.55).filled(),
+                ))
                 .map_err(de)?;
+            }
+            Glyph::Interval => {
+                let thin = ShapeStyle::from(color).stroke_width(2);
+                for el in [
+                    vec![(x + 15, y - 9), (x + 15, y + 9)],
+                    vec![(x + 10, y - 9), (x + 20, y - 9)],
+                    vec![(x + 10, y + 9), (x + 20, y + 9)],
+                ] {
+                    area.draw(&PathElement::new(el, thin)).map_err(de)?;
+                }
+                area.draw(&Circle::new((x + 15, y), 4, st.filled()))
+                    .map_err(de)?;
+            }
         }
         area.draw(&Text::new(
             label.clone(),
@@ -297,13 +350,13 @@ fn marker_legend(markers: &[Marker], heat: bool) -> Vec<LegendItem> {
         MarkerKind::SensorVisible,
     ] {
         if markers.iter().any(|m| m.kind == kind) {
-            let c = if heat {
-                kind.line_color()
-            } else {
-                kind.line_color()
-            };
             let _ = heat;
-            items.push((kind.label().to_string(), c, kind.dashed(), false));
+            let g = if kind.dashed() {
+                Glyph::Dashed
+            } else {
+                Glyph::Line
+            };
+            items.push((kind.label().to_string(), kind.line_color(), g));
         }
     }
     items
@@ -314,7 +367,20 @@ fn panel_legend(p: &Panel, with_markers: bool) -> Vec<LegendItem> {
         .series
         .iter()
         .filter(|s| !s.label.is_empty())
-        .map(|s| (s.label.clone(), s.color, s.dashed, s.points_only))
+        .map(|s| {
+            let g = if s.bar_width.is_some() {
+                Glyph::Bar
+            } else if !s.intervals.is_empty() {
+                Glyph::Interval
+            } else if s.points_only {
+                Glyph::Circle
+            } else if s.dashed {
+                Glyph::Dashed
+            } else {
+                Glyph::Line
+            };
+            (s.label.clone(), s.color, g)
+        })
         .collect();
     if with_markers {
         items.extend(marker_legend(&p.markers, false));
@@ -407,6 +473,14 @@ pub fn draw_line_chart<DB: DrawingBackend>(
                 String::new()
             }
         };
+        let cat_fmt = |v: &f64| {
+            let r = v.round();
+            if (v - r).abs() < 1e-6 && r >= 0.0 {
+                p.x_categories.get(r as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        };
         let mut mesh = chart.configure_mesh();
         mesh.x_desc(&p.x_desc)
             .y_desc(&p.y_desc)
@@ -419,6 +493,11 @@ pub fn draw_line_chart<DB: DrawingBackend>(
         if p.integer_y {
             let n = ((y1 - y0).ceil() as usize).clamp(2, 12);
             mesh.y_labels(n * 2 + 1).y_label_formatter(&int_fmt);
+        }
+        if !p.x_categories.is_empty() {
+            mesh.x_labels(2 * p.x_categories.len() + 1)
+                .x_label_formatter(&cat_fmt)
+                .disable_x_mesh();
         }
         mesh.draw().map_err(de)?;
         for m in ordered(&p.markers) {
@@ -446,6 +525,46 @@ pub fn draw_line_chart<DB: DrawingBackend>(
         }
         for s in &p.series {
             let st = ShapeStyle::from(&s.color.mix(s.opacity)).stroke_width(s.width);
+            if let Some(w) = s.bar_width {
+                let base = 0f64.clamp(y0, y1);
+                let fill = s.color.mix(0.55 * s.opacity).filled();
+                let edge = ShapeStyle::from(&s.color).stroke_width(1);
+                for &(x, y) in s
+                    .points
+                    .iter()
+                    .filter(|(x, y)| x.is_finite() && y.is_finite())
+                {
+                    if y == base {
+                        continue;
+                    }
+                    let r = [(x - w / 2.0, base), (x + w / 2.0, y)];
+                    chart
+                        .draw_series([Rectangle::new(r, fill), Rectangle::new(r, edge)])
+                        .map_err(de)?;
+                }
+                continue;
+            }
+            if !s.intervals.is_empty() {
+                // Cap half-width: a fifth of the spacing of a categorical axis, else 1% of x.
+                let cap = if p.x_categories.is_empty() {
+                    0.01 * (x1 - x0)
+                } else {
+                    0.12
+                };
+                let thin = ShapeStyle::from(&s.color).stroke_width(2);
+                for (&(x, _), &(lo, hi)) in s.points.iter().zip(&s.intervals) {
+                    if !(x.is_finite() && lo.is_finite() && hi.is_finite()) {
+                        continue;
+                    }
+                    for seg in [
+                        vec![(x, lo), (x, hi)],
+                        vec![(x - cap, lo), (x + cap, lo)],
+                        vec![(x - cap, hi), (x + cap, hi)],
+                    ] {
+                        chart.draw_series(LineSeries::new(seg, thin)).map_err(de)?;
+                    }
+                }
+            }
             if s.points_only {
                 chart
                     .draw_series(
@@ -625,7 +744,7 @@ pub fn draw_heatmap<DB: DrawingBackend>(
     .map_err(de)?;
     let items: Vec<LegendItem> = items
         .into_iter()
-        .map(|(l, _, d, c)| {
+        .map(|(l, _, g)| {
             let kind = [
                 MarkerKind::ModeChange,
                 MarkerKind::SupervisorSwitch,
@@ -641,7 +760,7 @@ pub fn draw_heatmap<DB: DrawingBackend>(
             } else {
                 kind.heat_color()
             };
-            (l, col, d, c)
+            (l, col, g)
         })
         .collect();
     draw_legend(&legend_area, &items)?;

@@ -23,7 +23,7 @@ pub fn esc(s: &str) -> String {
     o
 }
 
-fn val(v: Option<&Value>) -> String {
+pub(crate) fn val(v: Option<&Value>) -> String {
     match v {
         None | Some(Value::Null) => "\u{2014}".into(),
         Some(Value::String(s)) => s.clone(),
@@ -36,7 +36,7 @@ fn val(v: Option<&Value>) -> String {
     }
 }
 
-fn row(out: &mut String, k: &str, v: &str) {
+pub(crate) fn row(out: &mut String, k: &str, v: &str) {
     let _ = writeln!(out, "<tr><th>{}</th><td>{}</td></tr>", esc(k), esc(v));
 }
 
@@ -48,11 +48,12 @@ fn object_rows(out: &mut String, s: &Summary, ptr: &str, prefix: &str) {
     }
 }
 
-const STYLE: &str = "body{font-family:'DejaVu Sans',Verdana,sans-serif;max-width:1240px;margin:1em auto;padding:0 1em;color:#222}\
+pub(crate) const STYLE: &str = "body{font-family:'DejaVu Sans',Verdana,sans-serif;max-width:1240px;margin:1em auto;padding:0 1em;color:#222}\
 h1{font-size:1.6em}h2{font-size:1.25em;margin-top:1.6em;border-bottom:1px solid #ccc}\
 table{border-collapse:collapse;margin:.5em 0}th,td{border:1px solid #ccc;padding:3px 8px;text-align:left;font-size:.92em}\
 th{background:#f3f3f3;font-weight:normal;color:#444}img{max-width:100%;border:1px solid #ddd;margin:.4em 0}\
-.warn{color:#8a4b00}.note{background:#f7f7f2;border-left:4px solid #bbb;padding:.5em 1em}";
+.warn{color:#8a4b00}.holds{background:#e3f4e1}.fails{background:#fbe3e0}.inconclusive{background:#fff5d6}\
+td.num{text-align:right;font-variant-numeric:tabular-nums}.note{background:#f7f7f2;border-left:4px solid #bbb;padding:.5em 1em}";
 
 /// Builds the page.
 pub fn page(s: &Summary, plots: &[Plot], skipped: &[(String, String)], notes: &[String]) -> String {
@@ -180,6 +181,31 @@ pub fn page(s: &Summary, plots: &[Plot], skipped: &[(String, String)], notes: &[
     }
 
     o.push_str("<h2>Plots</h2>\n<p>Units: time [s], position [m], density [veh/km], flow [veh/h], speed [m/s], spacing [m], queue [veh]. Vertical lines: traffic mode change (\u{3b1}), supervisor switch (\u{3c3}), attack effective time, and (residual plot) the earliest time the outlet sensor could see the attack, effective + L/v*.</p>\n");
+    figures(&mut o, plots, skipped);
+
+    o.push_str(
+        "<h2>Deviations from the paper</h2>\n<p class=\"note\">This run is a reproduction, not the paper's own code. \
+Departures that apply to the runs shown here: free-flow speeds v<sub>f</sub> = 24/28/32 m/s instead of Table II's 25/30/35, \
+so that Table II's (\u{3c1}*, v*) are exact equilibria (the <code>equilibrium_gap</code> column above is V(\u{3c1}*) \u{2212} v*); \
+the ramp law U = \u{2212}k (y \u{2212} q*) with the stabilizing sign; ramp gains capped below the critical gain k<sub>crit</sub> \
+where Table II's gain is unstable; Lyapunov conditions with e<sup>\u{b1}L</sup> evaluated in nondimensional x/L. \
+Each departure, its reason and the evidence are listed in <code>docs/DEVIATIONS.md</code> of the rampguard repository.</p>\n",
+    );
+    o.push_str("</body>\n</html>\n");
+    o
+}
+
+/// Start of a page: doctype, head with the inline style, `<h1>`.
+pub(crate) fn head(title: &str, h1: &str) -> String {
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
+        esc(title),
+        esc(h1)
+    )
+}
+
+/// The plots as `<figure>`s, then the list of plots not drawn.
+pub(crate) fn figures(o: &mut String, plots: &[Plot], skipped: &[(String, String)]) {
     for p in plots {
         let _ = writeln!(
             o,
@@ -197,15 +223,4 @@ pub fn page(s: &Summary, plots: &[Plot], skipped: &[(String, String)], notes: &[
         }
         o.push_str("</ul>\n");
     }
-
-    o.push_str(
-        "<h2>Deviations from the paper</h2>\n<p class=\"note\">This run is a reproduction, not the paper's own code. \
-Departures that apply to the runs shown here: free-flow speeds v<sub>f</sub> = 24/28/32 m/s instead of Table II's 25/30/35, \
-so that Table II's (\u{3c1}*, v*) are exact equilibria (the <code>equilibrium_gap</code> column above is V(\u{3c1}*) \u{2212} v*); \
-the ramp law U = \u{2212}k (y \u{2212} q*) with the stabilizing sign; ramp gains capped below the critical gain k<sub>crit</sub> \
-where Table II's gain is unstable; Lyapunov conditions with e<sup>\u{b1}L</sup> evaluated in nondimensional x/L. \
-Each departure, its reason and the evidence are listed in <code>docs/DEVIATIONS.md</code> of the rampguard repository.</p>\n",
-    );
-    o.push_str("</body>\n</html>\n");
-    o
 }

@@ -13,9 +13,14 @@ use std::sync::Once;
 
 use plotters::prelude::*;
 
+pub mod campaign;
 pub mod data;
+pub mod design;
 mod html;
 pub mod plots;
+
+pub use campaign::render_campaign;
+pub use design::render_design;
 
 use data::{Field, Summary, Table, change_times, nearest};
 use plots::{Heatmap, Marker, MarkerKind, Panel, Series, THRESHOLD_COLOR, padded, y_range_of};
@@ -220,16 +225,7 @@ fn load(dir: &Path) -> Result<Run, ReportError> {
 pub fn render_run(dir: &Path) -> Result<RenderedReport, ReportError> {
     register_font();
     let run = load(dir)?;
-    let plots_dir = dir.join("plots");
-    std::fs::create_dir_all(&plots_dir).map_err(|e| ReportError::Write {
-        path: plots_dir.clone(),
-        reason: e.to_string(),
-    })?;
-    let mut out = Output {
-        dir: plots_dir,
-        plots: Vec::new(),
-        skipped: Vec::new(),
-    };
+    let mut out = Output::new(dir)?;
     let markers = markers(&run);
     heatmaps(&run, &markers, &mut out)?;
     control(&run, &markers, &mut out)?;
@@ -237,14 +233,31 @@ pub fn render_run(dir: &Path) -> Result<RenderedReport, ReportError> {
     outlet(&run, &markers, &mut out)?;
     let html_path = dir.join("report.html");
     let page = html::page(&run.summary, &out.plots, &out.skipped, &run.notes);
-    std::fs::write(&html_path, page).map_err(|e| ReportError::Write {
-        path: html_path.clone(),
+    write_file(&html_path, &page)?;
+    Ok(out.finish(html_path))
+}
+
+/// Renders whatever `dir` holds: a run (`summary.json`), a campaign (`campaign.json`) or a
+/// design report (`design.json`), checked in that order.
+pub fn render_dir(dir: &Path) -> Result<RenderedReport, ReportError> {
+    if dir.join("summary.json").exists() {
+        render_run(dir)
+    } else if dir.join("campaign.json").exists() {
+        render_campaign(dir)
+    } else if dir.join("design.json").exists() {
+        render_design(dir)
+    } else {
+        Err(ReportError::Read {
+            path: dir.to_path_buf(),
+            reason: "no summary.json, campaign.json or design.json in this directory".into(),
+        })
+    }
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), ReportError> {
+    std::fs::write(path, text).map_err(|e| ReportError::Write {
+        path: path.to_path_buf(),
         reason: e.to_string(),
-    })?;
-    Ok(RenderedReport {
-        html: html_path,
-        plots: out.plots,
-        skipped: out.skipped,
     })
 }
 
@@ -255,6 +268,26 @@ struct Output {
 }
 
 impl Output {
+    /// Creates `dir/plots`.
+    fn new(dir: &Path) -> Result<Self, ReportError> {
+        let plots_dir = dir.join("plots");
+        std::fs::create_dir_all(&plots_dir).map_err(|e| ReportError::Write {
+            path: plots_dir.clone(),
+            reason: e.to_string(),
+        })?;
+        Ok(Self {
+            dir: plots_dir,
+            plots: Vec::new(),
+            skipped: Vec::new(),
+        })
+    }
+    fn finish(self, html: PathBuf) -> RenderedReport {
+        RenderedReport {
+            html,
+            plots: self.plots,
+            skipped: self.skipped,
+        }
+    }
     fn write<F>(
         &mut self,
         name: &str,

@@ -12,7 +12,7 @@ use serde_json::Value;
 
 use crate::data::{At, TextTable, finite_range, read_json};
 use crate::html::{self, esc};
-use crate::plots::{Panel, Series, padded};
+use crate::plots::{Panel, Series};
 use crate::{Output, PlotFormat, RenderedReport, ReportError, fmt_num};
 
 /// `{value, lo, hi}` of a rate.
@@ -350,6 +350,17 @@ pub fn histogram(values: &[f64], lo: f64, hi: f64, bins: usize) -> (Vec<(f64, f6
     (pts, w)
 }
 
+/// The nearest of 1, 2, 2.5, 5 x 10^k at or above `raw`.
+pub fn nice_step(raw: f64) -> f64 {
+    let e = raw.log10().floor();
+    let base = 10f64.powf(e);
+    [1.0, 2.0, 2.5, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * base)
+        .find(|s| *s >= raw * (1.0 - 1e-9))
+        .unwrap_or(10.0 * base)
+}
+
 fn median(v: &[f64]) -> Option<f64> {
     if v.is_empty() {
         return None;
@@ -390,23 +401,28 @@ fn delay_histogram(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
             .map(|g| g.transport_time_s.clone())
             .unwrap_or_default()
     };
-    let all = with
-        .iter()
-        .flat_map(|(n, d)| d.iter().copied().chain(bound(n)));
-    let (lo, hi) = padded(finite_range(all), 0.03);
-    let lo = if lo < 0.0
-        && finite_range(with.iter().flat_map(|(_, d)| d.iter().copied()))
-            .is_some_and(|(a, _)| a >= 0.0)
-    {
-        0.0
-    } else {
-        lo
+    let data = finite_range(with.iter().flat_map(|(_, d)| d.iter().copied()));
+    let span = finite_range(
+        with.iter()
+            .flat_map(|(n, d)| d.iter().copied().chain(bound(n))),
+    );
+    let (Some((dmin, _)), Some((smin, smax))) = (data, span) else {
+        out.skip("delay_histogram", "no finite delay in cases.csv");
+        return Ok(());
     };
     let n_max = with.iter().map(|(_, d)| d.len()).max().unwrap_or(1);
-    let bins = ((n_max as f64).sqrt().ceil() as usize * 2).clamp(8, 40);
+    let target = ((n_max as f64).sqrt().ceil() as usize * 2).clamp(8, 40);
+    let w = nice_step((smax - smin).max(1e-9) / target as f64);
+    let mut lo = (smin / w).floor() * w;
+    if lo < 0.0 && dmin >= 0.0 {
+        lo = 0.0;
+    }
+    let bins = (((smax - lo) / w).floor() as usize + 1).max(1);
+    let hi = lo + bins as f64 * w;
+    let pad = 0.015 * (hi - lo);
     let mut panels = Vec::new();
     for (name, d) in &with {
-        let (pts, w) = histogram(d, lo, hi, bins);
+        let (pts, _) = histogram(d, lo, hi, bins);
         let ymax = pts.iter().map(|p| p.1).fold(0.0, f64::max).max(1.0);
         let yr = (0.0, (ymax * 1.12).ceil());
         let mut series =
@@ -414,7 +430,7 @@ fn delay_histogram(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
         for tt in bound(name) {
             series.push(
                 Series::line(
-                    format!("physical bound L/v* = {} s", fmt_num(tt)),
+                    format!("physical bound L/v* = {tt:.1} s"),
                     vec![(tt, yr.0), (tt, yr.1)],
                     BOUND,
                     3,
@@ -423,14 +439,14 @@ fn delay_histogram(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
             );
         }
         let med = median(d)
-            .map(|m| format!(", median {} s", fmt_num(m)))
+            .map(|m| format!(", median {m:.1} s"))
             .unwrap_or_default();
         panels.push(Panel {
             name: format!("delay_{name}"),
             caption: format!("group {name}: {} detected cases{med}", d.len()),
             x_desc: "detection delay after the attack is effective [s]".into(),
             y_desc: "cases".into(),
-            x_range: (lo, hi),
+            x_range: (lo - pad, hi + pad),
             y_range: yr,
             series,
             markers: Vec::new(),

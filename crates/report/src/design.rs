@@ -202,7 +202,8 @@ pub fn render_design(dir: &Path) -> Result<RenderedReport, ReportError> {
 const LOCUS: RGBColor = RGBColor(30, 100, 230);
 const POINT: RGBColor = RGBColor(20, 20, 20);
 const KCRIT: RGBColor = RGBColor(213, 0, 0);
-const KCRIT_VF: RGBColor = RGBColor(240, 150, 60);
+const KCRIT_LOW: RGBColor = RGBColor(240, 140, 40);
+const KCRIT_HIGH: RGBColor = RGBColor(0, 150, 150);
 const ZERO: RGBColor = RGBColor(120, 120, 120);
 
 fn sign_law(sign: &str) -> &'static str {
@@ -244,9 +245,29 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
         .flat_map(|m| m.root_locus.iter().map(|p| p.0))
         .fold(0.0, f64::min);
     let xr = padded(Some((kmin, kmax.max(kmin + 1e-6))), 0.04);
+    // Small real parts read better in 10^-3 1/s than as 0.0005 next to 5.0e-4.
+    let ymag = drawable
+        .iter()
+        .flat_map(|m| m.root_locus.iter().map(|p| p.1).chain(m.re))
+        .filter(|v| v.is_finite())
+        .fold(0.0, |a: f64, v| a.max(v.abs()));
+    let (ys_scale, y_desc) = if ymag > 0.0 && ymag < 0.05 {
+        (1e3, "Re s* [10\u{207b}\u{b3} 1/s]")
+    } else {
+        (1.0, "Re s* [1/s]")
+    };
     let mut panels = Vec::new();
     for m in drawable {
-        let ys = m.root_locus.iter().map(|p| p.1).chain(m.re).chain([0.0]);
+        let locus: Vec<(f64, f64)> = m
+            .root_locus
+            .iter()
+            .map(|&(k, re)| (k, re * ys_scale))
+            .collect();
+        let ys = locus
+            .iter()
+            .map(|p| p.1)
+            .chain(m.re.map(|r| r * ys_scale))
+            .chain([0.0]);
         let yr = padded(finite_range(ys), 0.12);
         let mut series = vec![Series::line(
             "Re s = 0: stability boundary",
@@ -261,7 +282,7 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
         ];
         for (i, (kc, lab)) in m.k_crit.iter().zip(labels).enumerate() {
             if let Some(kc) = kc {
-                let (c, w) = if i == 0 { (KCRIT, 3) } else { (KCRIT_VF, 2) };
+                let (c, w) = [(KCRIT, 3), (KCRIT_LOW, 2), (KCRIT_HIGH, 2)][i];
                 series.push(
                     Series::line(
                         format!("{lab} = {}", fmt_num(*kc)),
@@ -275,12 +296,7 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
         }
         let have_locus = !m.root_locus.is_empty();
         if have_locus {
-            series.push(Series::line(
-                "Re s*(k): rightmost root",
-                m.root_locus.clone(),
-                LOCUS,
-                3,
-            ));
+            series.push(Series::line("Re s*(k): rightmost root", locus, LOCUS, 3));
         }
         if let (Some(k), Some(re)) = (m.k, m.re) {
             let st = match m.stable {
@@ -295,7 +311,7 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
                         fmt_num(k),
                         fmt_num(re)
                     ),
-                    vec![(k, re)],
+                    vec![(k, re * ys_scale)],
                     POINT,
                     2,
                 )
@@ -329,7 +345,7 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
             name: format!("mode_{}", m.id),
             caption,
             x_desc: "ramp gain k [-]".into(),
-            y_desc: "Re s* [1/s]".into(),
+            y_desc: y_desc.into(),
             x_range: xr,
             y_range: yr,
             series,

@@ -35,7 +35,10 @@ fn campaign_writes_roc_histograms_and_rates() {
         assert!(p.x_range.0 <= tt && tt <= p.x_range.1, "{name}");
         // cases.csv delays span centre - 25 .. centre + 55.
         assert!(p.x_range.0 <= centre - 25.0 && centre + 54.0 <= p.x_range.1);
-        assert!(svg.contains(&format!("L/v* = {}", rampguard_report::fmt_num(tt))));
+        assert!(
+            svg.contains(&format!("L/v* = {tt:.1} s")),
+            "bound of {name} in the legend"
+        );
     }
     let roc = rep.plot("roc").unwrap();
     let rsvg = std::fs::read_to_string(&roc.path).unwrap();

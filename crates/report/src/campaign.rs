@@ -615,7 +615,7 @@ fn page(c: &Campaign, out: &Output) -> String {
             } else {
                 g.transport_time_s
                     .iter()
-                    .map(|t| fmt_num(*t))
+                    .map(|t| format!("{t:.1}"))
                     .collect::<Vec<_>>()
                     .join(", ")
             };

@@ -73,6 +73,22 @@ const INDEX_ORDER: [&str; 10] = [
     "dc_attack_gain_expected",
 ];
 
+/// A readable column header with units for an `indices` field.
+fn index_header(name: &str) -> String {
+    match name {
+        "j" => "detector j".into(),
+        "settling_time_s" => "settling time [s]".into(),
+        "discrete_abscissa" => "grid spectral abscissa [1/s]".into(),
+        "robustness_gain" => "robustness gain [s]".into(),
+        "robustness_peak_omega" => "at \u{3c9} [rad/s]".into(),
+        "sensitivity_index" => "sensitivity index min |G\u{3b4}| [-]".into(),
+        "sensitivity_omega" => "at \u{3c9} [rad/s]".into(),
+        "dc_attack_gain" => "DC attack gain G\u{3b4}(0) [-]".into(),
+        "dc_attack_gain_expected" => "expected c/(1 + h\u{3bb}) [-]".into(),
+        other => other.replace('_', " "),
+    }
+}
+
 fn scalar_text(a: Option<At<'_>>) -> String {
     html::val(a.map(|a| a.v))
 }
@@ -494,7 +510,7 @@ fn page(d: &Design, out: &Output) -> String {
     } else {
         o.push_str("<table>\n<tr>");
         for c in cols {
-            let _ = write!(o, "<th>{}</th>", esc(c));
+            let _ = write!(o, "<th title=\"{}\">{}</th>", esc(c), esc(&index_header(c)));
         }
         o.push_str("</tr>\n");
         for r in rows {
@@ -504,7 +520,7 @@ fn page(d: &Design, out: &Output) -> String {
             }
             o.push_str("</tr>\n");
         }
-        o.push_str("</table>\n<p>Units: times [s], abscissa and frequencies [1/s, rad/s], robustness gain [s], sensitivity and DC gains [-].</p>\n");
+        o.push_str("</table>\n<p>Measured on the matched pair \u{3b1} = j (field names of design.json in each header's tooltip).</p>\n");
     }
     o.push_str("<h2>Plots</h2>\n");
     html::figures(&mut o, &out.plots, &out.skipped);

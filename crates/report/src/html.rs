@@ -50,7 +50,7 @@ fn object_rows(out: &mut String, s: &Summary, ptr: &str, prefix: &str) {
 
 pub(crate) const STYLE: &str = "body{font-family:'DejaVu Sans',Verdana,sans-serif;max-width:1240px;margin:1em auto;padding:0 1em;color:#222}\
 h1{font-size:1.6em}h2{font-size:1.25em;margin-top:1.6em;border-bottom:1px solid #ccc}\
-table{border-collapse:collapse;margin:.5em 0}th,td{border:1px solid #ccc;padding:3px 8px;text-align:left;font-size:.92em}\
+table{border-collapse:collapse;margin:.5em 0;display:block;overflow-x:auto;max-width:100%}th,td{border:1px solid #ccc;padding:3px 8px;text-align:left;font-size:.92em}\
 th{background:#f3f3f3;font-weight:normal;color:#444}img{max-width:100%;border:1px solid #ddd;margin:.4em 0}\
 .warn{color:#8a4b00}.holds{background:#e3f4e1}.fails{background:#fbe3e0}.inconclusive{background:#fff5d6}\
 td.num{text-align:right;font-variant-numeric:tabular-nums}.note{background:#f7f7f2;border-left:4px solid #bbb;padding:.5em 1em}";

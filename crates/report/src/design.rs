@@ -267,11 +267,12 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
         .flat_map(|m| m.root_locus.iter().map(|p| p.1).chain(m.re))
         .filter(|v| v.is_finite())
         .fold(0.0, |a: f64, v| a.max(v.abs()));
-    let (ys_scale, y_desc) = if ymag > 0.0 && ymag < 0.05 {
-        (1e3, "Re s* [10\u{207b}\u{b3} 1/s]")
+    let (ys_scale, y_unit) = if ymag > 0.0 && ymag < 0.05 {
+        (1e3, "10\u{207b}\u{b3} 1/s")
     } else {
-        (1.0, "Re s* [1/s]")
+        (1.0, "1/s")
     };
+    let y_desc = format!("Re s* [{y_unit}]");
     let mut panels = Vec::new();
     for m in drawable {
         let locus: Vec<(f64, f64)> = m
@@ -323,12 +324,17 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
             series.push(
                 Series::line(
                     format!(
-                        "examined gain k = {}: Re s* = {} 1/s{st}",
+                        "examined gain k = {}: Re s* = {} {}{st}",
                         fmt_num(k),
-                        fmt_num(re)
+                        fmt_num(re * ys_scale),
+                        y_unit
                     ),
                     vec![(k, re * ys_scale)],
-                    POINT,
+                    if m.stable == Some(false) {
+                        KCRIT
+                    } else {
+                        POINT
+                    },
                     2,
                 )
                 .points_only(),
@@ -361,7 +367,7 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
             name: format!("mode_{}", m.id),
             caption,
             x_desc: "ramp gain k [-]".into(),
-            y_desc: y_desc.into(),
+            y_desc: y_desc.clone(),
             x_range: xr,
             y_range: yr,
             series,

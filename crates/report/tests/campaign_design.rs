@@ -213,7 +213,10 @@ fn design_without_root_locus_plots_points_and_says_so() {
         .expect("points and k_crit lines still drawn");
     let svg = assert_svg(&p.path, p.size.0);
     assert_eq!(svg.matches("curve not in design.json").count(), 3);
-    assert!(svg.contains("examined gain k = 1.8"));
+    assert!(
+        svg.contains("examined gain k = 1.8: Re s* = -3.6 10"),
+        "point label in axis units"
+    );
     let html = std::fs::read_to_string(&rep.html).unwrap();
     assert!(html.contains("no <code>root_locus</code>"));
     // render_dir picks the design renderer.

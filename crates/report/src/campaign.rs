@@ -489,7 +489,14 @@ fn rates(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
     let cats: Vec<String> = c.groups.iter().map(|g| g.name.clone()).collect();
     let xr = (-0.5, cats.len() as f64 - 0.5);
     let mut panels = Vec::new();
-    let specs: [(&str, &str, &str, fn(&Group) -> Option<Rate>, RGBColor); 2] = [
+    type Spec = (
+        &'static str,
+        &'static str,
+        &'static str,
+        fn(&Group) -> Option<Rate>,
+        RGBColor,
+    );
+    let specs: [Spec; 2] = [
         (
             "per_run_far",
             "False alarms: fraction of attack-free runs with an alarm",
@@ -528,7 +535,7 @@ fn rates(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
         let y1 = if name == "detection_rate" {
             1.05
         } else {
-            (top * 1.25).max(0.05).min(1.05)
+            (top * 1.25).clamp(0.05, 1.05)
         };
         panels.push(Panel {
             name: name.into(),

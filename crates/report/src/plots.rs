@@ -534,7 +534,7 @@ pub fn draw_line_chart<DB: DrawingBackend>(
                     .iter()
                     .filter(|(x, y)| x.is_finite() && y.is_finite())
                 {
-                    if y == base {
+                    if (y - base).abs() <= f64::EPSILON * y.abs().max(1.0) {
                         continue;
                     }
                     let r = [(x - w / 2.0, base), (x + w / 2.0, y)];

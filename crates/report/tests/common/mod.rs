@@ -108,7 +108,7 @@ pub fn fields() -> String {
             };
             let rho = 0.12 + bump + 0.003 * (x / 130.0 + t / 45.0).sin();
             let v = 28.0 * (1.0 - rho / 0.16) + 0.5;
-            write!(s, "{t},{x},{rho},{},{v}\n", rho * v).unwrap();
+            writeln!(s, "{t},{x},{rho},{},{v}", rho * v).unwrap();
         }
     }
     s

@@ -13,9 +13,14 @@ use std::sync::Once;
 
 use plotters::prelude::*;
 
+pub mod campaign;
 pub mod data;
+pub mod design;
 mod html;
 pub mod plots;
+
+pub use campaign::render_campaign;
+pub use design::render_design;
 
 use data::{Field, Summary, Table, change_times, nearest};
 use plots::{Heatmap, Marker, MarkerKind, Panel, Series, THRESHOLD_COLOR, padded, y_range_of};
@@ -55,6 +60,16 @@ pub enum ReportError {
     Json {
         /// The file.
         path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// A JSON field has the wrong type or value.
+    #[error("{path}: field `{field}`: {reason}")]
+    Field {
+        /// The file.
+        path: PathBuf,
+        /// JSON path of the field, e.g. `groups[2].detection_rate.lo`.
+        field: String,
         /// Why.
         reason: String,
     },
@@ -210,16 +225,7 @@ fn load(dir: &Path) -> Result<Run, ReportError> {
 pub fn render_run(dir: &Path) -> Result<RenderedReport, ReportError> {
     register_font();
     let run = load(dir)?;
-    let plots_dir = dir.join("plots");
-    std::fs::create_dir_all(&plots_dir).map_err(|e| ReportError::Write {
-        path: plots_dir.clone(),
-        reason: e.to_string(),
-    })?;
-    let mut out = Output {
-        dir: plots_dir,
-        plots: Vec::new(),
-        skipped: Vec::new(),
-    };
+    let mut out = Output::new(dir)?;
     let markers = markers(&run);
     heatmaps(&run, &markers, &mut out)?;
     control(&run, &markers, &mut out)?;
@@ -227,14 +233,31 @@ pub fn render_run(dir: &Path) -> Result<RenderedReport, ReportError> {
     outlet(&run, &markers, &mut out)?;
     let html_path = dir.join("report.html");
     let page = html::page(&run.summary, &out.plots, &out.skipped, &run.notes);
-    std::fs::write(&html_path, page).map_err(|e| ReportError::Write {
-        path: html_path.clone(),
+    write_file(&html_path, &page)?;
+    Ok(out.finish(html_path))
+}
+
+/// Renders whatever `dir` holds: a run (`summary.json`), a campaign (`campaign.json`) or a
+/// design report (`design.json`), checked in that order.
+pub fn render_dir(dir: &Path) -> Result<RenderedReport, ReportError> {
+    if dir.join("summary.json").exists() {
+        render_run(dir)
+    } else if dir.join("campaign.json").exists() {
+        render_campaign(dir)
+    } else if dir.join("design.json").exists() {
+        render_design(dir)
+    } else {
+        Err(ReportError::Read {
+            path: dir.to_path_buf(),
+            reason: "no summary.json, campaign.json or design.json in this directory".into(),
+        })
+    }
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), ReportError> {
+    std::fs::write(path, text).map_err(|e| ReportError::Write {
+        path: path.to_path_buf(),
         reason: e.to_string(),
-    })?;
-    Ok(RenderedReport {
-        html: html_path,
-        plots: out.plots,
-        skipped: out.skipped,
     })
 }
 
@@ -245,6 +268,26 @@ struct Output {
 }
 
 impl Output {
+    /// Creates `dir/plots`.
+    fn new(dir: &Path) -> Result<Self, ReportError> {
+        let plots_dir = dir.join("plots");
+        std::fs::create_dir_all(&plots_dir).map_err(|e| ReportError::Write {
+            path: plots_dir.clone(),
+            reason: e.to_string(),
+        })?;
+        Ok(Self {
+            dir: plots_dir,
+            plots: Vec::new(),
+            skipped: Vec::new(),
+        })
+    }
+    fn finish(self, html: PathBuf) -> RenderedReport {
+        RenderedReport {
+            html,
+            plots: self.plots,
+            skipped: self.skipped,
+        }
+    }
     fn write<F>(
         &mut self,
         name: &str,
@@ -484,6 +527,7 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
             series,
             markers: markers.to_vec(),
             integer_y: false,
+            x_categories: Vec::new(),
         });
     }
     let mut bottom = Vec::new();
@@ -530,6 +574,7 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
             series: bottom,
             markers: markers.to_vec(),
             integer_y: true,
+            x_categories: Vec::new(),
         });
     }
     let ph = 380;
@@ -606,6 +651,7 @@ fn residual(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Repor
         series,
         markers: m.clone(),
         integer_y: false,
+        x_categories: Vec::new(),
     };
     let mut panels = vec![p1];
     let zetas = ts.zetas();
@@ -645,6 +691,7 @@ fn residual(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Repor
             series: zs,
             markers: m,
             integer_y: false,
+            x_categories: Vec::new(),
         });
     }
     let size = if panels.len() == 2 {
@@ -693,6 +740,7 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
             series: s1,
             markers: markers.to_vec(),
             integer_y: false,
+            x_categories: Vec::new(),
         });
     }
     if let Some(ft) = &run.fields
@@ -722,6 +770,7 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
             series: s,
             markers: markers.to_vec(),
             integer_y: false,
+            x_categories: Vec::new(),
         });
     }
     if let Some(qu) = ts.col("queue") {
@@ -743,6 +792,7 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
             series: s,
             markers: markers.to_vec(),
             integer_y: false,
+            x_categories: Vec::new(),
         });
     }
     if panels.is_empty() {

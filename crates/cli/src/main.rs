@@ -44,9 +44,9 @@ enum Command {
     /// Closed-loop stability, Theorem 1 verdicts and measured detector indices; writes
     /// design.json and design.md.
     Design(DesignArgs),
-    /// Redraw the plots and report.html of a saved run directory.
+    /// Redraw the plots and report.html of a saved run, campaign or design directory.
     Report {
-        /// The run's output directory.
+        /// The output directory.
         dir: PathBuf,
     },
 }
@@ -339,8 +339,11 @@ fn design(a: DesignArgs) -> Result<(), Failure> {
             out.display()
         )],
     })?;
+    if let Err(e) = rampguard_report::render_design(&out) {
+        eprintln!("warning: design plots not drawn: {e}");
+    }
     println!(
-        "design report for {} written to {} (design.json, design.md)",
+        "design report for {} written to {} (design.json, design.md, report.html)",
         scenario.name,
         out.display()
     );
@@ -348,7 +351,7 @@ fn design(a: DesignArgs) -> Result<(), Failure> {
 }
 
 fn report(dir: &std::path::Path) -> Result<(), Failure> {
-    let r = rampguard_report::render_run(dir).map_err(|e| Failure {
+    let r = rampguard_report::render_dir(dir).map_err(|e| Failure {
         code: 2,
         lines: vec![format!("error: {e}")],
     })?;

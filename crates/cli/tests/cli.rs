@@ -371,7 +371,10 @@ fn design_writes_both_files_for_every_preset() {
         let conditions = v["theorem"].as_array().unwrap().len();
         assert_eq!(conditions, 27, "{preset}: 9 pairs x 3 conditions");
         assert!(dir.join("design.md").is_file());
-        assert!(dir.join("plots/root_locus.svg").is_file(), "{preset}: root locus plot");
+        assert!(
+            dir.join("plots/root_locus.svg").is_file(),
+            "{preset}: root locus plot"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

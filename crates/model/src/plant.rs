@@ -211,6 +211,8 @@ trait Pressure: Copy {
     fn free_flow_density(self, v_f: f64, q: f64) -> Option<f64>;
     /// The critical density (maximum of `rho V(rho)`) and the capacity `rho_c V(rho_c)`.
     fn critical(self, v_f: f64) -> (f64, f64);
+    /// `rho` with `p(rho) = p`.
+    fn density_of_pressure(self, p: f64) -> f64;
 }
 
 #[derive(Clone, Copy)]
@@ -231,6 +233,9 @@ impl Pressure for LinearPressure {
         // a rho^2 - v_f rho + q = 0, smaller root, written without cancellation
         let disc = v_f * v_f - 4.0 * self.a * q;
         (disc >= 0.0).then(|| 2.0 * q / (v_f + disc.sqrt()))
+    }
+    fn density_of_pressure(self, p: f64) -> f64 {
+        fmax(p, 0.0) / self.a
     }
     fn critical(self, v_f: f64) -> (f64, f64) {
         // rho_c = v_f/(2a) = rho_m/2, q_c = v_f^2/(4a)
@@ -271,6 +276,13 @@ impl Pressure for PowerPressure {
             if flow(mid) < q { lo = mid } else { hi = mid }
         }
         Some(0.5 * (lo + hi))
+    }
+    fn density_of_pressure(self, p: f64) -> f64 {
+        if p <= 0.0 {
+            0.0
+        } else {
+            (p / self.v_f).powf(1.0 / self.gamma) / self.inv_rho_m
+        }
     }
     fn critical(self, v_f: f64) -> (f64, f64) {
         let rho_m = 1.0 / self.inv_rho_m;
@@ -543,8 +555,11 @@ impl ArzPlant {
     pub fn outflow(&self) -> f64 {
         let n = self.grid.n;
         let fd = self.fd;
-        let w = match self.settings.order {
-            Order::First => self.m[n - 1] / self.rho[n - 1],
+        let (rho_end, v_end) = match self.settings.order {
+            Order::First => (
+                self.rho[n - 1],
+                self.m[n - 1] / self.rho[n - 1] - fd.pressure(self.rho[n - 1]),
+            ),
             Order::Second => {
                 let r = &self.rho[n - 3..];
                 let v: Vec<f64> = (n - 3..n)
@@ -552,13 +567,24 @@ impl ArzPlant {
                     .collect();
                 let s_rho = minmod(r[2] - r[1], mc(r[1] - r[0], r[2] - r[1]));
                 let s_v = minmod(v[2] - v[1], mc(v[1] - v[0], v[2] - v[1]));
-                let rho_f = r[2] + 0.5 * s_rho;
-                v[2] + 0.5 * s_v + fd.pressure(rho_f)
+                (r[2] + 0.5 * s_rho, v[2] + 0.5 * s_v)
             }
         };
-        self.rho_out * (w - fd.pressure(self.rho_out)).max(0.0)
+        if fd.gamma == 1.0 {
+            let pr = LinearPressure {
+                a: fd.v_f / fd.rho_max,
+            };
+            outlet_flux(pr, rho_end, v_end, self.rho_out).0
+        } else {
+            let pr = PowerPressure {
+                v_f: fd.v_f,
+                inv_rho_m: 1.0 / fd.rho_max,
+                gamma: fd.gamma,
+            };
+            outlet_flux(pr, rho_end, v_end, self.rho_out).0
+        }
     }
-    /// Outlet velocity `v(L)` [m/s].
+    /// Outlet velocity `v(L) = y / rho_out` [m/s] in the congested case.
     pub fn outlet_speed(&self) -> f64 {
         self.outflow() / self.rho_out
     }
@@ -854,6 +880,40 @@ fn mc(a: f64, b: f64) -> f64 {
     if a * b > 0.0 { mag.copysign(c) } else { 0.0 }
 }
 
+/// Exact Godunov flux at the outlet: the Riemann problem between the last cell's trace
+/// `(rho_n, v_n)` and the ghost `(rho_out, w_n - p(rho_out))` has the same `w` on both sides, so it
+/// is a single 1-wave. Congested (the wave moves upstream): the ghost state, `y = rho_out v_out`.
+/// A shock from a lighter interior that moves out, or a fan whose head is out: the interior state
+/// (or the sonic state `p = w/(1 + gamma)` inside a transonic fan). Returns `(f_rho, f_m, speed)`.
+#[inline(always)]
+fn outlet_flux<P: Pressure>(pr: P, rho_n: f64, v_n: f64, rho_out: f64) -> (f64, f64, f64) {
+    let g = pr.gamma();
+    let p_n = pr.p(rho_n);
+    let w = v_n + p_n;
+    let p_out = pr.p(rho_out);
+    let v_out = fmax(w - p_out, 0.0);
+    let lam_n = v_n - g * p_n;
+    let lam_out = v_out - g * p_out;
+    let speed = fmax(lam_n.abs(), lam_out.abs());
+    let ghost = (rho_out * v_out, rho_out * v_out * w, speed);
+    let inner = (rho_n * v_n, rho_n * v_n * w, speed);
+    if rho_n < rho_out {
+        // shock
+        let s = (rho_out * v_out - rho_n * v_n) / (rho_out - rho_n);
+        if s < 0.0 { ghost } else { inner }
+    } else if lam_out <= 0.0 {
+        ghost
+    } else if lam_n >= 0.0 {
+        inner
+    } else {
+        // transonic rarefaction: lambda1 = w - (1 + gamma) p = 0
+        let p_s = w / (1.0 + g);
+        let rho_s = pr.density_of_pressure(p_s);
+        let v_s = w - p_s;
+        (rho_s * v_s, rho_s * v_s * w, speed)
+    }
+}
+
 /// HLL flux between `(rho_l, v_l)` and `(rho_r, v_r)`; returns `(f_rho, f_m, max |S|)`.
 #[inline(always)]
 fn hll<P: Pressure>(pr: P, rho_l: f64, v_l: f64, rho_r: f64, v_r: f64) -> (f64, f64, f64) {
@@ -996,14 +1056,10 @@ fn stage<P: Pressure, const MUSCL: bool>(
     sc.f_rho[0] = f_in;
     sc.f_m[0] = f_in * w_b;
     let s_in = fmax((v_b - g * pr.p(rho_b)).abs(), v_b);
-    // outlet: rho(L) = rho_out, w carried out from the last cell
-    let w_n = v_end + pr.p(rho_end);
-    let p_out = pr.p(plant.rho_out);
-    let v_out = fmax(w_n - p_out, 0.0);
-    let f_out = plant.rho_out * v_out;
+    // outlet: rho(L) = rho_out, w carried out from the last cell (exact Godunov flux)
+    let (f_out, fm_out, s_out) = outlet_flux(pr, rho_end, v_end, plant.rho_out);
     sc.f_rho[n] = f_out;
-    sc.f_m[n] = f_out * w_n;
-    let s_out = fmax((v_out - g * p_out).abs(), v_out);
+    sc.f_m[n] = fm_out;
     ok &= s_in <= limit && s_out <= limit;
     let max_speed = if ok {
         0.0

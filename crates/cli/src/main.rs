@@ -44,6 +44,19 @@ enum Command {
     /// Closed-loop stability, Theorem 1 verdicts and measured detector indices; writes
     /// design.json and design.md.
     Design(DesignArgs),
+    /// Monte Carlo campaign: a campaign file (base + axes) or a plain scenario with --runs seeds;
+    /// each case is an attacked run with its nominal twin. Writes cases.jsonl (streamed),
+    /// cases.csv, campaign.json (statistics per group, ROC, AUC, timings) and roc.csv.
+    Campaign(CampaignArgs),
+    /// Combine campaign shard directories into one cases.csv, campaign.json and roc.csv.
+    Merge {
+        /// Shard output directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Redraw the plots and report.html of a saved run directory.
     Report {
         /// The run's output directory.
@@ -75,6 +88,37 @@ struct CalibrateArgs {
     #[arg(long)]
     seed: Option<u64>,
     /// `path=value` override (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    sets: Vec<String>,
+}
+
+#[derive(Args)]
+struct CampaignArgs {
+    /// Campaign file (TOML with `base` and `[axes]`), or a preset / scenario file.
+    #[arg(default_value = DEFAULT_PRESET)]
+    spec: String,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Number of seeds (default 100 for a plain scenario; replaces a campaign file's seeds).
+    #[arg(long)]
+    runs: Option<u64>,
+    /// Run the shard `i/n` (1-based): the cases whose 0-based index is i-1 mod n.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+    /// Worker threads (default RAYON_NUM_THREADS, then all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Skip the cases already in OUT/cases.jsonl.
+    #[arg(long)]
+    resume: bool,
+    /// Run at most this many new cases (then write the outputs of what is done).
+    #[arg(long)]
+    limit: Option<usize>,
+    /// Use the threshold, rule and parameters of a calibration.json (from `calibrate`).
+    #[arg(long)]
+    calibration: Option<PathBuf>,
+    /// `path=value` override of the base scenario (repeatable).
     #[arg(long = "set", value_name = "PATH=VALUE")]
     sets: Vec<String>,
 }
@@ -144,6 +188,8 @@ fn main() -> ExitCode {
         Command::Calibrate(a) => calibrate(a),
         Command::Design(a) => design(a),
         Command::Report { dir } => report(&dir),
+        Command::Campaign(a) => campaign(a),
+        Command::Merge { dirs, out } => merge(&dirs, &out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -500,6 +546,138 @@ fn print_summary(r: &RunResult, out: &std::path::Path, wall: f64) {
     println!("wall time     {wall:.2} s");
     println!(
         "outputs       {} (summary.json, timeseries.csv, fields.csv, scenario.toml, report.html)",
+        out.display()
+    );
+}
+
+fn campaign_failure(e: rampguard_sim::campaign::CampaignError) -> Failure {
+    use rampguard_sim::campaign::CampaignError;
+    match e {
+        CampaignError::Input(m) => Failure::input(vec![format!("error: {m}")]),
+        CampaignError::Io(m) => Failure {
+            code: 1,
+            lines: vec![format!("error: {m}")],
+        },
+    }
+}
+
+fn campaign(a: CampaignArgs) -> Result<(), Failure> {
+    use rampguard_sim::campaign::{CampaignSpec, RunOptions, finalize, run_campaign};
+    let mut sets = a.sets.clone();
+    if let Some(path) = &a.calibration {
+        sets.extend(calibration_overrides(path)?);
+    }
+    let shard = match &a.shard {
+        Some(s) => {
+            let parsed = s
+                .split_once('/')
+                .and_then(|(i, n)| Some((i.trim().parse().ok()?, n.trim().parse().ok()?)))
+                .filter(|&(i, n): &(usize, usize)| i >= 1 && i <= n);
+            Some(parsed.ok_or_else(|| {
+                Failure::input(vec![format!(
+                    "error: --shard {s}: expected i/n with 1 <= i <= n"
+                )])
+            })?)
+        }
+        None => None,
+    };
+    if a.runs == Some(0) {
+        return Err(Failure::input(vec!["error: --runs must be >= 1".into()]));
+    }
+    let spec = CampaignSpec::load(&a.spec, a.runs, &sets).map_err(campaign_failure)?;
+    let opts = RunOptions {
+        threads: a.threads,
+        shard,
+        resume: a.resume,
+        limit: a.limit,
+        no_fork: false,
+    };
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} cases  {per_sec}  ETA {eta}",
+        ) {
+            b.set_style(style);
+        }
+        b
+    });
+    let tick = |k: usize, n: usize| {
+        if let Some(b) = &bar {
+            b.set_length(n as u64);
+            b.set_position(k as u64);
+        }
+    };
+    let run = run_campaign(&spec, &a.out, &opts, Some(&tick));
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let run = run.map_err(campaign_failure)?;
+    let rep = finalize(&a.out, run.timings).map_err(campaign_failure)?;
+    print_campaign(&rep, &a.out);
+    if run.skipped > 0 {
+        println!("resumed       {} cases already done", run.skipped);
+    }
+    Ok(())
+}
+
+fn merge(dirs: &[PathBuf], out: &std::path::Path) -> Result<(), Failure> {
+    let rep = rampguard_sim::campaign::merge(dirs, out).map_err(campaign_failure)?;
+    print_campaign(&rep, out);
+    Ok(())
+}
+
+fn print_campaign(rep: &rampguard_sim::campaign::CampaignReport, out: &std::path::Path) {
+    let t = &rep.timings;
+    println!(
+        "campaign      {} ({} of {} cases recorded, {} failed)",
+        rep.name, rep.cases, rep.cases_total, rep.failed
+    );
+    println!(
+        "timings       {} cases ({} simulations) in {:.2} s on {} threads: {:.1} cases/s",
+        t.cases, t.simulations, t.wall_s, t.threads, t.cases_per_second
+    );
+    for g in &rep.groups {
+        let name = if g.group.is_empty() {
+            "all".to_string()
+        } else {
+            g.group
+                .iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let d = &g.detection;
+        println!("group         {name}");
+        println!(
+            "  detection   {:.3} [{:.3}, {:.3}] ({} of {}, {} missed)",
+            d.value, d.lo, d.hi, d.count, d.trials, g.misses
+        );
+        if let Some(dl) = &g.delay_s {
+            println!(
+                "  delay       p10 {:.1} / median {:.1} / p90 {:.1} s (min {:.1}, max {:.1})",
+                dl.p10, dl.p50, dl.p90, dl.min, dl.max
+            );
+        }
+        let f = &g.false_alarm_per_run;
+        println!(
+            "  FAR run     {:.3} [{:.3}, {:.3}] ({} of {} twins)",
+            f.value, f.lo, f.hi, f.count, f.trials
+        );
+        let s = &g.false_alarm_per_sample;
+        println!("  FAR sample  {:.4} [{:.4}, {:.4}]", s.value, s.lo, s.hi);
+        if let Some(a) = g.auc {
+            println!("  AUC         {a:.3}");
+        }
+    }
+    if let (Some(a), Some(c)) = (rep.auc, rep.auc_causal) {
+        println!("ROC           AUC {a:.3}, causal AUC {c:.3} (threshold rule on r)");
+    }
+    for (i, e) in rep.failures.iter().take(5) {
+        println!("failed        case {i}: {e}");
+    }
+    println!(
+        "outputs       {} (cases.jsonl, cases.csv, campaign.json, roc.csv)",
         out.display()
     );
 }

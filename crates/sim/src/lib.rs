@@ -12,6 +12,7 @@
 //! - [`presets`]: the embedded preset scenarios (`scenarios/*.toml`).
 
 pub mod calibrate;
+pub mod campaign;
 pub mod output;
 pub mod overrides;
 pub mod presets;

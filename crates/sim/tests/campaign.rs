@@ -1,0 +1,401 @@
+//! Campaign engine: determinism (threads, shards + merge), twin sharing, forking, statistics,
+//! ROC, failed cases, resume.
+
+use std::path::{Path, PathBuf};
+
+use rampguard_detect::Rate;
+use rampguard_sim::campaign::{
+    CampaignSpec, CaseRecord, Distribution, RunOptions, SpecFile, auc, finalize, group_stats,
+    merge, quantile, roc_of, run_campaign, statistics,
+};
+use rampguard_sim::{RecordOptions, Scenario, Simulation, prepare};
+
+/// Fast numerics: dx = 10 m, first order, 350 s, onset 250 s (warm-up 200 s).
+fn fast_sets() -> Vec<String> {
+    [
+        "numerics.t_end=350",
+        "numerics.dx=10",
+        "numerics.order=1",
+        "attack.onset_s=250",
+    ]
+    .iter()
+    .map(ToString::to_string)
+    .collect()
+}
+
+/// Case I (DoS from 250 s while the traffic turns rainy) against an FDI to mode 3.
+const CAMPAIGN: &str = r#"
+base = "dos"
+seed = 11
+set = ["attack.target_mode=3"]
+[axes]
+seeds = 4
+"attack.kind" = ["fdi", "dos"]
+"#;
+
+fn spec() -> CampaignSpec {
+    CampaignSpec::from_toml(CAMPAIGN, None, &fast_sets()).unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rampguard-campaign-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn opts(threads: usize) -> RunOptions {
+    RunOptions {
+        threads: Some(threads),
+        ..RunOptions::default()
+    }
+}
+
+/// cases.csv without its wall column.
+fn csv_without_wall(dir: &Path) -> String {
+    let text = std::fs::read_to_string(dir.join("cases.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let keep: Vec<bool> = header.iter().map(|h| !h.contains("wall")).collect();
+    let mut out = String::new();
+    for l in text.lines() {
+        // no quoted commas in these campaigns' cells
+        let row: Vec<&str> = l
+            .split(',')
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(c, _)| c)
+            .collect();
+        out.push_str(&row.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+fn json_without_timings(dir: &Path) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("campaign.json")).unwrap()).unwrap();
+    v.as_object_mut().unwrap().remove("timings");
+    v
+}
+
+#[test]
+fn determinism_across_threads_and_shards() {
+    let s = spec();
+    assert_eq!(s.cases().len(), 8);
+    let a = tmp("t1");
+    let b = tmp("t2");
+    let ra = run_campaign(&s, &a, &opts(1), None).unwrap();
+    finalize(&a, ra.timings).unwrap();
+    let rb = run_campaign(&s, &b, &opts(2), None).unwrap();
+    finalize(&b, rb.timings).unwrap();
+    // 4 twins shared by fdi and dos cases, 8 attacked runs
+    assert_eq!(ra.timings.cases, 8);
+    assert_eq!(ra.timings.simulations, 12);
+    let csv = csv_without_wall(&a);
+    assert_eq!(csv.lines().count(), 9);
+    assert_eq!(csv, csv_without_wall(&b));
+    assert_eq!(json_without_timings(&a), json_without_timings(&b));
+
+    let mut shards = Vec::new();
+    for i in 1..=2 {
+        let d = tmp(&format!("shard{i}"));
+        let o = RunOptions {
+            shard: Some((i, 2)),
+            ..opts(1)
+        };
+        let r = run_campaign(&s, &d, &o, None).unwrap();
+        assert_eq!(r.timings.cases, 4);
+        finalize(&d, r.timings).unwrap();
+        shards.push(d);
+    }
+    let m = tmp("merged");
+    merge(&shards, &m).unwrap();
+    assert_eq!(csv, csv_without_wall(&m));
+    assert_eq!(json_without_timings(&a), json_without_timings(&m));
+    let rep = json_without_timings(&a);
+    assert_eq!(rep["groups"].as_array().unwrap().len(), 2);
+    assert!(rep["auc"].as_f64().is_some());
+    for d in [a, b, m].iter().chain(&shards) {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn forked_runs_equal_unforked_runs() {
+    // engine level: the whole campaign with and without forking
+    let s = spec();
+    let a = tmp("fork");
+    let b = tmp("nofork");
+    let r = run_campaign(&s, &a, &opts(2), None).unwrap();
+    finalize(&a, r.timings).unwrap();
+    let o = RunOptions {
+        no_fork: true,
+        ..opts(2)
+    };
+    let r = run_campaign(&s, &b, &o, None).unwrap();
+    finalize(&b, r.timings).unwrap();
+    assert_eq!(csv_without_wall(&a), csv_without_wall(&b));
+    let _ = std::fs::remove_dir_all(a);
+    let _ = std::fs::remove_dir_all(b);
+
+    // simulation level: bit-identical summaries and residuals
+    let mut sets = fast_sets();
+    sets.push("seed=5".into());
+    sets.push("attack.target_mode=3".into());
+    for kind in ["fdi", "dos"] {
+        let mut sa = sets.clone();
+        sa.push(format!("attack.kind={kind}"));
+        let attacked = Scenario::load_with_overrides("dos", &sa).unwrap();
+        let mut nominal = attacked.clone();
+        nominal.attack.kind = rampguard_sim::AttackKind::None;
+        let prepared = prepare(&attacked).unwrap();
+        let rec = RecordOptions {
+            residual_steps: true,
+            ..RecordOptions::summary_only()
+        };
+        let mut direct = Simulation::new(&attacked, &prepared, rec).unwrap();
+        direct.run_to_end(None).unwrap();
+        let mut twin = Simulation::new(&nominal, &prepared, rec).unwrap();
+        twin.run_until(250.0 - 2.0 * twin.dt()).unwrap();
+        let mut fork = twin.clone();
+        fork.set_attack(&attacked.attack).unwrap();
+        fork.run_to_end(None).unwrap();
+        assert_eq!(direct.residual_steps(), fork.residual_steps(), "{kind}");
+        let (d, f) = (direct.finish(), fork.finish());
+        assert_eq!(d.summary, f.summary, "{kind}");
+        assert!(d.summary.attack.effective_s.is_some(), "{kind}");
+    }
+}
+
+fn rec(index: usize, twin: &str) -> CaseRecord {
+    CaseRecord {
+        index,
+        axes: vec![("attack.kind".into(), "\"fdi\"".into())],
+        seed_index: index,
+        seed: index as u64,
+        twin: twin.into(),
+        error: None,
+        attack: "fdi".into(),
+        effective_s: Some(300.0),
+        detected: false,
+        first_alarm_s: None,
+        delay_s: None,
+        first_causal_alarm_s: None,
+        causal_delay_s: None,
+        false_alarms: 0,
+        twin_alarms: 0,
+        twin_samples: 100,
+        twin_samples_alarmed: 0,
+        twin_max_r: Some(0.01),
+        attacked_max_r: Some(0.05),
+        attacked_max_r_causal: Some(0.05),
+        extra_vehicle_hours: Some(1.0),
+        max_queue_veh: Some(0.0),
+        twin_max_queue_veh: Some(0.0),
+        conservation_error: Some(0.0),
+        wall_s: 0.0,
+    }
+}
+
+#[test]
+fn statistics_match_hand_computed_values() {
+    // 5 cases: delays 10, 20, 30, 40 (detected), one miss, one failure; twins: t0 shared by two
+    // cases, t0 has 2 alarms, t3 has 1; per-sample hits 5 + 0 + 0 + 3 over 4 x 100 samples
+    let mut r: Vec<CaseRecord> = (0..6).map(|i| rec(i, &format!("t{i}"))).collect();
+    r[1].twin = "t0".into();
+    for (i, d) in [(0, 10.0), (1, 20.0), (2, 30.0), (3, 40.0)] {
+        r[i].detected = true;
+        r[i].delay_s = Some(d);
+        r[i].first_alarm_s = Some(300.0 + d);
+    }
+    r[0].twin_alarms = 2;
+    r[1].twin_alarms = 2;
+    r[0].twin_samples_alarmed = 5;
+    r[1].twin_samples_alarmed = 5;
+    r[3].twin_alarms = 1;
+    r[3].twin_samples_alarmed = 3;
+    r[2].false_alarms = 1;
+    r[5].error = Some("numerical breakdown".into());
+    let refs: Vec<&CaseRecord> = r.iter().collect();
+    let g = group_stats(Vec::new(), &refs);
+    assert_eq!(g.cases, 6);
+    assert_eq!(g.failed, 1);
+    assert_eq!(g.detection.count, 4);
+    assert_eq!(g.detection.trials, 5);
+    assert_eq!(g.misses, 1);
+    let d = g.delay_s.unwrap();
+    assert_eq!(d.n, 4);
+    assert!((d.min - 10.0).abs() < 1e-12 && (d.max - 40.0).abs() < 1e-12);
+    // type-7 quantiles of 10, 20, 30, 40: h = 3q
+    assert!((d.p50 - 25.0).abs() < 1e-12);
+    assert!((d.p10 - 13.0).abs() < 1e-12);
+    assert!((d.p90 - 37.0).abs() < 1e-12);
+    assert!((d.mean - 25.0).abs() < 1e-12);
+    // twins t0, t2, t3, t4 (t0 counted once): 2 alarmed of 4
+    assert_eq!(g.false_alarm_per_run.count, 2);
+    assert_eq!(g.false_alarm_per_run.trials, 4);
+    assert_eq!(g.false_alarm_per_sample.count, 8);
+    assert_eq!(g.false_alarm_per_sample.trials, 400);
+    assert_eq!(g.attacked_early_alarm.count, 1);
+    assert_eq!(g.attacked_early_alarm.trials, 5);
+    assert!((g.extra_vehicle_hours.unwrap().mean - 1.0).abs() < 1e-12);
+
+    assert!((quantile(&[1.0, 2.0, 4.0], 0.25) - 1.5).abs() < 1e-12);
+    assert!(Distribution::of(&[]).is_none());
+
+    // grouping by axis in the full report
+    r[4].axes = vec![("attack.kind".into(), "\"dos\"".into())];
+    let sf = SpecFile {
+        name: "x".into(),
+        base: "fdi".into(),
+        seed: 0,
+        cases: 6,
+        axes: vec!["attack.kind".into()],
+        group_by: vec!["attack.kind".into()],
+    };
+    let rep = statistics(&sf, &r, Default::default());
+    assert_eq!(rep.groups.len(), 2);
+    assert_eq!(rep.groups.iter().map(|g| g.cases).sum::<usize>(), 6);
+    assert_eq!(rep.failed, 1);
+}
+
+#[test]
+fn wilson_interval_matches_the_formula() {
+    for (x, n) in [(0u64, 10u64), (3, 10), (10, 10), (47, 100), (1, 1000)] {
+        let r = Rate::wilson(x, n);
+        let (p, nf, z) = (x as f64 / n as f64, n as f64, 1.96f64);
+        let c = (p + z * z / (2.0 * nf)) / (1.0 + z * z / nf);
+        let h = z / (1.0 + z * z / nf) * (p * (1.0 - p) / nf + z * z / (4.0 * nf * nf)).sqrt();
+        assert!((r.lo - (c - h).max(0.0)).abs() < 1e-12);
+        assert!((r.hi - (c + h).min(1.0)).abs() < 1e-12);
+        assert!((r.value - p).abs() < 1e-15);
+    }
+    // a textbook value: 3 of 10 -> [0.1078, 0.6032]
+    let r = Rate::wilson(3, 10);
+    assert!((r.lo - 0.1078).abs() < 1e-4 && (r.hi - 0.6032).abs() < 1e-4);
+}
+
+#[test]
+fn roc_perfect_separator_and_identical_distributions() {
+    let r: Vec<CaseRecord> = (0..50)
+        .map(|i| {
+            let mut c = rec(i, &format!("t{i}"));
+            c.twin_max_r = Some(0.01 + 0.0001 * i as f64);
+            c.attacked_max_r = Some(0.05 + 0.0001 * i as f64);
+            c
+        })
+        .collect();
+    let refs: Vec<&CaseRecord> = r.iter().collect();
+    let (pts, a) = roc_of(&refs, false);
+    assert!((a.unwrap() - 1.0).abs() < 1e-12);
+    assert!(pts.iter().all(|p| p.fpr <= 1.0 && p.tpr <= 1.0));
+
+    // identical distributions: the same pseudo-random values on both sides, shuffled
+    let mut x: u64 = 12345;
+    let mut next = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let r: Vec<CaseRecord> = (0..2000)
+        .map(|i| {
+            let mut c = rec(i, &format!("t{i}"));
+            c.twin_max_r = Some(next());
+            c.attacked_max_r = Some(next());
+            c
+        })
+        .collect();
+    let refs: Vec<&CaseRecord> = r.iter().collect();
+    let a = roc_of(&refs, false).1.unwrap();
+    assert!((a - 0.5).abs() < 0.03, "AUC {a}");
+    // trapezoid on a known curve
+    assert!((auc(&[(0.5, 0.5)]) - 0.5).abs() < 1e-12);
+    assert!((auc(&[(0.0, 1.0)]) - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn failing_case_is_recorded_and_the_campaign_completes() {
+    let text = r#"
+base = "fdi"
+seed = 3
+[axes]
+seeds = 2
+"control.gains" = [[1.8, 1.64, 1.24], [1e4, 1e4, 1e4]]
+"#;
+    let mut sets = fast_sets();
+    sets.push("control.sign=paper".into());
+    sets.push("control.allow_unstable=true".into());
+    let s = CampaignSpec::from_toml(text, None, &sets).unwrap();
+    let d = tmp("fail");
+    let r = run_campaign(&s, &d, &opts(2), None).unwrap();
+    let rep = finalize(&d, r.timings).unwrap();
+    assert_eq!(rep.cases, 4);
+    assert_eq!(rep.failed, 2);
+    assert!(
+        rep.failures
+            .iter()
+            .all(|(i, e)| *i >= 2 && e.contains("breakdown"))
+    );
+    let csv = std::fs::read_to_string(d.join("cases.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5);
+    assert!(csv.contains("numerical breakdown"));
+    let _ = std::fs::remove_dir_all(d);
+}
+
+#[test]
+fn resume_completes_without_recomputing() {
+    let s = spec();
+    let full = tmp("full");
+    let r = run_campaign(&s, &full, &opts(2), None).unwrap();
+    finalize(&full, r.timings).unwrap();
+
+    let d = tmp("resume");
+    let first = RunOptions {
+        limit: Some(3),
+        ..opts(2)
+    };
+    let r1 = run_campaign(&s, &d, &first, None).unwrap();
+    assert_eq!(r1.timings.cases, 3);
+    // an interrupted write leaves a truncated line: it is ignored
+    {
+        use std::io::Write;
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(d.join("cases.jsonl"))
+            .unwrap();
+        write!(f, "{{\"index\": 7, \"axes\"").unwrap();
+    }
+    let again = RunOptions {
+        resume: true,
+        ..opts(2)
+    };
+    let r2 = run_campaign(&s, &d, &again, None).unwrap();
+    assert_eq!(r2.skipped, 3);
+    assert_eq!(r2.timings.cases, 5);
+    finalize(&d, r2.timings).unwrap();
+    assert_eq!(csv_without_wall(&full), csv_without_wall(&d));
+    // a resume of a finished campaign runs nothing
+    let r3 = run_campaign(&s, &d, &again, None).unwrap();
+    assert_eq!(r3.timings.cases, 0);
+    assert_eq!(r3.timings.simulations, 0);
+    let _ = std::fs::remove_dir_all(full);
+    let _ = std::fs::remove_dir_all(d);
+}
+
+#[test]
+fn plain_scenario_sample_and_bad_input() {
+    let s = CampaignSpec::from_scenario("fdi", 5, &fast_sets()).unwrap();
+    let c = s.cases();
+    assert_eq!(c.len(), 5);
+    assert!(c.iter().all(|c| c.combo == 0));
+    let text = format!("sample = 5\n{CAMPAIGN}");
+    let s = CampaignSpec::from_toml(&text, None, &fast_sets()).unwrap();
+    let c = s.cases();
+    assert_eq!(c.len(), 5);
+    assert_eq!(c, s.cases(), "sample is seeded");
+    assert!(CampaignSpec::from_toml("base = \"fdi\"\nbogus = 1", None, &[]).is_err());
+    assert!(CampaignSpec::from_toml("base = \"nope\"", None, &[]).is_err());
+    let bad_axis = "base = \"fdi\"\n[axes]\n\"attack.knd\" = [\"fdi\"]\n";
+    assert!(CampaignSpec::from_toml(bad_axis, None, &[]).is_err());
+}

@@ -670,8 +670,10 @@ fn print_campaign(rep: &rampguard_sim::campaign::CampaignReport, out: &std::path
             println!("  AUC         {a:.3}");
         }
     }
-    if let (Some(a), Some(c)) = (rep.auc, rep.auc_causal) {
-        println!("ROC           AUC {a:.3}, causal AUC {c:.3} (threshold rule on r)");
+    if let (Some(a), Some(c), Some(w)) = (rep.auc, rep.auc_causal, rep.auc_window) {
+        println!(
+            "ROC           AUC {a:.3}, causal AUC {c:.3}, window-matched AUC {w:.3} (threshold rule on r)"
+        );
     }
     for (i, e) in rep.failures.iter().take(5) {
         println!("failed        case {i}: {e}");

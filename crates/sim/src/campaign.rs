@@ -415,6 +415,9 @@ pub struct CaseRecord {
     pub twin_samples_alarmed: u64,
     /// Max of `r` after warm-up in the twin (ROC).
     pub twin_max_r: Option<f64>,
+    /// Max of `r` over the attacked run's window `[max(effective, warm-up), t_end]` in the
+    /// twin (window-matched ROC).
+    pub twin_max_r_window: Option<f64>,
     /// Max of `r` over `[max(effective, warm-up), t_end]` in the attacked run (ROC).
     pub attacked_max_r: Option<f64>,
     /// Max of `r` over `[max(earliest_visible, warm-up), t_end]` (causal ROC).
@@ -448,6 +451,21 @@ struct RunOut {
     max_causal: Option<f64>,
     samples: u64,
     samples_alarmed: u64,
+    r: Vec<f64>,
+    dt: f64,
+}
+
+impl RunOut {
+    fn max_from(&self, t0: f64) -> Option<f64> {
+        let m = self
+            .r
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i as f64 * self.dt + 1e-9 >= t0)
+            .map(|(_, &x)| x)
+            .fold(f64::NEG_INFINITY, f64::max);
+        fin(m)
+    }
 }
 
 fn finish_run(sim: Simulation, scenario: &Scenario) -> RunOut {
@@ -493,6 +511,8 @@ fn finish_run(sim: Simulation, scenario: &Scenario) -> RunOut {
         det,
         samples,
         samples_alarmed,
+        r: if effective.is_none() { r } else { Vec::new() },
+        dt,
     }
 }
 
@@ -856,6 +876,9 @@ fn run_job(
                 r.twin_samples = tw.samples;
                 r.twin_samples_alarmed = tw.samples_alarmed;
                 r.twin_max_r = tw.max_warm;
+                r.twin_max_r_window = a
+                    .effective
+                    .and_then(|te| tw.max_from(te.max(shape.attacked.decision.warmup_s)));
                 r.attacked_max_r = a.max_eff;
                 r.attacked_max_r_causal = a.max_causal;
                 r.extra_vehicle_hours = fin(a.vh - tw.vh);
@@ -903,6 +926,7 @@ fn base_record(
         twin_samples: 0,
         twin_samples_alarmed: 0,
         twin_max_r: None,
+        twin_max_r_window: None,
         attacked_max_r: None,
         attacked_max_r_causal: None,
         extra_vehicle_hours: None,
@@ -1054,6 +1078,8 @@ pub struct RocPoint {
     pub tpr: f64,
     /// Detection rate counting only alarms after `earliest_visible_s`.
     pub tpr_causal: f64,
+    /// False-alarm rate of the twins over their attacked runs' windows (window-matched ROC).
+    pub fpr_window: f64,
 }
 
 /// Area under `(fpr, tpr)` points by trapezoids, from (0, 0) to (1, 1).
@@ -1070,9 +1096,33 @@ pub fn auc(points: &[(f64, f64)]) -> f64 {
 /// The ROC of the threshold rule on `r` as `J` moves over every twin maximum and attacked
 /// maximum. Returns the points (decreasing `J`) and the AUC (`causal`: AUC of the causal ROC).
 pub fn roc_of(records: &[&CaseRecord], causal: bool) -> (Vec<RocPoint>, Option<f64>) {
+    roc_kind(
+        records,
+        if causal {
+            RocKind::Causal
+        } else {
+            RocKind::Plain
+        },
+    )
+}
+
+/// Which ROC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RocKind {
+    /// Twins after warm-up vs attacked runs after the effective time.
+    Plain,
+    /// Attacked runs after `earliest_visible_s`.
+    Causal,
+    /// Twins over the same window as their attacked runs (equal-length windows).
+    Window,
+}
+
+/// [`roc_of`] for any [`RocKind`] (the points carry every rate; the AUC is `kind`'s).
+pub fn roc_kind(records: &[&CaseRecord], kind: RocKind) -> (Vec<RocPoint>, Option<f64>) {
     let mut twins: BTreeMap<&str, f64> = BTreeMap::new();
     let mut att = Vec::new();
     let mut attc = Vec::new();
+    let mut tww = Vec::new();
     for r in records.iter().filter(|r| r.error.is_none()) {
         if let Some(m) = r.twin_max_r {
             twins.insert(r.twin.as_str(), m);
@@ -1080,6 +1130,7 @@ pub fn roc_of(records: &[&CaseRecord], causal: bool) -> (Vec<RocPoint>, Option<f
         if r.effective_s.is_some() {
             att.push(r.attacked_max_r.unwrap_or(f64::NEG_INFINITY));
             attc.push(r.attacked_max_r_causal.unwrap_or(f64::NEG_INFINITY));
+            tww.push(r.twin_max_r_window.unwrap_or(f64::NEG_INFINITY));
         }
     }
     let tw: Vec<f64> = twins.into_values().collect();
@@ -1090,6 +1141,7 @@ pub fn roc_of(records: &[&CaseRecord], causal: bool) -> (Vec<RocPoint>, Option<f
         .iter()
         .chain(&att)
         .chain(&attc)
+        .chain(&tww)
         .copied()
         .filter(|x| x.is_finite())
         .collect();
@@ -1103,11 +1155,16 @@ pub fn roc_of(records: &[&CaseRecord], causal: bool) -> (Vec<RocPoint>, Option<f
             fpr: above(&tw, j),
             tpr: above(&att, j),
             tpr_causal: above(&attc, j),
+            fpr_window: above(&tww, j),
         })
         .collect();
     let xy: Vec<(f64, f64)> = pts
         .iter()
-        .map(|p| (p.fpr, if causal { p.tpr_causal } else { p.tpr }))
+        .map(|p| match kind {
+            RocKind::Plain => (p.fpr, p.tpr),
+            RocKind::Causal => (p.fpr, p.tpr_causal),
+            RocKind::Window => (p.fpr_window, p.tpr),
+        })
         .collect();
     (pts, Some(auc(&xy)))
 }
@@ -1141,6 +1198,9 @@ pub struct CampaignReport {
     pub auc: Option<f64>,
     /// Area of the causal ROC.
     pub auc_causal: Option<f64>,
+    /// Area of the window-matched ROC (each twin over its attacked run's window: equal-length
+    /// windows, so a detector that does not react scores 0.5).
+    pub auc_window: Option<f64>,
     /// Timings (of the invocations that ran the cases).
     pub timings: Timings,
 }
@@ -1160,6 +1220,7 @@ pub fn statistics(sf: &SpecFile, records: &[CaseRecord], timings: Timings) -> Ca
     }
     let (roc, auc_v) = roc_of(&all, false);
     let (_, auc_c) = roc_of(&all, true);
+    let (_, auc_w) = roc_kind(&all, RocKind::Window);
     CampaignReport {
         name: sf.name.clone(),
         base: sf.base.clone(),
@@ -1183,6 +1244,7 @@ pub fn statistics(sf: &SpecFile, records: &[CaseRecord], timings: Timings) -> Ca
         roc,
         auc: auc_v,
         auc_causal: auc_c,
+        auc_window: auc_w,
         timings,
     }
 }
@@ -1210,7 +1272,7 @@ pub fn cases_csv(sf: &SpecFile, records: &[CaseRecord]) -> String {
     s.push_str(
         ",seed_index,seed,attack,error,effective_s,detected,first_alarm_s,delay_s,\
          first_causal_alarm_s,causal_delay_s,false_alarms,twin_alarms,twin_samples,\
-         twin_samples_alarmed,twin_max_r,attacked_max_r,attacked_max_r_causal,\
+         twin_samples_alarmed,twin_max_r,twin_max_r_window,attacked_max_r,attacked_max_r_causal,\
          extra_vehicle_hours,max_queue_veh,twin_max_queue_veh,conservation_error,wall_s\n",
     );
     let mut recs: Vec<&CaseRecord> = records.iter().collect();
@@ -1237,6 +1299,7 @@ pub fn cases_csv(sf: &SpecFile, records: &[CaseRecord]) -> String {
             r.twin_samples.to_string(),
             r.twin_samples_alarmed.to_string(),
             opt(r.twin_max_r),
+            opt(r.twin_max_r_window),
             opt(r.attacked_max_r),
             opt(r.attacked_max_r_causal),
             opt(r.extra_vehicle_hours),
@@ -1277,11 +1340,11 @@ pub fn write_outputs(
         "campaign.json",
         serde_json::to_string_pretty(&rep).unwrap_or_default() + "\n",
     )?;
-    let mut roc = String::from("threshold,fpr,tpr,tpr_causal\n");
+    let mut roc = String::from("threshold,fpr,tpr,tpr_causal,fpr_window\n");
     for p in &rep.roc {
         roc.push_str(&format!(
-            "{},{},{},{}\n",
-            p.threshold, p.fpr, p.tpr, p.tpr_causal
+            "{},{},{},{},{}\n",
+            p.threshold, p.fpr, p.tpr, p.tpr_causal, p.fpr_window
         ));
     }
     w("roc.csv", roc)?;

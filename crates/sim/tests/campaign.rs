@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use rampguard_detect::Rate;
 use rampguard_sim::campaign::{
-    CampaignSpec, CaseRecord, Distribution, RunOptions, SpecFile, auc, finalize, group_stats,
-    merge, quantile, roc_of, run_campaign, statistics,
+    CampaignSpec, CaseRecord, Distribution, RocKind, RunOptions, SpecFile, auc, finalize,
+    group_stats, merge, quantile, roc_kind, roc_of, run_campaign, statistics,
 };
 use rampguard_sim::{RecordOptions, Scenario, Simulation, prepare};
 
@@ -187,6 +187,7 @@ fn rec(index: usize, twin: &str) -> CaseRecord {
         twin_samples: 100,
         twin_samples_alarmed: 0,
         twin_max_r: Some(0.01),
+        twin_max_r_window: Some(0.01),
         attacked_max_r: Some(0.05),
         attacked_max_r_causal: Some(0.05),
         extra_vehicle_hours: Some(1.0),
@@ -303,6 +304,7 @@ fn roc_perfect_separator_and_identical_distributions() {
             let mut c = rec(i, &format!("t{i}"));
             c.twin_max_r = Some(next());
             c.attacked_max_r = Some(next());
+            c.twin_max_r_window = Some(next());
             c
         })
         .collect();
@@ -311,6 +313,9 @@ fn roc_perfect_separator_and_identical_distributions() {
     assert!((a - 0.5).abs() < 0.03, "AUC {a}");
     // trapezoid on a known curve
     assert!((auc(&[(0.5, 0.5)]) - 0.5).abs() < 1e-12);
+    // the window-matched AUC of the same records
+    let w = roc_kind(&refs, RocKind::Window).1.unwrap();
+    assert!((w - 0.5).abs() < 0.05, "window AUC {w}");
     assert!((auc(&[(0.0, 1.0)]) - 1.0).abs() < 1e-12);
 }
 

@@ -151,8 +151,15 @@ pub fn read_campaign(dir: &Path) -> Result<Campaign, ReportError> {
         c.groups.push(Group {
             name,
             cases: g.num("cases")?,
-            detection_rate: Rate::read(g, "detection_rate")?,
-            per_run_far: Rate::read(g, "per_run_far")?,
+            // the campaign writes `detection` and `false_alarm_per_run`; older names accepted
+            detection_rate: match g.get("detection") {
+                Some(_) => Rate::read(g, "detection")?,
+                None => Rate::read(g, "detection_rate")?,
+            },
+            per_run_far: match g.get("false_alarm_per_run") {
+                Some(_) => Rate::read(g, "false_alarm_per_run")?,
+                None => Rate::read(g, "per_run_far")?,
+            },
             delay_s,
             misses: g.get("misses").map(|m| m.v.clone()),
             transport_time_s,

@@ -32,8 +32,8 @@ pub struct ObserverInput {
 /// near 2e-3 of its initial size instead of vanishing, see docs/VALIDATION.md).
 #[inline(always)]
 fn minmod(a: f64, b: f64) -> f64 {
-    let s = 0.5 * (a.signum() + b.signum());
-    s * a.abs().min(b.abs())
+    let m = if a.abs() < b.abs() { a } else { b };
+    if a * b > 0.0 { m } else { 0.0 }
 }
 
 /// The observer of one admissible mode `j`.
@@ -213,41 +213,58 @@ impl ModeObserver {
 }
 
 /// Semi-discrete right-hand side of the observer into `dw`, `dv`.
+///
+/// `W`: face `i+1/2` from the left, `W_i + s_i/2` (ghost `W_{-1} = 2 W_b - W_0`, one-sided slope
+/// in the last cell); `V`: face `i-1/2` from the right, `V_i - s_i/2` (ghost `V_n = 2 V_b -
+/// V_{n-1}`, one-sided slope in the first cell). The boundary cells are handled outside the loops,
+/// which run over equal-length slices without branches (they vectorize).
 fn rhs(o: &mut ModeObserver, stage: bool, zeta: f64, u_in: f64) {
     let n = o.n;
-    let (w, v) = if stage { (&o.w1, &o.v1) } else { (&o.w, &o.v) };
+    let (w, v) = if stage { (&o.w1[..n], &o.v1[..n]) } else { (&o.w[..n], &o.v[..n]) };
     let a = o.c.v_star / o.dx;
     let b = o.c.v_star * o.c.h / o.dx;
     let w_b = -o.c.h * ModeObserver::v_inlet(v) + u_in;
     let v_b = o.c.l * ModeObserver::w_outlet(w) + o.gains.k3 * zeta;
-    // W: face i+1/2 from the left; ghost W_{-1} = 2 W_b - W_0, one-sided slope in the last cell
-    let mut face_left = w_b;
-    for i in 0..n {
-        let wm = if i == 0 { 2.0 * w_b - w[0] } else { w[i - 1] };
-        let s = if i + 1 < n {
-            minmod(w[i] - wm, w[i + 1] - w[i])
-        } else {
-            w[i] - wm
-        };
-        let face = w[i] + 0.5 * s;
-        o.dw[i] = -a * (face - face_left) + o.gains.k1[i] * zeta;
-        face_left = face;
+    let (k1, k2, beta) = (&o.gains.k1[..n], &o.gains.k2[..n], &o.beta[..n]);
+    let (dw, dv) = (&mut o.dw[..n], &mut o.dv[..n]);
+    // faces of W: fw[i] = face i+1/2 (i = 0..n-1); the inflow face is w_b
+    // use dv as scratch for the W faces, then overwrite it
+    {
+        let fw = &mut *dv;
+        fw[0] = w[0] + 0.5 * minmod(w[0] - (2.0 * w_b - w[0]), w[1] - w[0]);
+        let (wl, wc, wr) = (&w[..n - 2], &w[1..n - 1], &w[2..n]);
+        let f = &mut fw[1..n - 1];
+        for i in 0..n - 2 {
+            f[i] = wc[i] + 0.5 * minmod(wc[i] - wl[i], wr[i] - wc[i]);
+        }
+        fw[n - 1] = w[n - 1] + 0.5 * (w[n - 1] - w[n - 2]);
+        dw[0] = -a * (fw[0] - w_b) + k1[0] * zeta;
+        let (fl, fr) = (&fw[..n - 1], &fw[1..n]);
+        let (d, kk) = (&mut dw[1..n], &k1[1..n]);
+        for i in 0..n - 1 {
+            d[i] = -a * (fr[i] - fl[i]) + kk[i] * zeta;
+        }
     }
-    // V: face i-1/2 from the right; ghost V_n = 2 V_b - V_{n-1}, one-sided slope in cell 0
-    let mut face_right = v_b;
-    for i in (0..n).rev() {
-        let vp = if i + 1 == n {
-            2.0 * v_b - v[n - 1]
-        } else {
-            v[i + 1]
-        };
-        let s = if i > 0 {
-            minmod(v[i] - v[i - 1], vp - v[i])
-        } else {
-            vp - v[i]
-        };
-        let face = v[i] - 0.5 * s;
-        o.dv[i] = b * (face_right - face) + o.beta[i] * w[i] + o.gains.k2[i] * zeta;
-        face_right = face;
+    // faces of V: gv[i] = face i-1/2 (i = 0..n-1), built in a local stack-free pass: reuse the
+    // order of evaluation so that dv can be written after its faces are known
+    let g0 = v[0] - 0.5 * (v[1] - v[0]);
+    let gl = v[n - 1] - 0.5 * minmod(v[n - 1] - v[n - 2], (2.0 * v_b - v[n - 1]) - v[n - 1]);
+    // interior faces i = 1..n-2
+    // dv[i] = b (g[i+1] - g[i]) + beta_i w_i + k2_i zeta, with g[n] = v_b
+    // compute g into dv first (shifted), then difference in place from left to right
+    {
+        let g = &mut *dv;
+        let (vl, vc, vr) = (&v[..n - 2], &v[1..n - 1], &v[2..n]);
+        let gi = &mut g[1..n - 1];
+        for i in 0..n - 2 {
+            gi[i] = vc[i] - 0.5 * minmod(vc[i] - vl[i], vr[i] - vc[i]);
+        }
+        g[0] = g0;
+        g[n - 1] = gl;
+        // difference: dv[i] = b (g[i+1] - g[i]) + ..., left to right keeps g[i+1] unread-after-write
+        for i in 0..n - 1 {
+            g[i] = b * (g[i + 1] - g[i]) + beta[i] * w[i] + k2[i] * zeta;
+        }
+        g[n - 1] = b * (v_b - g[n - 1]) + beta[n - 1] * w[n - 1] + k2[n - 1] * zeta;
     }
 }

@@ -181,22 +181,35 @@ impl ModeObserver {
             let u_in = prev.q_s + prev.u_nominal - self.c.q_star;
             let zeta0 = self.zeta(prev.y_meas);
             rhs(self, false, zeta0, u_in);
-            for i in 0..self.n {
-                self.w1[i] = self.w[i] + dt * self.dw[i];
-                self.v1[i] = self.v[i] + dt * self.dv[i];
+            {
+                let n = self.n;
+                let (w, v, dw, dv) = (&self.w[..n], &self.v[..n], &self.dw[..n], &self.dv[..n]);
+                let (w1, v1) = (&mut self.w1[..n], &mut self.v1[..n]);
+                for i in 0..n {
+                    w1[i] = w[i] + dt * dw[i];
+                    v1[i] = v[i] + dt * dv[i];
+                }
             }
             let zeta1 = (input.y_meas - self.c.q_star) - self.c.c * Self::w_outlet(&self.w1);
             rhs(self, true, zeta1, u_in);
-            let mut sum = 0.0;
-            for i in 0..self.n {
-                self.w[i] = 0.5 * (self.w[i] + self.w1[i] + dt * self.dw[i]);
-                self.v[i] = 0.5 * (self.v[i] + self.v1[i] + dt * self.dv[i]);
-                sum += self.w[i] + self.v[i];
+            // a boolean AND (not a floating-point sum) keeps the loop vectorizable
+            let mut ok = true;
+            {
+                let n = self.n;
+                let (w1, v1, dw, dv) = (&self.w1[..n], &self.v1[..n], &self.dw[..n], &self.dv[..n]);
+                let (w, v) = (&mut self.w[..n], &mut self.v[..n]);
+                for i in 0..n {
+                    let a = 0.5 * (w[i] + w1[i] + dt * dw[i]);
+                    let b = 0.5 * (v[i] + v1[i] + dt * dv[i]);
+                    w[i] = a;
+                    v[i] = b;
+                    ok &= (a.abs() < f64::INFINITY) & (b.abs() < f64::INFINITY);
+                }
             }
-            if !sum.is_finite() {
+            if !ok {
                 return Err(DetectError::NonFinite {
                     mode: self.mode,
-                    value: sum,
+                    value: f64::NAN,
                 });
             }
         }
@@ -220,7 +233,11 @@ impl ModeObserver {
 /// which run over equal-length slices without branches (they vectorize).
 fn rhs(o: &mut ModeObserver, stage: bool, zeta: f64, u_in: f64) {
     let n = o.n;
-    let (w, v) = if stage { (&o.w1[..n], &o.v1[..n]) } else { (&o.w[..n], &o.v[..n]) };
+    let (w, v) = if stage {
+        (&o.w1[..n], &o.v1[..n])
+    } else {
+        (&o.w[..n], &o.v[..n])
+    };
     let a = o.c.v_star / o.dx;
     let b = o.c.v_star * o.c.h / o.dx;
     let w_b = -o.c.h * ModeObserver::v_inlet(v) + u_in;

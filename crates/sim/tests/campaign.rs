@@ -404,27 +404,3 @@ fn plain_scenario_sample_and_bad_input() {
     let bad_axis = "base = \"fdi\"\n[axes]\n\"attack.knd\" = [\"fdi\"]\n";
     assert!(CampaignSpec::from_toml(bad_axis, None, &[]).is_err());
 }
-
-/// Profiling aid (`valgrind --tool=callgrind` on the test binary): one case (twin + forked
-/// attacked run) of the case-study grid, without the critical-gain search.
-#[test]
-#[ignore]
-fn profile_one_case() {
-    let attacked = Scenario::load("fdi").unwrap();
-    let mut nominal = attacked.clone();
-    nominal.attack.kind = rampguard_sim::AttackKind::None;
-    let prepared = rampguard_sim::Prepared {
-        k_crit: vec![None, None, None],
-        warnings: Vec::new(),
-    };
-    let rec = RecordOptions {
-        residual_steps: true,
-        ..RecordOptions::summary_only()
-    };
-    let mut twin = Simulation::new(&nominal, &prepared, rec).unwrap();
-    twin.run_until(300.0 - 2.0 * twin.dt()).unwrap();
-    let mut fork = twin.clone();
-    fork.set_attack(&attacked.attack).unwrap();
-    let _ = fork.run_to_end(None);
-    let _ = twin.run_to_end(None);
-}

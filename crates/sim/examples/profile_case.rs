@@ -1,0 +1,33 @@
+//! Profiling aid: one case of the case-study grid (nominal twin + attacked run forked at the
+//! onset), without the critical-gain search. Instruction counts, reproducible under load:
+//! `cargo build --release -p rampguard-sim --example profile_case &&
+//! valgrind --tool=callgrind target/release/examples/profile_case`.
+
+use rampguard_sim::{Prepared, RecordOptions, Scenario, Simulation};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let attacked = Scenario::load("fdi")?;
+    let mut nominal = attacked.clone();
+    nominal.attack.kind = rampguard_sim::AttackKind::None;
+    let prepared = Prepared {
+        k_crit: vec![None, None, None],
+        warnings: Vec::new(),
+    };
+    let rec = RecordOptions {
+        residual_steps: true,
+        ..RecordOptions::summary_only()
+    };
+    let mut twin = Simulation::new(&nominal, &prepared, rec)?;
+    twin.run_until(300.0 - 2.0 * twin.dt())?;
+    let mut fork = twin.clone();
+    fork.set_attack(&attacked.attack)?;
+    fork.run_to_end(None)?;
+    twin.run_to_end(None)?;
+    let (a, b) = (fork.finish(), twin.finish());
+    println!(
+        "attacked: first causal alarm {:?}; twin alarms {}",
+        a.summary.detection.and_then(|d| d.first_causal_alarm_s),
+        b.summary.detection.map_or(0, |d| d.alarms.len())
+    );
+    Ok(())
+}

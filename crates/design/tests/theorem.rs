@@ -126,8 +126,8 @@ fn sensitivity_fails_structurally_hand_case() {
 fn mismatch_terms_vanish_for_matched_pairs() {
     for p in pairs() {
         if p.alpha == p.j {
-            assert_eq!(p.theta_c, 0.0);
-            assert_eq!(p.theta_k, 0.0);
+            assert!(((p.theta_c) - (0.0)).abs() <= 1e-12);
+            assert!(((p.theta_k) - (0.0)).abs() <= 1e-12);
             assert_eq!(p.theta_ratio(), Some(0.0));
             assert!(p.lambda.abs() < 1e-15, "matched lambda = design lambda 0");
         } else {

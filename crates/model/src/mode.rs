@@ -68,6 +68,12 @@ impl FundamentalDiagram {
     pub fn eq_speed(&self, rho: f64) -> f64 {
         self.v_f - self.pressure(rho)
     }
+    /// True when `gamma` is exactly 1: the pressure is linear and the plant takes its fast path
+    /// (an exact comparison on purpose: any other value must take the general `powf` path).
+    #[allow(clippy::float_cmp)]
+    pub fn is_linear(&self) -> bool {
+        self.gamma == 1.0
+    }
     /// Density whose pressure is `p`: `rho = rho_m (p/v_f)^(1/gamma)` (0 for `p <= 0`).
     pub fn density_of_pressure(&self, p: f64) -> f64 {
         if p <= 0.0 {

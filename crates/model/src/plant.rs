@@ -570,7 +570,7 @@ impl ArzPlant {
                 (r[2] + 0.5 * s_rho, v[2] + 0.5 * s_v)
             }
         };
-        if fd.gamma == 1.0 {
+        if fd.is_linear() {
             let pr = LinearPressure {
                 a: fd.v_f / fd.rho_max,
             };
@@ -624,7 +624,7 @@ impl ArzPlant {
         }
         let (a0, a1) = (d0.max(0.0), d1.max(0.0));
         let waiting = self.queue / self.dt;
-        let report = if self.fd.gamma == 1.0 {
+        let report = if self.fd.is_linear() {
             let pr = LinearPressure {
                 a: self.fd.v_f / self.fd.rho_max,
             };

@@ -123,8 +123,8 @@ fn preset_case_studies_are_as_specified() {
     );
     assert_eq!(dos.attack.kind, AttackKind::Dos);
     assert_eq!(dos.attack.onset_s, Some(250.0));
-    assert_eq!(dos.supervisor.identification_delay_s, 40.0);
-    assert_eq!(dos.numerics.dx, 2.5);
+    assert!(((dos.supervisor.identification_delay_s) - (40.0)).abs() <= 1e-12);
+    assert!(((dos.numerics.dx) - (2.5)).abs() <= 1e-12);
 
     let rain = preset("rain");
     assert_eq!(rain.schedule.changes, dos.schedule.changes);
@@ -139,7 +139,7 @@ fn preset_case_studies_are_as_specified() {
 
     let eq = preset("equilibrium");
     assert!(!eq.uncertainty.enabled);
-    assert_eq!(eq.initial.perturbation, 0.0);
+    assert!(((eq.initial.perturbation) - (0.0)).abs() <= 1e-12);
 
     for k in 1..=3u32 {
         let s = preset(&format!("mode{k}"));

@@ -13,6 +13,7 @@
 //! consistent to second order (holding `y` over the step would leave an O(dt) error forcing).
 
 use rampguard_model::ModeConstants;
+use rampguard_model::limiters::minmod;
 
 use crate::{BacksteppingGains, DetectError, GainKind};
 
@@ -27,14 +28,9 @@ pub struct ObserverInput {
     pub u_nominal: f64,
 }
 
-/// Minmod limited slope (the linear plant's limiter: one discretization of the `(W, V)` system;
-/// with the monotonized-central limiter here and minmod in the plant the matched error plateaus
-/// near 2e-3 of its initial size instead of vanishing, see docs/VALIDATION.md).
-#[inline(always)]
-fn minmod(a: f64, b: f64) -> f64 {
-    let m = if a.abs() < b.abs() { a } else { b };
-    if a * b > 0.0 { m } else { 0.0 }
-}
+// The observer uses the linear plant's limiter (minmod): one discretization of the (W, V)
+// system; with the monotonized-central limiter here and minmod in the plant the matched error
+// plateaus near 2e-3 of its initial size instead of vanishing (docs/VALIDATION.md).
 
 /// The observer of one admissible mode `j`.
 #[derive(Debug, Clone)]

@@ -8,8 +8,10 @@
 //! - [`riemann`]: the exact Riemann solver of the homogeneous ARZ system (reference solutions).
 //! - [`linear`]: the `(W, V)` change of variables and the linear hyperbolic plant.
 //! - [`stability`]: closed-loop characteristic equation, rightmost roots, critical ramp gains.
+//! - [`limiters`]: slope limiters shared by the schemes.
 //! - [`samples`]: the canonical problems (the paper's modes).
 
+pub mod limiters;
 pub mod linear;
 pub mod mode;
 pub mod plant;

@@ -22,6 +22,7 @@
 //! from the left (it travels downstream at `v*`), `V` from the right (upstream at `v* h`).
 
 use crate::ModeConstants;
+use crate::limiters::minmod;
 
 /// The change of variables `(q~, v~) <-> (W, V)` of one mode and the matching map of the
 /// in-domain forcing `(eta_q, eta_v) <-> (eta_W, eta_V)`.
@@ -220,16 +221,6 @@ macro_rules! ctx {
             },
         }
     };
-}
-
-fn minmod(a: f64, b: f64) -> f64 {
-    if a * b <= 0.0 {
-        0.0
-    } else if a.abs() < b.abs() {
-        a
-    } else {
-        b
-    }
 }
 
 impl LinearPlant {

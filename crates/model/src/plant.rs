@@ -25,6 +25,7 @@
 //!
 //! One fixed `dt` per run. Every stage checks `max |S| dt/dx <= cfl`, positivity and finiteness.
 
+use crate::limiters::{fmax, fmin, mc, minmod};
 use crate::{FundamentalDiagram, Segment};
 
 /// Spatial order of the scheme.
@@ -850,34 +851,6 @@ fn axpy_checked(rho: &mut [f64], m: &mut [f64], d_rho: &[f64], d_m: &[f64], dt: 
         ok &= (r > 0.0) & (mm.abs() < f64::INFINITY);
     }
     ok
-}
-
-/// `max` as a select (no NaN handling: the state checks catch NaN), so loops vectorize.
-#[inline(always)]
-fn fmax(a: f64, b: f64) -> f64 {
-    if a > b { a } else { b }
-}
-
-/// `min` as a select.
-#[inline(always)]
-fn fmin(a: f64, b: f64) -> f64 {
-    if a < b { a } else { b }
-}
-
-/// minmod(a, b): the smaller slope when both have the same sign, else 0 (selects only).
-#[inline(always)]
-fn minmod(a: f64, b: f64) -> f64 {
-    let m = if a.abs() < b.abs() { a } else { b };
-    if a * b > 0.0 { m } else { 0.0 }
-}
-
-/// Monotonized-central limiter `minmod(2a, 2b, (a + b)/2)` (van Leer's MC): TVD, second order
-/// away from extrema, and sharper than minmod at smooth extrema.
-#[inline(always)]
-fn mc(a: f64, b: f64) -> f64 {
-    let c = 0.5 * (a + b);
-    let mag = fmin(fmin(2.0 * a.abs(), 2.0 * b.abs()), c.abs());
-    if a * b > 0.0 { mag.copysign(c) } else { 0.0 }
 }
 
 /// Exact Godunov flux at the outlet: the Riemann problem between the last cell's trace

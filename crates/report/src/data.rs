@@ -129,34 +129,45 @@ pub struct Table {
     pub rows: usize,
 }
 
+/// Opens a CSV file with a non-empty header row (trimmed cells, no ragged rows).
+fn open_csv(
+    path: &Path,
+) -> Result<(csv::Reader<std::io::BufReader<std::fs::File>>, Vec<String>), ReportError> {
+    let file = std::fs::File::open(path).map_err(|e| ReportError::Read {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .flexible(false)
+        .from_reader(std::io::BufReader::new(file));
+    let headers: Vec<String> = rdr
+        .headers()
+        .map_err(|e| ReportError::Csv {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    if headers.is_empty() || headers.iter().all(String::is_empty) {
+        return Err(ReportError::Csv {
+            path: path.to_path_buf(),
+            reason: "empty file or header row".into(),
+        });
+    }
+    Ok((rdr, headers))
+}
+
 impl Table {
     /// Reads a CSV file with a header row; every cell must be a number (`NaN`, empty -> NaN).
     pub fn read(path: &Path) -> Result<Self, ReportError> {
-        let file = std::fs::File::open(path).map_err(|e| ReportError::Read {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        })?;
-        let mut rdr = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .trim(csv::Trim::All)
-            .flexible(false)
-            .from_reader(std::io::BufReader::new(file));
+        let (mut rdr, headers) = open_csv(path)?;
         let csv_err = |e: csv::Error| ReportError::Csv {
             path: path.to_path_buf(),
             reason: e.to_string(),
         };
-        let headers: Vec<String> = rdr
-            .headers()
-            .map_err(csv_err)?
-            .iter()
-            .map(str::to_string)
-            .collect();
-        if headers.is_empty() || headers.iter().all(String::is_empty) {
-            return Err(ReportError::Csv {
-                path: path.to_path_buf(),
-                reason: "empty file or header row".into(),
-            });
-        }
         let mut cols: Vec<Vec<f64>> = vec![Vec::new(); headers.len()];
         let mut rows = 0;
         for (i, rec) in rdr.records().enumerate() {
@@ -496,31 +507,11 @@ pub struct TextTable {
 impl TextTable {
     /// Reads a CSV file with a header row; rows may not be ragged.
     pub fn read(path: &Path) -> Result<Self, ReportError> {
-        let file = std::fs::File::open(path).map_err(|e| ReportError::Read {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        })?;
-        let mut rdr = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .trim(csv::Trim::All)
-            .flexible(false)
-            .from_reader(std::io::BufReader::new(file));
+        let (mut rdr, headers) = open_csv(path)?;
         let csv_err = |e: csv::Error| ReportError::Csv {
             path: path.to_path_buf(),
             reason: e.to_string(),
         };
-        let headers: Vec<String> = rdr
-            .headers()
-            .map_err(csv_err)?
-            .iter()
-            .map(str::to_string)
-            .collect();
-        if headers.is_empty() || headers.iter().all(String::is_empty) {
-            return Err(ReportError::Csv {
-                path: path.to_path_buf(),
-                reason: "empty file or header row".into(),
-            });
-        }
         let mut rows = Vec::new();
         for rec in rdr.records() {
             let rec = rec.map_err(csv_err)?;

@@ -548,7 +548,10 @@ fn print_summary(r: &RunResult, out: &std::path::Path, wall: f64) {
         "impact        {:.2} veh-h on the road, {:.2} veh-h queued (max queue {:.1} veh), min spacing at the outlet {:.2} m",
         im.vehicle_hours_road, im.vehicle_hours_queue, im.max_queue_veh, im.min_spacing_last_cell_m
     );
-    println!("fallbacks     {} first-order steps", s.fallback_steps);
+    println!(
+        "steps         {} redone as {} plant substeps (CFL); {} redone at first order (positivity)",
+        s.numerics.substepped_steps, s.numerics.substeps, s.fallback_steps
+    );
     println!("wall time     {wall:.2} s");
     println!(
         "outputs       {} (summary.json, timeseries.csv, fields.csv, scenario.toml, report.html)",

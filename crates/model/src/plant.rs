@@ -14,7 +14,8 @@
 //! exact Riemann solution (`w_M = w_L`, `v_M = v_R`). `S_R = v_R` is the exact contact speed, so a
 //! contact is upwinded exactly (no downstream numerical precursor at the speed of the fastest
 //! wave, as Rusanov would give). First order is explicit Euler on cell averages; second order is
-//! MUSCL (minmod on `(rho, v)`) with SSP-RK2 (Heun).
+//! MUSCL (monotonized-central limiter on `(rho, v)`, minmod in the boundary cells) with
+//! SSP-RK2 (Heun).
 //!
 //! Boundaries (congested regime `lambda1 < 0 < lambda2`, one condition enters at each end):
 //! - `x = 0`: the demand `q_in >= 0` plus the ramp queue; `v_b` is the first cell's speed
@@ -23,7 +24,10 @@
 //! - `x = L`: `rho(L) = rho_out` (the mode's `rho^alpha`), `w` carried out from the last cell,
 //!   `v(L) = w_N - p(rho_out)`; the measurement is `y = q(L) = rho_out v(L)`.
 //!
-//! One fixed `dt` per run. Every stage checks `max |S| dt/dx <= cfl`, positivity and finiteness.
+//! One fixed `dt` per run. Every stage checks `max |S| dt/dx <= cfl`, positivity and finiteness;
+//! a step whose state outruns the CFL limit (an emptying road: `|lambda| -> v_f`) is redone as
+//! equal substeps ([`StepSettings::max_substeps`]), so `dt` can follow the traffic's usual wave
+//! speeds instead of the worst case.
 
 use crate::limiters::{fmax, fmin, mc, minmod};
 use crate::{FundamentalDiagram, Segment};
@@ -33,7 +37,7 @@ use crate::{FundamentalDiagram, Segment};
 pub enum Order {
     /// Piecewise constant, explicit Euler.
     First,
-    /// MUSCL with the minmod limiter on `(rho, v)`, SSP-RK2.
+    /// MUSCL (monotonized-central limiter) on `(rho, v)`, SSP-RK2.
     Second,
 }
 
@@ -64,6 +68,11 @@ pub struct StepSettings {
     pub cfl: f64,
     /// The inlet density cap as a fraction of `rho_m`. Default 0.98.
     pub rho_cap_fraction: f64,
+    /// Most substeps one step may be split into when the state outruns the CFL limit of `dt`
+    /// (an emptying road, where `|lambda| -> v_f`): the step is redone as `m` equal substeps,
+    /// `m = ceil(max|S| dt / (cfl dx))`, the demand interpolated over them. `1` makes a CFL
+    /// violation an error. Default 32.
+    pub max_substeps: u32,
 }
 
 impl Default for StepSettings {
@@ -72,6 +81,7 @@ impl Default for StepSettings {
             order: Order::Second,
             cfl: 0.9,
             rho_cap_fraction: 0.98,
+            max_substeps: 32,
         }
     }
 }
@@ -146,6 +156,19 @@ pub enum StepError {
         /// Cell index (0-based).
         cell: usize,
         /// The density [veh/m].
+        value: f64,
+    },
+    /// The velocity `v = w - p(rho)` fell below 0: the state left the ARZ invariant region
+    /// (`w >= p(rho)`), which the first-order scheme keeps under the CFL condition.
+    #[error(
+        "negative velocity at t = {t} s in cell {cell}: v = {value} m/s (the state left w >= p(rho))"
+    )]
+    NegativeVelocity {
+        /// Time [s].
+        t: f64,
+        /// Cell index (0-based).
+        cell: usize,
+        /// The velocity [m/s].
         value: f64,
     },
     /// Invalid construction parameters.
@@ -340,6 +363,8 @@ pub struct ArzPlant {
     queue: f64,
     balance: MassBalance,
     fallback_steps: u64,
+    substepped_steps: u64,
+    substeps: u64,
     scratch: Scratch,
 }
 
@@ -419,6 +444,8 @@ impl ArzPlant {
             queue: 0.0,
             balance: MassBalance::default(),
             fallback_steps: 0,
+            substepped_steps: 0,
+            substeps: 0,
             scratch: Scratch {
                 v: vec![0.0; n],
                 s_rho: vec![0.0; n],
@@ -545,6 +572,14 @@ impl ArzPlant {
     pub fn fallback_steps(&self) -> u64 {
         self.fallback_steps
     }
+    /// Steps redone as substeps because the state outran the CFL limit of `dt`.
+    pub fn substepped_steps(&self) -> u64 {
+        self.substepped_steps
+    }
+    /// Substeps taken in all by the substepped steps.
+    pub fn substeps(&self) -> u64 {
+        self.substeps
+    }
     /// The accounting since the last reset.
     pub fn balance(&self) -> &MassBalance {
         &self.balance
@@ -623,6 +658,95 @@ impl ArzPlant {
                 });
             }
         }
+        match self.try_step(d0, d1, forcing) {
+            Err(StepError::CflViolated { speed, .. }) if self.settings.max_substeps > 1 => {
+                self.subcycle(d0, d1, forcing, speed)
+            }
+            other => other,
+        }
+    }
+
+    /// Substeps that cover `span` at wave speed `speed` within the CFL number (at least 2, with a
+    /// 5 % margin for the speed to grow within the step).
+    fn substeps_for(&self, speed: f64, span: f64) -> f64 {
+        (1.05 * speed * span / (self.settings.cfl * self.grid.dx))
+            .ceil()
+            .max(2.0)
+    }
+
+    /// Redoes a step whose state outran the CFL limit of `dt` as `m` equal substeps (the demand
+    /// interpolated linearly over the step, the queue carried between them); a substep that
+    /// still violates the limit splits what remains again. More than
+    /// [`StepSettings::max_substeps`] substeps in all is a [`StepError::CflViolated`].
+    fn subcycle(
+        &mut self,
+        d0: f64,
+        d1: f64,
+        forcing: Option<&dyn Forcing>,
+        speed: f64,
+    ) -> Result<StepReport, StepError> {
+        let dt = self.dt;
+        let t0 = self.t;
+        let max = f64::from(self.settings.max_substeps);
+        let too_many = |plant: &Self, speed: f64| StepError::CflViolated {
+            t: t0,
+            dt,
+            dt_max: plant.settings.cfl * plant.grid.dx / speed,
+            speed,
+        };
+        let mut remaining = dt;
+        let mut m = self.substeps_for(speed, remaining);
+        let mut used = 0.0;
+        if m > max {
+            return Err(too_many(self, speed));
+        }
+        let mut total = StepReport::default();
+        let result = 'outer: loop {
+            let h = remaining / m;
+            let start = dt - remaining;
+            let mut j = 0.0;
+            while j < m {
+                let (a, b) = (start + j * h, start + (j + 1.0) * h);
+                self.dt = h;
+                match self.try_step(d0 + (d1 - d0) * a / dt, d0 + (d1 - d0) * b / dt, forcing) {
+                    Ok(r) => {
+                        total.admitted += r.admitted;
+                        total.outflow += r.outflow;
+                        total.capped |= r.capped;
+                        total.fallback |= r.fallback;
+                        j += 1.0;
+                    }
+                    Err(StepError::CflViolated { speed, .. }) => {
+                        // faster still: split what remains more finely
+                        used += j;
+                        remaining -= j * h;
+                        m = self.substeps_for(speed, remaining).max(2.0 * (m - j));
+                        if used + m > max {
+                            break 'outer Err(too_many(self, speed));
+                        }
+                        continue 'outer;
+                    }
+                    Err(e) => break 'outer Err(e),
+                }
+            }
+            self.substeps += (used + m) as u64;
+            break Ok(total);
+        };
+        self.dt = dt;
+        if result.is_ok() {
+            self.t = t0 + dt;
+            self.substepped_steps += 1;
+        }
+        result
+    }
+
+    /// One step of `dt`; a CFL violation leaves the state untouched.
+    fn try_step(
+        &mut self,
+        d0: f64,
+        d1: f64,
+        forcing: Option<&dyn Forcing>,
+    ) -> Result<StepReport, StepError> {
         let (a0, a1) = (d0.max(0.0), d1.max(0.0));
         let waiting = self.queue / self.dt;
         let report = if self.fd.is_linear() {
@@ -663,7 +787,7 @@ impl ArzPlant {
             Order::First => {
                 let s = stage::<P, false>(self, pr, false, q_total[0], t0, forcing)?;
                 self.check_cfl(&s)?;
-                self.euler_update(s, dt)
+                self.euler_update(pr, s, dt)
             }
             Order::Second => {
                 match self.second_order_step(pr, q_total, forcing)? {
@@ -674,7 +798,7 @@ impl ArzPlant {
                         self.fallback_steps += 1;
                         let s = stage::<P, false>(self, pr, false, q_total[0], t0, forcing)?;
                         self.check_cfl(&s)?;
-                        let mut report = self.euler_update(s, dt)?;
+                        let mut report = self.euler_update(pr, s, dt)?;
                         report.fallback = true;
                         Ok(report)
                     }
@@ -683,9 +807,15 @@ impl ArzPlant {
         }
     }
 
-    fn euler_update(&mut self, s: StageFluxes, dt: f64) -> Result<StepReport, StepError> {
+    fn euler_update<P: Pressure>(
+        &mut self,
+        pr: P,
+        s: StageFluxes,
+        dt: f64,
+    ) -> Result<StepReport, StepError> {
         let n = self.grid.n;
         let ok = axpy_checked(
+            pr,
             &mut self.rho[..n],
             &mut self.m[..n],
             &self.d_rho[..n],
@@ -720,8 +850,9 @@ impl ArzPlant {
         let s1 = stage::<P, true>(self, pr, false, q_total[0], t0, forcing)?;
         if !s1.cfl_ok {
             // the reconstruction made a face state faster than the CFL allows (a sharp jam / free
-            // flow front): the first-order step decides whether the violation is real
-            return Ok(None);
+            // flow front): substeps at second order when allowed, else the first-order step
+            // decides whether the violation is real
+            return self.reconstruction_too_fast(&s1);
         }
         let mut ok = true;
         {
@@ -733,7 +864,9 @@ impl ArzPlant {
                 let mm = m0[i] + dt * dm[i];
                 r1[i] = r;
                 m1[i] = mm;
-                ok &= (r > floor) & (mm.abs() < f64::INFINITY);
+                ok &= (r > floor)
+                    & (mm.abs() < f64::INFINITY)
+                    & (mm >= r * (pr.p(r) - VELOCITY_TOLERANCE));
             }
         }
         if !ok {
@@ -746,7 +879,7 @@ impl ArzPlant {
         }
         let s2 = stage::<P, true>(self, pr, true, q_total[1], t0 + dt, forcing)?;
         if !s2.cfl_ok {
-            return Ok(None);
+            return self.reconstruction_too_fast(&s2);
         }
         {
             let (r0, m0) = (&self.rho[..n], &self.m[..n]);
@@ -758,7 +891,9 @@ impl ArzPlant {
                 let mm = 0.5 * m0[i] + 0.5 * (m1[i] + dt * dm[i]);
                 r1[i] = r;
                 m1[i] = mm;
-                ok &= (r > floor) & (mm.abs() < f64::INFINITY);
+                ok &= (r > floor)
+                    & (mm.abs() < f64::INFINITY)
+                    & (mm >= r * (pr.p(r) - VELOCITY_TOLERANCE));
             }
         }
         if !ok {
@@ -777,6 +912,16 @@ impl ArzPlant {
             capped: s1.capped || s2.capped,
             fallback: false,
         }))
+    }
+
+    /// A second-order stage outran the CFL limit: with substeps allowed, the step is redone as
+    /// substeps (a [`StepError::CflViolated`], the state untouched); without, at first order.
+    fn reconstruction_too_fast(&self, s: &StageFluxes) -> Result<Option<StepReport>, StepError> {
+        if self.settings.max_substeps > 1 {
+            self.check_cfl(s).map(|_| None)
+        } else {
+            Ok(None)
+        }
     }
 
     fn check_cfl(&self, s: &StageFluxes) -> Result<(), StepError> {
@@ -828,6 +973,14 @@ impl ArzPlant {
                     value: rho[i],
                 });
             }
+            let v = m[i] / rho[i] - self.fd.pressure(rho[i]);
+            if v < -VELOCITY_TOLERANCE {
+                return Err(StepError::NegativeVelocity {
+                    t: self.t,
+                    cell: i,
+                    value: v,
+                });
+            }
         }
         Err(StepError::NonFinite {
             t: self.t,
@@ -837,9 +990,20 @@ impl ArzPlant {
     }
 }
 
-/// `rho += dt d_rho`, `m += dt d_m`; true when every `rho > 0` and every `m` is finite
-/// (a boolean AND, so the loop vectorizes).
-fn axpy_checked(rho: &mut [f64], m: &mut [f64], d_rho: &[f64], d_m: &[f64], dt: f64) -> bool {
+/// Velocities down to `-VELOCITY_TOLERANCE` [m/s] count as `v >= 0` (rounding near vacuum).
+const VELOCITY_TOLERANCE: f64 = 1e-9;
+
+/// `rho += dt d_rho`, `m += dt d_m`; true when every `rho > 0`, every `m` is finite and every
+/// `v = m/rho - p(rho) >= 0` (tested as `m >= rho p(rho)`, no division), with boolean ANDs so
+/// the loop vectorizes.
+fn axpy_checked<P: Pressure>(
+    pr: P,
+    rho: &mut [f64],
+    m: &mut [f64],
+    d_rho: &[f64],
+    d_m: &[f64],
+    dt: f64,
+) -> bool {
     let n = rho.len();
     let (m, d_rho, d_m) = (&mut m[..n], &d_rho[..n], &d_m[..n]);
     let mut ok = true;
@@ -848,7 +1012,7 @@ fn axpy_checked(rho: &mut [f64], m: &mut [f64], d_rho: &[f64], d_m: &[f64], dt: 
         let mm = m[i] + dt * d_m[i];
         rho[i] = r;
         m[i] = mm;
-        ok &= (r > 0.0) & (mm.abs() < f64::INFINITY);
+        ok &= (r > 0.0) & (mm.abs() < f64::INFINITY) & (mm >= r * (pr.p(r) - VELOCITY_TOLERANCE));
     }
     ok
 }

@@ -232,8 +232,11 @@ fn mode_change_keeps_rho_and_v_continuous_and_conserves() {
 fn typed_errors_for_cfl_and_non_finite_input() {
     let (seg, fd, rho_s, _) = mode2();
     let grid = Grid::with_cells(seg.length, 100);
-    let s = settings(Order::First);
-    // 14 m/s waves: dt = dx/7 gives CFL 2
+    let s = StepSettings {
+        max_substeps: 1,
+        ..settings(Order::First)
+    };
+    // 14 m/s waves: dt = dx/7 gives CFL 2, and substeps are not allowed
     let mut plant = ArzPlant::new(&seg, fd, rho_s, grid, s, grid.dx / 7.0).unwrap();
     match plant.step(0.84, None) {
         Err(StepError::CflViolated { dt, dt_max, .. }) => assert!(dt > dt_max),
@@ -251,6 +254,81 @@ fn typed_errors_for_cfl_and_non_finite_input() {
             ..
         })
     ));
+}
+
+/// A step that outruns the CFL limit is redone as `m` equal substeps: it must equal `m` steps of
+/// `dt/m` taken by a plant without substeps (the same arithmetic), conserve vehicles, and a
+/// limit too small for the state is a typed error.
+#[test]
+fn substeps_equal_smaller_steps_and_conserve() {
+    for order in [Order::First, Order::Second] {
+        let (seg, fd, rho_s, _) = mode2();
+        let n = 100;
+        let grid = Grid::with_cells(seg.length, n);
+        // 14 m/s waves: dt = dx/7 is CFL 2 (at CFL 0.9: 3 substeps of dt/3 with the 5 % margin)
+        let dt = grid.dx / 7.0;
+        let mut big = perturbed_plant_dt(order, n, 0.05, dt);
+        let rho0 = big.rho().to_vec();
+        let v0 = big.velocity();
+        let mut steps = 0;
+        while big.time() < 100.0 {
+            big.step(0.80, None).unwrap();
+            steps += 1;
+        }
+        assert_eq!(big.substepped_steps(), steps, "{order:?}: every step outran dt");
+        let m = big.substeps() / steps;
+        assert_eq!(big.substeps() % steps, 0, "{order:?}: uniform split");
+        assert!((2..=8).contains(&m), "{order:?}: m = {m}");
+        let s1 = StepSettings {
+            max_substeps: 1,
+            ..settings(order)
+        };
+        let mut small = ArzPlant::new(&seg, fd, rho_s, grid, s1, dt / m as f64).unwrap();
+        small.set_primitive(&rho0, &v0).unwrap();
+        for _ in 0..steps * m {
+            small.step(0.80, None).unwrap();
+        }
+        for i in 0..n {
+            let e = (big.rho()[i] - small.rho()[i]).abs();
+            assert!(e < 1e-12, "{order:?}: cell {i} differs by {e}");
+        }
+        let b = *big.balance();
+        let err = b.relative_error(big.vehicles(), big.queue());
+        assert!(err < 1e-12, "{order:?}: balance {err}");
+        // a limit of 2 substeps cannot cover CFL 2 at CFL 0.9
+        let s2 = StepSettings {
+            max_substeps: 2,
+            ..settings(order)
+        };
+        let mut tight = ArzPlant::new(&seg, fd, rho_s, grid, s2, dt).unwrap();
+        match tight.step(0.80, None) {
+            Err(StepError::CflViolated { dt: d, dt_max, .. }) => assert!(d > 2.0 * dt_max),
+            other => panic!("{order:?}: expected a CFL violation, got {other:?}"),
+        }
+    }
+}
+
+/// An emptying road: from the congested equilibrium with a demand of 0.1 veh/s, the density falls and the
+/// wave speeds rise towards `v_f` (28 m/s), twice the equilibrium's 14 m/s that set `dt`. The
+/// run completes through substeps and conserves vehicles.
+#[test]
+fn emptying_road_runs_through_substeps() {
+    for order in [Order::First, Order::Second] {
+        let (seg, fd, rho_s, _) = mode2();
+        let grid = Grid::with_cells(seg.length, 200);
+        let s = settings(order);
+        let dt = s.dt_for(grid.dx, 14.0, 1.25);
+        let mut plant = ArzPlant::new(&seg, fd, rho_s, grid, s, dt).unwrap();
+        while plant.time() < 300.0 {
+            plant.step(0.1, None).unwrap();
+        }
+        assert!(plant.substepped_steps() > 0, "{order:?}: no substeps");
+        let min_rho = plant.rho().iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(min_rho < 0.5 * rho_s, "{order:?}: the road did not empty ({min_rho})");
+        let b = *plant.balance();
+        let err = b.relative_error(plant.vehicles(), plant.queue());
+        assert!(err < 1e-12, "{order:?}: balance {err}");
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -447,9 +525,40 @@ fn smooth_problem_converges_at_the_scheme_order() {
 /// vacuum; the CFL guard stops it with a typed error): a known limitation, docs/VALIDATION.md.
 #[test]
 fn queue_draining_into_free_flow_runs_through() {
-    for order in [Order::First] {
-        let (err, queue) = run_balance(order, |t| if t < 200.0 { 1.6 } else { 0.3 }, None);
-        eprintln!("{order:?} drain into free flow: error {err:e}, queue at 600 s {queue:.2}");
+    // Both orders: at second order the inlet cell used to drain to near-vacuum with a negative
+    // velocity; the invariant-region check (v >= 0) now redoes such steps at first order.
+    let mut finals = Vec::new();
+    for order in [Order::First, Order::Second] {
+        let grid = Grid::with_cells(1000.0, 400);
+        let mut plant =
+            perturbed_plant_dt(order, 400, 0.02, settings(order).dt_for(grid.dx, 50.0, 1.0));
+        let steps = (600.0 / plant.dt()).ceil() as usize;
+        for _ in 0..steps {
+            let t = plant.time();
+            let d = if t < 200.0 { 1.6 } else { 0.3 };
+            if let Err(e) = plant.step(d, None) {
+                panic!("{order:?}: {e}");
+            }
+            let v_min = plant.velocity().iter().copied().fold(f64::INFINITY, f64::min);
+            assert!(v_min >= -1e-9, "{order:?}: v = {v_min} at t = {t}");
+        }
+        let b = *plant.balance();
+        let err = b.relative_error(plant.vehicles(), plant.queue());
+        eprintln!(
+            "{order:?} drain into free flow: error {err:e}, queue at 600 s {:.2}, rho(0) {:.5}, \
+             fallbacks {}",
+            plant.queue(),
+            plant.rho()[0],
+            plant.fallback_steps()
+        );
         assert!(err <= 1e-10);
+        assert!(plant.queue() < 1e-9, "{order:?}: the queue did not drain");
+        finals.push(plant.rho()[0]);
+    }
+    // the free-flow state that enters: rho V(rho) = 0.3 on the free branch (rho ~ 0.0115)
+    let (_, fd, _, _) = mode2();
+    let rho_ff = fd.rho_max * 0.5 * (1.0 - (1.0 - 4.0 * 0.3 / (fd.v_f * fd.rho_max)).sqrt());
+    for r in finals {
+        assert!((r - rho_ff).abs() < 1e-6 * fd.rho_max, "rho(0) = {r}, free-flow {rho_ff}");
     }
 }

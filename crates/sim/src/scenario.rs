@@ -551,6 +551,9 @@ pub struct NumericsConfig {
     pub rho_cap_fraction: f64,
     /// Plant model (default `arz`).
     pub plant: PlantKind,
+    /// Most plant substeps per loop step when the traffic outruns the CFL limit of `dt` (an
+    /// emptying road), in `[1, 1024]`; 1 makes that a numerical breakdown (default 32).
+    pub max_substeps: u32,
 }
 
 impl Default for NumericsConfig {
@@ -563,6 +566,7 @@ impl Default for NumericsConfig {
             dt: None,
             rho_cap_fraction: 0.98,
             plant: PlantKind::Arz,
+            max_substeps: 32,
         }
     }
 }
@@ -1061,6 +1065,13 @@ impl Scenario {
             c.err("numerics.cfl", num(n.cfl), "must be <= 1");
         }
         let dt_ok = n.dt.is_none_or(|dt| c.positive("numerics.dt", dt));
+        if !(1..=1024).contains(&n.max_substeps) {
+            c.err(
+                "numerics.max_substeps",
+                n.max_substeps.to_string(),
+                "must be in [1, 1024]",
+            );
+        }
         if !(n.rho_cap_fraction.is_finite()
             && n.rho_cap_fraction > 0.0
             && n.rho_cap_fraction <= 1.0)

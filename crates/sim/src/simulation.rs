@@ -114,6 +114,10 @@ pub struct NumericsSummary {
     pub cfl: f64,
     /// Number of steps.
     pub steps: usize,
+    /// Loop steps the plant redid as substeps (the traffic outran the CFL limit of `dt`).
+    pub substepped_steps: u64,
+    /// Plant substeps taken by those steps in all.
+    pub substeps: u64,
 }
 
 /// One mode's constants, gain and critical gain.
@@ -395,8 +399,12 @@ pub fn validate_against(
 /// The run's fixed step: `numerics.dt` if given, else the smaller of
 /// [`Scenario::estimated_dt`] (equilibrium wave speeds, margin 1.25) and
 /// `cfl dx / (max(1, gamma) (v_f + half_width))`, a bound on every ARZ wave speed of the
-/// modes' diagrams (`|lambda| <= max(1, gamma) w`, `w <= v_f`): the run may leave the
-/// equilibria (emptying road, `v -> v_f`), and a `+` offset draw raises `v_f`.
+/// modes' diagrams (`|lambda| <= max(1, gamma) w`, `w <= v_f`). The equilibrium speeds alone do
+/// not do: a meter that holds traffic back (an attack) leaves free flow upstream, measured at
+/// 28 m/s in case II (`v_f = 32 + 2.5`), so a step from the equilibria (0.11 s at dx 2.5 m) needed
+/// substeps on half the steps. Should the state still outrun this bound, the plant redoes the
+/// step as substeps (`numerics.max_substeps`); the meter, the sensor and the detectors keep the
+/// loop's step.
 pub fn run_dt(scenario: &Scenario) -> Option<f64> {
     let est = scenario.estimated_dt()?;
     if scenario.numerics.dt.is_some() {
@@ -602,6 +610,7 @@ impl Simulation {
             },
             cfl: n.cfl,
             rho_cap_fraction: n.rho_cap_fraction,
+            max_substeps: n.max_substeps,
         };
 
         // Plant at the initial mode, perturbed about its equilibrium.
@@ -1027,6 +1036,8 @@ impl Simulation {
                 order: n.order,
                 cfl: n.cfl,
                 steps: self.steps,
+                substepped_steps: plant.substepped_steps(),
+                substeps: plant.substeps(),
             },
             modes: mode_summaries,
             uncertainty: UncertaintySummary {

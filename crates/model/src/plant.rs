@@ -564,6 +564,13 @@ impl ArzPlant {
     pub fn vehicles(&self) -> f64 {
         self.rho.iter().sum::<f64>() * self.grid.dx
     }
+    /// Vehicles on the road by the running account, `start + admitted - outflow + source`: O(1)
+    /// per call (for per-step integrals), equal to [`ArzPlant::vehicles`] up to the balance's
+    /// rounding (the conservation tests compare the two).
+    pub fn vehicles_accounted(&self) -> f64 {
+        let b = &self.balance;
+        b.vehicles_start + b.admitted - b.outflow + b.source
+    }
     /// Vehicles waiting in the ramp queue.
     pub fn queue(&self) -> f64 {
         self.queue
@@ -990,6 +997,24 @@ impl ArzPlant {
     }
 }
 
+/// `sum x_i` in a fixed order with eight interleaved partial sums (vectorizable, unlike one
+/// serial chain of additions, and the same on every machine).
+fn lane_sum(x: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let chunks = x.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for k in 0..8 {
+            acc[k] += c[k];
+        }
+    }
+    let mut total = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    for &r in rest {
+        total += r;
+    }
+    total
+}
+
 /// Velocities down to `-VELOCITY_TOLERANCE` [m/s] count as `v >= 0` (rounding near vacuum).
 const VELOCITY_TOLERANCE: f64 = 1e-9;
 
@@ -1222,17 +1247,22 @@ fn stage<P: Pressure, const MUSCL: bool>(
     let mut source = 0.0;
     if let Some(f) = forcing {
         f.eval(t, &plant.x, &mut sc.eta_q, &mut sc.eta_v);
-        for i in 0..n {
-            let r = rho[i];
-            let vi = sc.v[i];
-            let p = pr.p(r);
-            let s_rho = (sc.eta_q[i] - r * sc.eta_v[i]) / vi;
-            let s_m = s_rho * (vi + p + g * p) + r * sc.eta_v[i];
-            plant.d_rho[i] += s_rho;
-            plant.d_m[i] += s_m;
-            source += s_rho;
+        {
+            let (vv, eq, ev) = (&sc.v[..n], &mut sc.eta_q[..n], &sc.eta_v[..n]);
+            let (d_rho, d_m) = (&mut plant.d_rho[..n], &mut plant.d_m[..n]);
+            for i in 0..n {
+                let r = rho[i];
+                let vi = vv[i];
+                let p = pr.p(r);
+                let s_rho = (eq[i] - r * ev[i]) / vi;
+                let s_m = s_rho * (vi + p + g * p) + r * ev[i];
+                d_rho[i] += s_rho;
+                d_m[i] += s_m;
+                // eta_q[i] is spent: keep s_rho for the total
+                eq[i] = s_rho;
+            }
         }
-        source *= dx;
+        source = lane_sum(&sc.eta_q[..n]) * dx;
     }
     Ok(StageFluxes {
         inflow: f_in,

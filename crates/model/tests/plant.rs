@@ -87,6 +87,11 @@ fn run_balance(
         }
     }
     let b = *plant.balance();
+    let (summed, accounted) = (plant.vehicles(), plant.vehicles_accounted());
+    assert!(
+        (summed - accounted).abs() <= 1e-10 * summed,
+        "{order:?}: running account {accounted} vs cell sum {summed}"
+    );
     (
         b.relative_error(plant.vehicles(), plant.queue()),
         plant.queue(),

@@ -532,6 +532,12 @@ pub enum PlantKind {
     Linear,
 }
 
+/// The observers' default cell size floor [m]. The observers integrate the linear (W, V) system,
+/// whose solutions are smooth between the inlet events: on the linear plant their matched error
+/// after 1.1 T is below 1e-4 of its initial size at 10 m, and a 40-seed case-II campaign gives
+/// the same AUC within 0.001 at 2.5 and 10 m (docs/VALIDATION.md), for a quarter of the cost.
+pub const DEFAULT_MIN_OBSERVER_DX: f64 = 10.0;
+
 /// `[numerics]`: grid, time step and scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -661,7 +667,8 @@ pub enum DetectorGains {
 pub struct DetectorConfig {
     /// Gain source (default `derived`).
     pub gains: DetectorGains,
-    /// Observer cell size [m]; absent = `numerics.dx`.
+    /// Observer cell size [m]; absent = `numerics.dx`, but at least
+    /// [`DEFAULT_MIN_OBSERVER_DX`] (10 m).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dx: Option<f64>,
     /// Target boundary coefficient `lambda = l - c k3`, `|lambda| < 1` (default 0: finite-time
@@ -814,9 +821,11 @@ impl Scenario {
         self.modes.iter().map(ModeConfig::to_mode).collect()
     }
 
-    /// Observer cell size: `detector.dx`, else `numerics.dx`.
+    /// Observer cell size: `detector.dx`, else `max(numerics.dx, 10 m)`.
     pub fn detector_dx(&self) -> f64 {
-        self.detector.dx.unwrap_or(self.numerics.dx)
+        self.detector
+            .dx
+            .unwrap_or(self.numerics.dx.max(DEFAULT_MIN_OBSERVER_DX))
     }
 
     /// The time step the run will use: `numerics.dt`, else `cfl dx / (1.25 max |lambda|)` over

@@ -839,7 +839,8 @@ impl Simulation {
         // impact
         let im = &mut self.impact;
         let n = self.grid.n;
-        im.road_veh_s += self.plant.vehicles() * dt;
+        // the running account, not a sum over the cells (a serial reduction per step)
+        im.road_veh_s += self.plant.vehicles_accounted() * dt;
         im.queue_veh_s += self.plant.queue() * dt;
         im.max_queue = im.max_queue.max(self.plant.queue());
         im.max_rho_last = im.max_rho_last.max(self.plant.rho()[n - 1]);

@@ -606,8 +606,10 @@ fn rule_detector() {
     rule(&["detector.dx=0.001"], "detector.dx", "0.001");
     rule(&["detector.lambda=1.0"], "detector.lambda", "1.0");
     rule(&["detector.lambda=nan"], "detector.lambda", "NaN");
-    assert!((with("nominal", &["detector.dx=10.0"]).detector_dx() - 10.0).abs() < 1e-12);
-    assert!((preset("nominal").detector_dx() - 5.0).abs() < 1e-12);
+    assert!((with("nominal", &["detector.dx=2.5"]).detector_dx() - 2.5).abs() < 1e-12);
+    // absent: max(numerics.dx, 10 m)
+    assert!((preset("nominal").detector_dx() - 10.0).abs() < 1e-12);
+    assert!((with("nominal", &["numerics.dx=20.0"]).detector_dx() - 20.0).abs() < 1e-12);
 }
 
 #[test]

@@ -9,7 +9,9 @@
 //!   forked from its twin just before the attack can act (`run_until`, `clone`, `set_attack`), so
 //!   the common prefix is simulated once. Every finished case is appended to `cases.jsonl`
 //!   (flushed), so `resume` skips what an interrupted campaign finished.
-//! - [`statistics`] (pure over [`CaseRecord`]s), [`roc`], [`write_outputs`], [`merge`].
+//! - [`statistics`] (pure over [`CaseRecord`]s), [`roc_of`], [`write_outputs`], [`merge`]; the
+//!   output tables ([`cases_table`], [`roc_table`]) are built once as typed columns and written as
+//!   CSV.
 //!
 //! The ROC always uses the threshold rule on `r` (whatever the scenario's rule): a twin raises a
 //! false alarm at threshold `J` when `max r > J` after the warm-up; an attacked run detects when
@@ -36,6 +38,7 @@ use crate::simulation::{
     Prepared, RecordOptions, SimError, Simulation, critical_gains, decision_settings,
     validate_against,
 };
+use crate::table::{Column, Table};
 
 /// Why a campaign could not run (a failed case is not an error: it is recorded).
 #[derive(Debug, thiserror::Error)]
@@ -1266,77 +1269,86 @@ pub fn statistics(sf: &SpecFile, records: &[CaseRecord], timings: Timings) -> Ca
     }
 }
 
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-fn opt(x: Option<f64>) -> String {
-    x.map_or_else(String::new, |v| v.to_string())
-}
-
-/// `cases.csv` text: one row per record, sorted by index; every column deterministic except
-/// `wall_s`.
-pub fn cases_csv(sf: &SpecFile, records: &[CaseRecord]) -> String {
-    let mut s = String::from("case,group");
-    for a in &sf.axes {
-        s.push(',');
-        s.push_str(&csv_field(a));
-    }
-    s.push_str(
-        ",seed_index,seed,attack,error,effective_s,detected,first_alarm_s,delay_s,\
-         first_causal_alarm_s,causal_delay_s,false_alarms,twin_alarms,twin_samples,\
-         twin_samples_alarmed,twin_max_r,twin_max_r_window,attacked_max_r,attacked_max_r_causal,\
-         extra_vehicle_hours,max_queue_veh,twin_max_queue_veh,conservation_error,wall_s\n",
-    );
+/// The `cases.csv` table: one row per record, sorted by index; every
+/// column deterministic except `wall_s`. Column names are the CSV header.
+pub fn cases_table(sf: &SpecFile, records: &[CaseRecord]) -> Table {
     let mut recs: Vec<&CaseRecord> = records.iter().collect();
     recs.sort_by_key(|r| r.index);
-    for r in recs {
-        let group: Vec<(String, String)> = sf
-            .group_by
-            .iter()
-            .map(|g| {
-                let v = r.axes.iter().find(|(k, _)| k == g).map_or("", |(_, v)| v);
-                (g.clone(), v.to_string())
-            })
-            .collect();
-        let mut row = vec![r.index.to_string(), csv_field(&group_name(&group))];
-        for a in &sf.axes {
-            let v = r.axes.iter().find(|(k, _)| k == a).map_or("", |(_, v)| v);
-            row.push(csv_field(v));
-        }
-        row.extend([
-            r.seed_index.to_string(),
-            r.seed.to_string(),
-            r.attack.clone(),
-            csv_field(r.error.as_deref().unwrap_or("")),
-            opt(r.effective_s),
-            r.detected.to_string(),
-            opt(r.first_alarm_s),
-            opt(r.delay_s),
-            opt(r.first_causal_alarm_s),
-            opt(r.causal_delay_s),
-            r.false_alarms.to_string(),
-            r.twin_alarms.to_string(),
-            r.twin_samples.to_string(),
-            r.twin_samples_alarmed.to_string(),
-            opt(r.twin_max_r),
-            opt(r.twin_max_r_window),
-            opt(r.attacked_max_r),
-            opt(r.attacked_max_r_causal),
-            opt(r.extra_vehicle_hours),
-            opt(r.max_queue_veh),
-            opt(r.twin_max_queue_veh),
-            opt(r.conservation_error),
-            format!("{:.6}", r.wall_s),
-        ]);
-        s.push_str(&row.join(","));
-        s.push('\n');
+    let axis =
+        |r: &CaseRecord, a: &str| r.axes.iter().find(|(k, _)| k == a).map(|(_, v)| v.clone());
+    let count = |n: usize| i64::try_from(n).unwrap_or(i64::MAX);
+    let mut cols = vec![
+        Column::int("case", recs.iter().map(|r| count(r.index))),
+        Column::text(
+            "group",
+            recs.iter().map(|r| {
+                let group: Vec<(String, String)> = sf
+                    .group_by
+                    .iter()
+                    .map(|g| (g.clone(), axis(r, g).unwrap_or_default()))
+                    .collect();
+                group_name(&group)
+            }),
+        ),
+    ];
+    for a in &sf.axes {
+        cols.push(Column::text_opt(a, recs.iter().map(|r| axis(r, a))));
     }
-    s
+    let f = |name: &str, get: fn(&CaseRecord) -> Option<f64>| {
+        Column::float_opt(name, recs.iter().map(|r| get(r)))
+    };
+    let n = |name: &str, get: fn(&CaseRecord) -> usize| {
+        Column::int(name, recs.iter().map(|r| count(get(r))))
+    };
+    cols.extend([
+        n("seed_index", |r| r.seed_index),
+        Column::uint("seed", recs.iter().map(|r| r.seed)),
+        Column::text("attack", recs.iter().map(|r| r.attack.clone())),
+        Column::text_opt("error", recs.iter().map(|r| r.error.clone())),
+        f("effective_s", |r| r.effective_s),
+        Column::bool("detected", recs.iter().map(|r| r.detected)),
+        f("first_alarm_s", |r| r.first_alarm_s),
+        f("delay_s", |r| r.delay_s),
+        f("first_causal_alarm_s", |r| r.first_causal_alarm_s),
+        f("causal_delay_s", |r| r.causal_delay_s),
+        n("false_alarms", |r| r.false_alarms),
+        n("twin_alarms", |r| r.twin_alarms),
+        Column::uint("twin_samples", recs.iter().map(|r| r.twin_samples)),
+        Column::uint(
+            "twin_samples_alarmed",
+            recs.iter().map(|r| r.twin_samples_alarmed),
+        ),
+        f("twin_max_r", |r| r.twin_max_r),
+        f("twin_max_r_window", |r| r.twin_max_r_window),
+        f("attacked_max_r", |r| r.attacked_max_r),
+        f("attacked_max_r_causal", |r| r.attacked_max_r_causal),
+        f("extra_vehicle_hours", |r| r.extra_vehicle_hours),
+        f("max_queue_veh", |r| r.max_queue_veh),
+        f("twin_max_queue_veh", |r| r.twin_max_queue_veh),
+        f("conservation_error", |r| r.conservation_error),
+        Column::float("wall_s", recs.iter().map(|r| r.wall_s), Some(6)),
+    ]);
+    Table { columns: cols }
+}
+
+/// `cases.csv` text: [`cases_table`] as CSV.
+pub fn cases_csv(sf: &SpecFile, records: &[CaseRecord]) -> String {
+    cases_table(sf, records).to_csv()
+}
+
+/// The `roc.csv` table: `threshold,fpr,tpr,tpr_causal,fpr_window`.
+pub fn roc_table(points: &[RocPoint]) -> Table {
+    let col =
+        |name: &str, get: fn(&RocPoint) -> f64| Column::float(name, points.iter().map(get), None);
+    Table {
+        columns: vec![
+            col("threshold", |p| p.threshold),
+            col("fpr", |p| p.fpr),
+            col("tpr", |p| p.tpr),
+            col("tpr_causal", |p| p.tpr_causal),
+            col("fpr_window", |p| p.fpr_window),
+        ],
+    }
 }
 
 /// Writes `cases.csv`, `campaign.json` and `roc.csv` into `out` from `records`
@@ -1360,19 +1372,14 @@ pub fn write_outputs(
         let p = out.join(name);
         std::fs::write(&p, text).map_err(|e| io_err("write", &p, e))
     };
-    w("cases.csv", cases_csv(sf, &recs))?;
+    let cases = cases_table(sf, &recs);
+    w("cases.csv", cases.to_csv())?;
     w(
         "campaign.json",
         serde_json::to_string_pretty(&rep).unwrap_or_default() + "\n",
     )?;
-    let mut roc = String::from("threshold,fpr,tpr,tpr_causal,fpr_window\n");
-    for p in &rep.roc {
-        roc.push_str(&format!(
-            "{},{},{},{},{}\n",
-            p.threshold, p.fpr, p.tpr, p.tpr_causal, p.fpr_window
-        ));
-    }
-    w("roc.csv", roc)?;
+    let roc = roc_table(&rep.roc);
+    w("roc.csv", roc.to_csv())?;
     if !out.join("spec.json").exists() {
         w(
             "spec.json",
@@ -1396,8 +1403,8 @@ fn read_spec(dir: &Path) -> Result<SpecFile, CampaignError> {
     serde_json::from_str(&t).map_err(|e| io_err("parse", &p, e))
 }
 
-/// Combines shard directories (their `cases.jsonl`) into `out`: `cases.jsonl`, `cases.csv`,
-/// `campaign.json`, `roc.csv`. Timings: cases and simulations summed, wall time summed, threads
+/// Combines shard directories (their `cases.jsonl`) into `out`: `cases.jsonl` and the
+/// [`write_outputs`] files. Timings: cases and simulations summed, wall time summed, threads
 /// the largest.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<CampaignReport, CampaignError> {
     let first = dirs

@@ -10,6 +10,7 @@
 //!   ([`FieldError`], [`Warning`]).
 //! - [`overrides`]: `--set path=value` on the TOML tree.
 //! - [`presets`]: the embedded preset scenarios (`scenarios/*.toml`).
+//! - [`campaign`]: Monte Carlo campaigns; [`table`]: their typed output tables.
 
 pub mod calibrate;
 pub mod campaign;
@@ -18,6 +19,7 @@ pub mod overrides;
 pub mod presets;
 pub mod scenario;
 pub mod simulation;
+pub mod table;
 pub mod uncertainty;
 
 pub use output::write_outputs;

@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use rampguard_detect::Rate;
 use rampguard_sim::campaign::{
-    CampaignSpec, CaseRecord, Distribution, RocKind, RunOptions, SpecFile, auc, finalize,
-    group_stats, merge, quantile, roc_kind, roc_of, run_campaign, statistics,
+    CampaignSpec, CaseRecord, Distribution, RocKind, RunOptions, SpecFile, auc, cases_csv,
+    finalize, group_stats, merge, quantile, roc_kind, roc_of, run_campaign, statistics,
+    write_outputs,
 };
 use rampguard_sim::{RecordOptions, Scenario, Simulation, prepare};
 
@@ -403,4 +404,68 @@ fn plain_scenario_sample_and_bad_input() {
     assert!(CampaignSpec::from_toml("base = \"nope\"", None, &[]).is_err());
     let bad_axis = "base = \"fdi\"\n[axes]\n\"attack.knd\" = [\"fdi\"]\n";
     assert!(CampaignSpec::from_toml(bad_axis, None, &[]).is_err());
+}
+
+/// Two records that exercise every CSV rule: quoted axis values and errors, missing floats,
+/// a 64-bit seed, the fixed decimals of `wall_s`; given out of order.
+fn golden_records() -> (SpecFile, Vec<CaseRecord>) {
+    let mut a = rec(0, "t0");
+    a.axes = vec![
+        ("attack.kind".into(), "\"fdi\"".into()),
+        ("control.gains".into(), "[1.8, 1.64, 1.24]".into()),
+    ];
+    a.seed = u64::MAX;
+    a.detected = true;
+    a.first_alarm_s = Some(312.5);
+    a.delay_s = Some(12.5);
+    a.twin_max_r = Some(0.1 + 0.2);
+    a.wall_s = 0.123_456_789;
+    let mut b = rec(1, "t1");
+    b.axes = vec![
+        ("attack.kind".into(), "\"dos\"".into()),
+        ("control.gains".into(), "[1e4, 1e4, 1e4]".into()),
+    ];
+    b.attack = "dos".into();
+    b.error = Some("numerical breakdown at t = 3 s, \"rho\" < 0".into());
+    b.effective_s = None;
+    b.twin_max_r = None;
+    b.twin_max_r_window = None;
+    b.attacked_max_r = None;
+    b.attacked_max_r_causal = None;
+    b.extra_vehicle_hours = None;
+    b.twin_samples = 0;
+    b.wall_s = 2.0;
+    let sf = SpecFile {
+        name: "golden".into(),
+        base: "fdi".into(),
+        seed: 1,
+        cases: 2,
+        axes: vec!["attack.kind".into(), "control.gains".into()],
+        group_by: vec!["attack.kind".into()],
+    };
+    (sf, vec![b, a])
+}
+
+/// The text of `cases.csv` and `roc.csv` for [`golden_records`] (as written before the typed
+/// table existed: the table must render the same bytes).
+const GOLDEN_CASES: &str = r#"case,group,attack.kind,control.gains,seed_index,seed,attack,error,effective_s,detected,first_alarm_s,delay_s,first_causal_alarm_s,causal_delay_s,false_alarms,twin_alarms,twin_samples,twin_samples_alarmed,twin_max_r,twin_max_r_window,attacked_max_r,attacked_max_r_causal,extra_vehicle_hours,max_queue_veh,twin_max_queue_veh,conservation_error,wall_s
+0,"attack.kind=""fdi""","""fdi""","[1.8, 1.64, 1.24]",0,18446744073709551615,fdi,,300,true,312.5,12.5,,,0,0,100,0,0.30000000000000004,0.01,0.05,0.05,1,0,0,0,0.123457
+1,"attack.kind=""dos""","""dos""","[1e4, 1e4, 1e4]",1,1,dos,"numerical breakdown at t = 3 s, ""rho"" < 0",,false,,,,,0,0,0,0,,,,,,0,0,0,2.000000
+"#;
+const GOLDEN_ROC: &str = r#"threshold,fpr,tpr,tpr_causal,fpr_window
+0.30000000000000004,0,0,0,0
+0.05,1,0,0,0
+0.01,1,1,1,0
+"#;
+
+#[test]
+fn cases_csv_and_roc_csv_text_is_stable() {
+    let (sf, r) = golden_records();
+    assert_eq!(cases_csv(&sf, &r), GOLDEN_CASES);
+    let d = tmp("golden");
+    write_outputs(&d, &sf, &r, Default::default()).unwrap();
+    let read = |name: &str| std::fs::read_to_string(d.join(name)).unwrap();
+    assert_eq!(read("cases.csv"), GOLDEN_CASES);
+    assert_eq!(read("roc.csv"), GOLDEN_ROC);
+    let _ = std::fs::remove_dir_all(d);
 }

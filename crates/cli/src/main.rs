@@ -46,9 +46,11 @@ enum Command {
     Design(DesignArgs),
     /// Monte Carlo campaign: a campaign file (base + axes) or a plain scenario with --runs seeds;
     /// each case is an attacked run with its nominal twin. Writes cases.jsonl (streamed),
-    /// cases.csv, campaign.json (statistics per group, ROC, AUC, timings) and roc.csv.
+    /// cases.csv, campaign.json (statistics per group, ROC, AUC, timings) and roc.csv (built
+    /// with the `parquet` feature: also cases.parquet and roc.parquet).
     Campaign(CampaignArgs),
-    /// Combine campaign shard directories into one cases.csv, campaign.json and roc.csv.
+    /// Combine campaign shard directories into one cases.csv, campaign.json and roc.csv (and,
+    /// with the `parquet` feature, cases.parquet and roc.parquet).
     Merge {
         /// Shard output directories.
         #[arg(required = true)]
@@ -693,7 +695,8 @@ fn print_campaign(rep: &rampguard_sim::campaign::CampaignReport, out: &std::path
         println!("failed        case {i}: {e}");
     }
     println!(
-        "outputs       {} (cases.jsonl, cases.csv, campaign.json, roc.csv)",
-        out.display()
+        "outputs       {} ({})",
+        out.display(),
+        rampguard_sim::campaign::OUTPUT_FILES.join(", ")
     );
 }

@@ -11,7 +11,7 @@
 //!   (flushed), so `resume` skips what an interrupted campaign finished.
 //! - [`statistics`] (pure over [`CaseRecord`]s), [`roc_of`], [`write_outputs`], [`merge`]; the
 //!   output tables ([`cases_table`], [`roc_table`]) are built once as typed columns and written as
-//!   CSV.
+//!   CSV (and, with the `parquet` feature, as Parquet).
 //!
 //! The ROC always uses the threshold rule on `r` (whatever the scenario's rule): a twin raises a
 //! false alarm at threshold `J` when `max r > J` after the warm-up; an attacked run detects when
@@ -1269,7 +1269,7 @@ pub fn statistics(sf: &SpecFile, records: &[CaseRecord], timings: Timings) -> Ca
     }
 }
 
-/// The `cases.csv` table: one row per record, sorted by index; every
+/// The `cases.csv` table (and `cases.parquet`): one row per record, sorted by index; every
 /// column deterministic except `wall_s`. Column names are the CSV header.
 pub fn cases_table(sf: &SpecFile, records: &[CaseRecord]) -> Table {
     let mut recs: Vec<&CaseRecord> = records.iter().collect();
@@ -1336,7 +1336,7 @@ pub fn cases_csv(sf: &SpecFile, records: &[CaseRecord]) -> String {
     cases_table(sf, records).to_csv()
 }
 
-/// The `roc.csv` table: `threshold,fpr,tpr,tpr_causal,fpr_window`.
+/// The `roc.csv` table (and `roc.parquet`): `threshold,fpr,tpr,tpr_causal,fpr_window`.
 pub fn roc_table(points: &[RocPoint]) -> Table {
     let col =
         |name: &str, get: fn(&RocPoint) -> f64| Column::float(name, points.iter().map(get), None);
@@ -1351,8 +1351,22 @@ pub fn roc_table(points: &[RocPoint]) -> Table {
     }
 }
 
+/// The files of a finished campaign directory (`cases.jsonl`, then what [`write_outputs`]
+/// writes, which depends on the `parquet` feature).
+pub const OUTPUT_FILES: &[&str] = &[
+    "cases.jsonl",
+    "cases.csv",
+    "campaign.json",
+    "roc.csv",
+    #[cfg(feature = "parquet")]
+    "cases.parquet",
+    #[cfg(feature = "parquet")]
+    "roc.parquet",
+];
+
 /// Writes `cases.csv`, `campaign.json` and `roc.csv` into `out` from `records`
-/// (duplicated indices: the first record wins).
+/// (duplicated indices: the first record wins); with the `parquet` feature also
+/// `cases.parquet` and `roc.parquet` (the same tables, typed). See [`OUTPUT_FILES`].
 pub fn write_outputs(
     out: &Path,
     sf: &SpecFile,
@@ -1380,6 +1394,11 @@ pub fn write_outputs(
     )?;
     let roc = roc_table(&rep.roc);
     w("roc.csv", roc.to_csv())?;
+    #[cfg(feature = "parquet")]
+    for (name, t) in [("cases.parquet", &cases), ("roc.parquet", &roc)] {
+        let p = out.join(name);
+        t.write_parquet(&p).map_err(|e| io_err("write", &p, e))?;
+    }
     if !out.join("spec.json").exists() {
         w(
             "spec.json",

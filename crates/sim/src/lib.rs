@@ -10,7 +10,8 @@
 //!   ([`FieldError`], [`Warning`]).
 //! - [`overrides`]: `--set path=value` on the TOML tree.
 //! - [`presets`]: the embedded preset scenarios (`scenarios/*.toml`).
-//! - [`campaign`]: Monte Carlo campaigns; [`table`]: their typed output tables.
+//! - [`campaign`]: Monte Carlo campaigns; [`table`]: their typed output tables (CSV, and Parquet
+//!   with the `parquet` feature).
 
 pub mod calibrate;
 pub mod campaign;

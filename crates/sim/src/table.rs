@@ -1,27 +1,27 @@
-//! Typed column tables: each output table is built once as typed columns and rendered from
-//! them (CSV text here; the types are what a typed file format needs).
+//! Typed column tables: built once, rendered to CSV text and (feature `parquet`) written as
+//! Parquet with the same column names and the same cells, so the two files cannot drift apart.
 //!
 //! CSV rendering: integers and booleans with `to_string`, floats with Rust's shortest text that
 //! reads back exactly (or a fixed number of decimals), text quoted where it holds `,`, `"` or a
-//! newline, and a missing cell (`None`) as an empty field.
+//! newline, and a missing cell (`None`) as an empty field. In Parquet a missing cell is a null.
 
 /// The cells of one column, one per row.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Cells {
-    /// Signed integers.
+    /// Signed integers (Parquet/Arrow `Int64`).
     Int(Vec<Option<i64>>),
-    /// Unsigned integers, e.g. seeds, which use all 64 bits.
+    /// Unsigned integers (`UInt64`), e.g. seeds, which use all 64 bits.
     UInt(Vec<Option<u64>>),
-    /// Floats.
+    /// Floats (`Float64`).
     Float {
         /// The values.
         values: Vec<Option<f64>>,
         /// CSV text with this many decimals; `None`: the shortest text that reads back exactly.
         decimals: Option<usize>,
     },
-    /// Booleans.
+    /// Booleans (`Boolean`).
     Bool(Vec<Option<bool>>),
-    /// Text.
+    /// Text (`Utf8`).
     Text(Vec<Option<String>>),
 }
 
@@ -76,7 +76,8 @@ impl Cells {
 pub struct Column {
     /// Header name.
     pub name: String,
-    /// May hold missing cells (a property of the column, whatever this table's data).
+    /// May hold missing cells (declared nullable in Parquet whatever this table's data, so
+    /// every campaign's file has the same schema).
     pub nullable: bool,
     /// The cells.
     pub cells: Cells,
@@ -193,6 +194,13 @@ impl Table {
         }
         s
     }
+
+    /// Writes the table as a Parquet file (one row group, Snappy): integers `Int64`/`UInt64`,
+    /// floats `Float64`, booleans `Boolean`, text `Utf8`; missing cells are nulls.
+    #[cfg(feature = "parquet")]
+    pub fn write_parquet(&self, path: &std::path::Path) -> Result<(), String> {
+        parquet_io::write(self, path).map_err(|e| e.to_string())
+    }
 }
 
 /// A CSV field: quoted (with `"` doubled) where it holds `,`, `"` or a newline.
@@ -201,6 +209,53 @@ pub fn csv_field(s: &str) -> String {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {
         s.to_string()
+    }
+}
+
+#[cfg(feature = "parquet")]
+mod parquet_io {
+    use std::sync::Arc;
+
+    use arrow_array::{
+        ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt64Array,
+    };
+    use arrow_schema::{DataType, Field, Schema};
+    use parquet::arrow::ArrowWriter;
+    use parquet::basic::Compression;
+    use parquet::file::properties::WriterProperties;
+
+    use super::{Cells, Table};
+
+    pub(super) fn write(
+        t: &Table,
+        path: &std::path::Path,
+    ) -> Result<(), Box<dyn std::error::Error>> {
+        let mut fields = Vec::new();
+        let mut arrays: Vec<ArrayRef> = Vec::new();
+        for c in &t.columns {
+            let (ty, a): (DataType, ArrayRef) = match &c.cells {
+                Cells::Int(v) => (DataType::Int64, Arc::new(Int64Array::from(v.clone()))),
+                Cells::UInt(v) => (DataType::UInt64, Arc::new(UInt64Array::from(v.clone()))),
+                Cells::Float { values, .. } => (
+                    DataType::Float64,
+                    Arc::new(Float64Array::from(values.clone())),
+                ),
+                Cells::Bool(v) => (DataType::Boolean, Arc::new(BooleanArray::from(v.clone()))),
+                Cells::Text(v) => (DataType::Utf8, Arc::new(StringArray::from(v.clone()))),
+            };
+            fields.push(Field::new(&c.name, ty, c.nullable || c.cells.has_missing()));
+            arrays.push(a);
+        }
+        let schema = Arc::new(Schema::new(fields));
+        let batch = RecordBatch::try_new(schema.clone(), arrays)?;
+        let props = WriterProperties::builder()
+            .set_compression(Compression::SNAPPY)
+            .build();
+        let file = std::fs::File::create(path)?;
+        let mut w = ArrowWriter::try_new(file, schema, Some(props))?;
+        w.write(&batch)?;
+        w.close()?;
+        Ok(())
     }
 }
 

@@ -469,3 +469,148 @@ fn cases_csv_and_roc_csv_text_is_stable() {
     assert_eq!(read("roc.csv"), GOLDEN_ROC);
     let _ = std::fs::remove_dir_all(d);
 }
+
+/// The Parquet outputs (feature `parquet`) hold the CSV's table: same names, rows and cells.
+#[cfg(feature = "parquet")]
+mod parquet_outputs {
+    use std::path::Path;
+
+    use arrow_array::cast::AsArray;
+    use arrow_array::types::{Float64Type, Int64Type, UInt64Type};
+    use arrow_array::{Array, RecordBatch};
+    use arrow_schema::DataType;
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+
+    use super::*;
+
+    /// Fields of a CSV line (`"` quoting with doubled quotes).
+    fn fields(line: &str) -> Vec<String> {
+        let (mut out, mut cur, mut quoted) = (Vec::new(), String::new(), false);
+        let mut chars = line.chars().peekable();
+        while let Some(c) = chars.next() {
+            match (c, quoted) {
+                ('"', true) if chars.peek() == Some(&'"') => {
+                    cur.push('"');
+                    chars.next();
+                }
+                ('"', _) => quoted = !quoted,
+                (',', false) => out.push(std::mem::take(&mut cur)),
+                _ => cur.push(c),
+            }
+        }
+        out.push(cur);
+        out
+    }
+
+    fn read_parquet(p: &Path) -> RecordBatch {
+        let f = std::fs::File::open(p).unwrap();
+        let reader = ParquetRecordBatchReaderBuilder::try_new(f)
+            .unwrap()
+            .build()
+            .unwrap();
+        let batches: Vec<RecordBatch> = reader.map(Result::unwrap).collect();
+        one_batch(&batches)
+    }
+
+    /// One batch (the writer writes one row group; a reader may still split it).
+    fn one_batch(batches: &[RecordBatch]) -> RecordBatch {
+        assert_eq!(batches.len(), 1, "tiny tables come back as one batch");
+        batches[0].clone()
+    }
+
+    /// Cell `i` as the CSV writes it (`wall_s` with 6 decimals); `None` for a null.
+    fn cell(a: &dyn Array, name: &str, i: usize) -> Option<String> {
+        if a.is_null(i) {
+            return None;
+        }
+        Some(match a.data_type() {
+            DataType::Int64 => a.as_primitive::<Int64Type>().value(i).to_string(),
+            DataType::UInt64 => a.as_primitive::<UInt64Type>().value(i).to_string(),
+            DataType::Float64 if name == "wall_s" => {
+                format!("{:.6}", a.as_primitive::<Float64Type>().value(i))
+            }
+            DataType::Float64 => a.as_primitive::<Float64Type>().value(i).to_string(),
+            DataType::Boolean => a.as_boolean().value(i).to_string(),
+            DataType::Utf8 => a.as_string::<i32>().value(i).to_string(),
+            t => panic!("unexpected column type {t} of {name}"),
+        })
+    }
+
+    /// Checks names, row count and every cell of `dir/stem.parquet` against `dir/stem.csv`;
+    /// returns the batch and the CSV rows.
+    fn same_table(dir: &Path, stem: &str) -> (RecordBatch, Vec<String>, Vec<Vec<String>>) {
+        let csv = std::fs::read_to_string(dir.join(format!("{stem}.csv"))).unwrap();
+        let mut lines = csv.lines();
+        let header = fields(lines.next().unwrap());
+        let rows: Vec<Vec<String>> = lines.map(fields).collect();
+        let b = read_parquet(&dir.join(format!("{stem}.parquet")));
+        let schema = b.schema();
+        let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
+        assert_eq!(names, header, "{stem}: column names are the CSV header");
+        assert_eq!(b.num_rows(), rows.len(), "{stem}: rows");
+        for (j, name) in header.iter().enumerate() {
+            for (i, row) in rows.iter().enumerate() {
+                let got = cell(b.column(j).as_ref(), name, i).unwrap_or_default();
+                assert_eq!(got, row[j], "{stem}: {name} of row {i}");
+            }
+        }
+        (b, header, rows)
+    }
+
+    #[test]
+    fn parquet_outputs_hold_the_csv_tables() {
+        // one seed, two gains: a case that runs and one that breaks down (blank CSV fields)
+        let text = r#"
+base = "fdi"
+seed = 3
+[axes]
+seeds = 1
+"control.gains" = [[1.8, 1.64, 1.24], [1e4, 1e4, 1e4]]
+"#;
+        let mut sets = fast_sets();
+        sets.push("control.sign=paper".into());
+        sets.push("control.allow_unstable=true".into());
+        let s = CampaignSpec::from_toml(text, None, &sets).unwrap();
+        let d = tmp("parquet");
+        let r = run_campaign(&s, &d, &opts(2), None).unwrap();
+        let rep = finalize(&d, r.timings).unwrap();
+        assert_eq!((rep.cases, rep.failed), (2, 1));
+
+        let (b, header, rows) = same_table(&d, "cases");
+        assert_eq!(b.num_rows(), 2);
+        let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+        let schema = b.schema();
+        let ty = |name: &str| schema.field(col(name)).data_type().clone();
+        let nullable = |name: &str| schema.field(col(name)).is_nullable();
+        assert_eq!(ty("case"), DataType::Int64);
+        assert_eq!(ty("seed"), DataType::UInt64);
+        assert_eq!(ty("detected"), DataType::Boolean);
+        assert_eq!(ty("control.gains"), DataType::Utf8);
+        assert_eq!(ty("effective_s"), DataType::Float64);
+        assert!(nullable("effective_s") && nullable("error"));
+        assert!(!nullable("seed") && !nullable("wall_s"));
+
+        // seed and detected, row by row
+        let seeds = b.column(col("seed")).as_primitive::<UInt64Type>();
+        let detected = b.column(col("detected")).as_boolean();
+        for (i, row) in rows.iter().enumerate() {
+            assert_eq!(seeds.value(i).to_string(), row[col("seed")]);
+            assert_eq!(detected.value(i).to_string(), row[col("detected")]);
+        }
+        // the case that ran: a float; the failed one: nulls where the CSV is blank
+        let eff = b.column(col("effective_s")).as_primitive::<Float64Type>();
+        let err = b.column(col("error")).as_string::<i32>();
+        let (ok, failed) = if err.is_null(0) { (0, 1) } else { (1, 0) };
+        assert!(err.value(failed).contains("breakdown"));
+        assert_eq!(rows[ok][col("error")], "");
+        assert!(!eff.is_null(ok));
+        assert_eq!(eff.value(ok).to_string(), rows[ok][col("effective_s")]);
+        assert!(eff.is_null(failed));
+        assert_eq!(rows[failed][col("effective_s")], "");
+
+        let (roc, _, roc_rows) = same_table(&d, "roc");
+        assert_eq!(roc.num_rows(), rep.roc.len());
+        assert_eq!(roc_rows.len(), rep.roc.len());
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

@@ -10,6 +10,8 @@
 //!   ([`FieldError`], [`Warning`]).
 //! - [`overrides`]: `--set path=value` on the TOML tree.
 //! - [`presets`]: the embedded preset scenarios (`scenarios/*.toml`).
+//! - [`campaign`]: Monte Carlo campaigns; [`table`]: their typed output tables (CSV, and Parquet
+//!   with the `parquet` feature).
 
 pub mod calibrate;
 pub mod campaign;
@@ -18,6 +20,7 @@ pub mod overrides;
 pub mod presets;
 pub mod scenario;
 pub mod simulation;
+pub mod table;
 pub mod uncertainty;
 
 pub use output::write_outputs;

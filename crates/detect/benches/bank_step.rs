@@ -21,6 +21,7 @@ fn bench_bank(c: &mut Criterion) {
                 gains: GainKind::Derived,
                 lambda: 0.0,
                 dx,
+                order: rampguard_model::Order::Second,
             };
             let mut bank = DetectorBank::new(&modes, settings, 0.0652 * dx / 2.5).expect("bank");
             let mut k = 0u64;

@@ -14,6 +14,8 @@ pub struct BankSettings {
     pub lambda: f64,
     /// Observer grid width [m].
     pub dx: f64,
+    /// The observers' scheme order. Default: second.
+    pub order: rampguard_model::Order,
 }
 
 /// One sample of the bank.
@@ -52,7 +54,15 @@ impl DetectorBank {
         let observers = modes
             .iter()
             .map(|(id, c)| {
-                ModeObserver::new(*id, *c, settings.gains, settings.lambda, settings.dx, dt)
+                ModeObserver::new(
+                    *id,
+                    *c,
+                    settings.gains,
+                    settings.lambda,
+                    settings.dx,
+                    dt,
+                    settings.order,
+                )
             })
             .collect::<Result<Vec<_>, _>>()?;
         let m = observers.len();

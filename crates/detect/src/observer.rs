@@ -11,9 +11,14 @@
 //! it), the first stage's `zeta` uses `y(t_{n-1})`, the second `y(t_n)` with the stage state; then
 //! `zeta(t_n)` is read from the updated state. This is causal, has no lag, and keeps the injection
 //! consistent to second order (holding `y` over the step would leave an O(dt) error forcing).
+//!
+//! First order ([`Order::First`], the default when the plant runs first order): upwind cell
+//! values and one explicit Euler step with `zeta(t_{n-1})`; `What(L) = What_{n-1}` and
+//! `Vhat(0) = Vhat_0` (the upwind face values). It costs about a quarter of the second-order
+//! step.
 
-use rampguard_model::ModeConstants;
 use rampguard_model::limiters::minmod;
+use rampguard_model::{ModeConstants, Order};
 
 use crate::{BacksteppingGains, DetectError, GainKind};
 
@@ -41,6 +46,7 @@ pub struct ModeObserver {
     n: usize,
     dx: f64,
     dt: f64,
+    order: Order,
     beta: Vec<f64>,
     w: Vec<f64>,
     v: Vec<f64>,
@@ -56,7 +62,8 @@ impl ModeObserver {
     pub const MAX_CFL: f64 = 1.0;
 
     /// An observer of mode `mode` (constants `c` at the nominal `v_f`) on a grid of width close to
-    /// `dx` dividing `L`, with the plant's fixed step `dt`; starts at `What = Vhat = 0`.
+    /// `dx` dividing `L`, with the plant's fixed step `dt`, discretized at `order`; starts at
+    /// `What = Vhat = 0`.
     pub fn new(
         mode: u32,
         c: ModeConstants,
@@ -64,6 +71,7 @@ impl ModeObserver {
         lambda: f64,
         dx: f64,
         dt: f64,
+        order: Order,
     ) -> Result<Self, DetectError> {
         if !(dx > 0.0 && dx.is_finite()) {
             return Err(DetectError::Setting {
@@ -100,6 +108,7 @@ impl ModeObserver {
             n,
             dx,
             dt,
+            order,
             beta: x.iter().map(|&x| c.beta(x)).collect(),
             w: vec![0.0; n],
             v: vec![0.0; n],
@@ -153,10 +162,19 @@ impl ModeObserver {
         Ok(())
     }
 
-    /// `What(L)` (second-order extrapolation from the last two cells).
-    fn w_outlet(w: &[f64]) -> f64 {
+    /// The scheme's order.
+    pub fn order(&self) -> Order {
+        self.order
+    }
+
+    /// `What(L)`: second order extrapolates from the last two cells, first order takes the last
+    /// cell (its upwind face value).
+    fn w_outlet(order: Order, w: &[f64]) -> f64 {
         let n = w.len();
-        w[n - 1] + 0.5 * (w[n - 1] - w[n - 2])
+        match order {
+            Order::Second => w[n - 1] + 0.5 * (w[n - 1] - w[n - 2]),
+            Order::First => w[n - 1],
+        }
     }
 
     /// `Vhat(0)` (second-order extrapolation from the first two cells).
@@ -166,13 +184,27 @@ impl ModeObserver {
 
     /// The output `zeta = (y_meas - q*) - c What(L)` of the current estimate.
     pub fn zeta(&self, y_meas: f64) -> f64 {
-        (y_meas - self.c.q_star) - self.c.c * Self::w_outlet(&self.w)
+        (y_meas - self.c.q_star) - self.c.c * Self::w_outlet(self.order, &self.w)
     }
 
     /// Takes the sample at `t_n`: advances the estimate from `t_{n-1}` (if there was a previous
     /// sample) and returns `zeta(t_n)`.
     pub fn step(&mut self, input: &ObserverInput) -> Result<f64, DetectError> {
-        if let Some(prev) = self.pending {
+        if let Some(prev) = self.pending
+            && self.order == Order::First
+        {
+            // explicit Euler on the upwind scheme, zeta and the inflow of t_{n-1}
+            let dt = self.dt;
+            let u_in = prev.q_s + prev.u_nominal - self.c.q_star;
+            let zeta0 = self.zeta(prev.y_meas);
+            let ok = upwind_euler(self, zeta0, u_in, dt);
+            if !ok {
+                return Err(DetectError::NonFinite {
+                    mode: self.mode,
+                    value: f64::NAN,
+                });
+            }
+        } else if let Some(prev) = self.pending {
             let dt = self.dt;
             let u_in = prev.q_s + prev.u_nominal - self.c.q_star;
             let zeta0 = self.zeta(prev.y_meas);
@@ -186,7 +218,8 @@ impl ModeObserver {
                     v1[i] = v[i] + dt * dv[i];
                 }
             }
-            let zeta1 = (input.y_meas - self.c.q_star) - self.c.c * Self::w_outlet(&self.w1);
+            let zeta1 =
+                (input.y_meas - self.c.q_star) - self.c.c * Self::w_outlet(self.order, &self.w1);
             rhs(self, true, zeta1, u_in);
             // a boolean AND (not a floating-point sum) keeps the loop vectorizable
             let mut ok = true;
@@ -237,7 +270,7 @@ fn rhs(o: &mut ModeObserver, stage: bool, zeta: f64, u_in: f64) {
     let a = o.c.v_star / o.dx;
     let b = o.c.v_star * o.c.h / o.dx;
     let w_b = -o.c.h * ModeObserver::v_inlet(v) + u_in;
-    let v_b = o.c.l * ModeObserver::w_outlet(w) + o.gains.k3 * zeta;
+    let v_b = o.c.l * ModeObserver::w_outlet(Order::Second, w) + o.gains.k3 * zeta;
     let (k1, k2, beta) = (&o.gains.k1[..n], &o.gains.k2[..n], &o.beta[..n]);
     let (dw, dv) = (&mut o.dw[..n], &mut o.dv[..n]);
     // faces of W: fw[i] = face i+1/2 (i = 0..n-1); the inflow face is w_b
@@ -280,4 +313,47 @@ fn rhs(o: &mut ModeObserver, stage: bool, zeta: f64, u_in: f64) {
         }
         g[n - 1] = b * (v_b - g[n - 1]) + beta[n - 1] * w[n - 1] + k2[n - 1] * zeta;
     }
+}
+
+/// One explicit Euler step of the first-order upwind scheme, in place:
+/// `W_i += dt (-(v*/dx) (W_i - W_{i-1}) + k1_i zeta)` with `W_{-1} = -h Vhat_0 + u_in`, and
+/// `V_i += dt ((v* h/dx) (V_{i+1} - V_i) + beta_i W_i + k2_i zeta)` with
+/// `V_n = l What_{n-1} + k3 zeta` (all from the old state). True when every value is finite.
+fn upwind_euler(o: &mut ModeObserver, zeta: f64, u_in: f64, dt: f64) -> bool {
+    let n = o.n;
+    let a = dt * o.c.v_star / o.dx;
+    let b = dt * o.c.v_star * o.c.h / o.dx;
+    // the old state in w, v; the new one into w1, v1, then swapped
+    let (w_old, v_old) = (&o.w[..n], &o.v[..n]);
+    let w_b = -o.c.h * v_old[0] + u_in;
+    let v_b = o.c.l * w_old[n - 1] + o.gains.k3 * zeta;
+    let (k1, k2, beta) = (&o.gains.k1[..n], &o.gains.k2[..n], &o.beta[..n]);
+    let (w, v) = (&mut o.w1[..n], &mut o.v1[..n]);
+    let mut ok = true;
+    w[0] = w_old[0] - a * (w_old[0] - w_b) + dt * k1[0] * zeta;
+    v[n - 1] = v_old[n - 1]
+        + b * (v_b - v_old[n - 1])
+        + dt * (beta[n - 1] * w_old[n - 1] + k2[n - 1] * zeta);
+    {
+        let (wl, wc) = (&w_old[..n - 1], &w_old[1..n]);
+        let (kk, out) = (&k1[1..n], &mut w[1..n]);
+        for i in 0..n - 1 {
+            let x = wc[i] - a * (wc[i] - wl[i]) + dt * kk[i] * zeta;
+            out[i] = x;
+            ok &= x.abs() < f64::INFINITY;
+        }
+    }
+    {
+        let (vc, vr) = (&v_old[..n - 1], &v_old[1..n]);
+        let (wc, bb, kk) = (&w_old[..n - 1], &beta[..n - 1], &k2[..n - 1]);
+        let out = &mut v[..n - 1];
+        for i in 0..n - 1 {
+            let x = vc[i] + b * (vr[i] - vc[i]) + dt * (bb[i] * wc[i] + kk[i] * zeta);
+            out[i] = x;
+            ok &= x.abs() < f64::INFINITY;
+        }
+    }
+    std::mem::swap(&mut o.w, &mut o.w1);
+    std::mem::swap(&mut o.v, &mut o.v1);
+    ok
 }

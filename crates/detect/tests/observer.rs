@@ -4,6 +4,7 @@
 use rampguard_detect::{
     BankSettings, DetectorBank, GainKind, Kernels, ModeObserver, ObserverInput, kernel_residuals,
 };
+use rampguard_model::Order;
 use rampguard_model::samples::{paper_modes, paper_segment};
 use rampguard_model::{LinearOrder, LinearPlant, ModeConstants};
 use std::f64::consts::PI;
@@ -49,11 +50,25 @@ fn derived_kernels_solve_the_kernel_equations_and_the_paper_kernels_do_not() {
 
 /// Runs the linear plant of `plant_mode` (0-based) and the observers; returns (t, zeta per mode).
 fn run_linear(plant_mode: usize, kind: GainKind, dx: f64, t_end: f64) -> (Vec<f64>, Vec<Vec<f64>>) {
+    run_linear_at(plant_mode, kind, dx, t_end, Order::Second)
+}
+
+fn run_linear_at(
+    plant_mode: usize,
+    kind: GainKind,
+    dx: f64,
+    t_end: f64,
+    order: Order,
+) -> (Vec<f64>, Vec<Vec<f64>>) {
     let cs = consts();
     let c = cs[plant_mode];
     let n = (1000.0 / dx).round() as usize;
     let dt = 0.45 * dx / (c.v_star * c.h).max(16.0); // CFL <= 0.5 for the linear plant's MUSCL
-    let mut plant = LinearPlant::new(c, n, dt, LinearOrder::Second).unwrap();
+    let plant_order = match order {
+        Order::First => LinearOrder::First,
+        Order::Second => LinearOrder::Second,
+    };
+    let mut plant = LinearPlant::new(c, n, dt, plant_order).unwrap();
     let x: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) * dx).collect();
     let q: Vec<f64> = x
         .iter()
@@ -75,6 +90,7 @@ fn run_linear(plant_mode: usize, kind: GainKind, dx: f64, t_end: f64) -> (Vec<f6
             gains: kind,
             lambda: 0.0,
             dx,
+            order,
         },
         dt,
     )
@@ -135,6 +151,32 @@ fn matched_observer_converges_in_finite_time_and_shrinks_under_refinement() {
                     plant_mode + 1
                 );
             }
+            assert!(late < prev, "no improvement under refinement");
+            prev = late;
+        }
+    }
+}
+
+/// First-order observers on the first-order linear plant: the matched error decays (finite-time
+/// convergence blurred by the upwind scheme's diffusion) and shrinks under refinement.
+#[test]
+fn first_order_matched_observer_converges_and_shrinks_under_refinement() {
+    for plant_mode in 0..3 {
+        let c = consts()[plant_mode];
+        let t_settle = c.round_trip_time();
+        let mut prev = f64::INFINITY;
+        for dx in [10.0, 5.0, 2.5] {
+            let (ts, zs) =
+                run_linear_at(plant_mode, GainKind::Derived, dx, 1.6 * t_settle, Order::First);
+            let z = &zs[plant_mode];
+            let z0 = z.iter().take(20).map(|z| z.abs()).fold(0.0, f64::max);
+            let late = max_abs_after(&ts, z, 1.1 * t_settle);
+            let ratio = late / z0;
+            eprintln!(
+                "first order, mode {}: dx {dx}: max|zeta| after 1.1 T = {late:e} ({ratio:e} of initial)",
+                plant_mode + 1
+            );
+            assert!(ratio <= 5e-3, "mode {}: dx {dx}: {ratio:e}", plant_mode + 1);
             assert!(late < prev, "no improvement under refinement");
             prev = late;
         }
@@ -225,6 +267,7 @@ fn bank_reports_min_abs_zeta_and_its_mode() {
             gains: GainKind::Derived,
             lambda: 0.0,
             dx: 10.0,
+            order: rampguard_model::Order::Second,
         },
         0.2,
     )
@@ -246,6 +289,6 @@ fn bank_reports_min_abs_zeta_and_its_mode() {
 #[test]
 fn observer_refuses_a_step_beyond_its_cfl_limit() {
     let c = consts()[2]; // v* h = 16 m/s
-    let err = ModeObserver::new(3, c, GainKind::Derived, 0.0, 1.0, 0.1).unwrap_err();
+    let err = ModeObserver::new(3, c, GainKind::Derived, 0.0, 1.0, 0.1, rampguard_model::Order::Second).unwrap_err();
     assert!(err.to_string().contains("Courant"), "{err}");
 }

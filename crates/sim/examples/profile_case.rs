@@ -1,12 +1,14 @@
 //! Profiling aid: one case of the case-study grid (nominal twin + attacked run forked at the
 //! onset), without the critical-gain search. Instruction counts, reproducible under load:
 //! `cargo build --release -p rampguard-sim --example profile_case &&
-//! valgrind --tool=callgrind target/release/examples/profile_case`.
+//! valgrind --tool=callgrind target/release/examples/profile_case [path=value ...]`
+//! (overrides as with `--set`, e.g. `numerics.dx=10 numerics.order=1`).
 
 use rampguard_sim::{Prepared, RecordOptions, Scenario, Simulation};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let attacked = Scenario::load("fdi")?;
+    let sets: Vec<String> = std::env::args().skip(1).collect();
+    let attacked = Scenario::load_with_overrides("fdi", &sets)?;
     let mut nominal = attacked.clone();
     nominal.attack.kind = rampguard_sim::AttackKind::None;
     let prepared = Prepared {

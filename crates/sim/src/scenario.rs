@@ -674,6 +674,10 @@ pub struct DetectorConfig {
     /// Target boundary coefficient `lambda = l - c k3`, `|lambda| < 1` (default 0: finite-time
     /// convergence of the matched error).
     pub lambda: f64,
+    /// The observers' scheme order, 1 (upwind, Euler) or 2 (MUSCL-minmod, SSP-RK2); absent =
+    /// `numerics.order`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub order: Option<u32>,
 }
 
 impl Default for DetectorConfig {
@@ -682,6 +686,7 @@ impl Default for DetectorConfig {
             gains: DetectorGains::Derived,
             dx: None,
             lambda: 0.0,
+            order: None,
         }
     }
 }
@@ -819,6 +824,11 @@ impl Scenario {
     /// The model's traffic modes, in id order.
     pub fn traffic_modes(&self) -> Vec<TrafficMode> {
         self.modes.iter().map(ModeConfig::to_mode).collect()
+    }
+
+    /// The observers' scheme order: `detector.order`, else `numerics.order`.
+    pub fn detector_order(&self) -> u32 {
+        self.detector.order.unwrap_or(self.numerics.order)
     }
 
     /// Observer cell size: `detector.dx`, else `max(numerics.dx, 10 m)`.
@@ -1317,6 +1327,12 @@ impl Scenario {
             && length_ok
         {
             self.check_grid(&mut c, "detector.dx", ddx);
+        }
+        if let Some(o) = d.order
+            && o != 1
+            && o != 2
+        {
+            c.err("detector.order", o.to_string(), "must be 1 or 2");
         }
         if !(d.lambda.is_finite() && d.lambda.abs() < 1.0) {
             c.err(

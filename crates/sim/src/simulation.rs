@@ -690,6 +690,11 @@ impl Simulation {
                     },
                     lambda: d.lambda,
                     dx: scenario.detector_dx(),
+                    order: if scenario.detector_order() == 1 {
+                        Order::First
+                    } else {
+                        Order::Second
+                    },
                 },
                 dt,
             )

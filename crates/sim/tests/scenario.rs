@@ -605,6 +605,13 @@ fn rule_detector() {
     rule(&["detector.dx=0.0"], "detector.dx", "0.0");
     rule(&["detector.dx=0.001"], "detector.dx", "0.001");
     rule(&["detector.lambda=1.0"], "detector.lambda", "1.0");
+    rule(&["detector.order=3"], "detector.order", "3");
+    assert_eq!(preset("fdi").detector_order(), 2);
+    assert_eq!(with("fdi", &["numerics.order=1"]).detector_order(), 1);
+    assert_eq!(
+        with("fdi", &["numerics.order=1", "detector.order=2"]).detector_order(),
+        2
+    );
     rule(&["detector.lambda=nan"], "detector.lambda", "NaN");
     assert!((with("nominal", &["detector.dx=2.5"]).detector_dx() - 2.5).abs() < 1e-12);
     // absent: max(numerics.dx, 10 m)

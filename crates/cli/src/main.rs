@@ -481,7 +481,7 @@ fn progress_bar(scenario: &Scenario) -> Option<indicatif::ProgressBar> {
         return None;
     }
     let cells = scenario.segment.length / scenario.numerics.dx;
-    let steps = scenario.numerics.t_end / rampguard_sim::simulation::run_dt(scenario)?;
+    let steps = scenario.numerics.t_end / rampguard_sim::simulation::loop_dt(scenario)?;
     if cells * steps < 2e6 {
         return None;
     }

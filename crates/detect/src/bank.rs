@@ -38,7 +38,8 @@ pub struct DetectorBank {
 
 impl DetectorBank {
     /// One observer per `(mode id, constants)`; constants at the nominal `v_f` (the detector does
-    /// not know the plant's drawn offsets).
+    /// not know the plant's drawn offsets). `dt` is the sample period: an observer whose Courant
+    /// number it exceeds takes internal steps ([`ModeObserver::sampled`]).
     pub fn new(
         modes: &[(u32, ModeConstants)],
         settings: BankSettings,
@@ -54,7 +55,7 @@ impl DetectorBank {
         let observers = modes
             .iter()
             .map(|(id, c)| {
-                ModeObserver::new(
+                ModeObserver::sampled(
                     *id,
                     *c,
                     settings.gains,

@@ -48,12 +48,18 @@ pub struct ModeObserver {
     dt: f64,
     order: Order,
     beta: Vec<f64>,
+    /// `dt k1`, `dt k2`, `dt beta` (first order: the Euler step's coefficients)
+    dt_k1: Vec<f64>,
+    dt_k2: Vec<f64>,
+    dt_beta: Vec<f64>,
     w: Vec<f64>,
     v: Vec<f64>,
     w1: Vec<f64>,
     v1: Vec<f64>,
     dw: Vec<f64>,
     dv: Vec<f64>,
+    /// internal steps of `dt` per sample (see [`ModeObserver::sampled`])
+    substeps: usize,
     pending: Option<ObserverInput>,
 }
 
@@ -101,6 +107,9 @@ impl ModeObserver {
         }
         let x: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) * dx).collect();
         let gains = BacksteppingGains::new(kind, &c, lambda, &x);
+        let beta: Vec<f64> = x.iter().map(|&x| c.beta(x)).collect();
+        let scaled = |v: &[f64]| v.iter().map(|k| dt * k).collect::<Vec<f64>>();
+        let (dt_k1, dt_k2, dt_beta) = (scaled(&gains.k1), scaled(&gains.k2), scaled(&beta));
         Ok(Self {
             mode,
             c,
@@ -109,15 +118,51 @@ impl ModeObserver {
             dx,
             dt,
             order,
-            beta: x.iter().map(|&x| c.beta(x)).collect(),
+            beta,
+            dt_k1,
+            dt_k2,
+            dt_beta,
             w: vec![0.0; n],
             v: vec![0.0; n],
             w1: vec![0.0; n],
             v1: vec![0.0; n],
             dw: vec![0.0; n],
             dv: vec![0.0; n],
+            substeps: 1,
             pending: None,
         })
+    }
+
+    /// An observer fed one sample every `sample_dt` (a sensor's period, possibly longer than its
+    /// CFL limit allows in one step): it takes `m = ceil(Courant(sample_dt) / MAX_CFL)` internal
+    /// steps of `sample_dt / m` per sample, the inflow of `t_{n-1}` held over them (as the meter
+    /// held it) and `y_meas` interpolated linearly between the two samples. `m = 1` is
+    /// [`ModeObserver::new`] with `dt = sample_dt`.
+    pub fn sampled(
+        mode: u32,
+        c: ModeConstants,
+        kind: GainKind,
+        lambda: f64,
+        dx: f64,
+        sample_dt: f64,
+        order: Order,
+    ) -> Result<Self, DetectError> {
+        let n = ((c.length / dx).round() as usize).max(4);
+        let speed = c.v_star.max(c.v_star * c.h);
+        let cfl = speed * sample_dt / (c.length / n as f64);
+        let m = if cfl.is_finite() && cfl > Self::MAX_CFL {
+            (cfl / Self::MAX_CFL).ceil() as usize
+        } else {
+            1
+        };
+        let mut o = Self::new(mode, c, kind, lambda, dx, sample_dt / m as f64, order)?;
+        o.substeps = m;
+        Ok(o)
+    }
+
+    /// Internal steps per sample.
+    pub fn substeps(&self) -> usize {
+        self.substeps
     }
 
     /// The mode this observer assumes.
@@ -188,58 +233,35 @@ impl ModeObserver {
     }
 
     /// Takes the sample at `t_n`: advances the estimate from `t_{n-1}` (if there was a previous
-    /// sample) and returns `zeta(t_n)`.
+    /// sample) and returns `zeta(t_n)`. A non-finite input is refused; with finite inputs the
+    /// first-order scheme (a stable linear recursion: the Courant number is checked at
+    /// construction) stays finite, and `zeta` is checked in both orders.
     pub fn step(&mut self, input: &ObserverInput) -> Result<f64, DetectError> {
-        if let Some(prev) = self.pending
-            && self.order == Order::First
-        {
-            // explicit Euler on the upwind scheme, zeta and the inflow of t_{n-1}
-            let dt = self.dt;
-            let u_in = prev.q_s + prev.u_nominal - self.c.q_star;
-            let zeta0 = self.zeta(prev.y_meas);
-            let ok = upwind_euler(self, zeta0, u_in, dt);
-            if !ok {
+        for value in [input.y_meas, input.q_s, input.u_nominal] {
+            if !value.is_finite() {
                 return Err(DetectError::NonFinite {
                     mode: self.mode,
-                    value: f64::NAN,
+                    value,
                 });
             }
-        } else if let Some(prev) = self.pending {
-            let dt = self.dt;
+        }
+        if let Some(prev) = self.pending {
             let u_in = prev.q_s + prev.u_nominal - self.c.q_star;
-            let zeta0 = self.zeta(prev.y_meas);
-            rhs(self, false, zeta0, u_in);
-            {
-                let n = self.n;
-                let (w, v, dw, dv) = (&self.w[..n], &self.v[..n], &self.dw[..n], &self.dv[..n]);
-                let (w1, v1) = (&mut self.w1[..n], &mut self.v1[..n]);
-                for i in 0..n {
-                    w1[i] = w[i] + dt * dw[i];
-                    v1[i] = v[i] + dt * dv[i];
-                }
-            }
-            let zeta1 =
-                (input.y_meas - self.c.q_star) - self.c.c * Self::w_outlet(self.order, &self.w1);
-            rhs(self, true, zeta1, u_in);
-            // a boolean AND (not a floating-point sum) keeps the loop vectorizable
-            let mut ok = true;
-            {
-                let n = self.n;
-                let (w1, v1, dw, dv) = (&self.w1[..n], &self.v1[..n], &self.dw[..n], &self.dv[..n]);
-                let (w, v) = (&mut self.w[..n], &mut self.v[..n]);
-                for i in 0..n {
-                    let a = 0.5 * (w[i] + w1[i] + dt * dw[i]);
-                    let b = 0.5 * (v[i] + v1[i] + dt * dv[i]);
-                    w[i] = a;
-                    v[i] = b;
-                    ok &= (a.abs() < f64::INFINITY) & (b.abs() < f64::INFINITY);
-                }
-            }
-            if !ok {
-                return Err(DetectError::NonFinite {
-                    mode: self.mode,
-                    value: f64::NAN,
-                });
+            let m = self.substeps;
+            let dy = input.y_meas - prev.y_meas;
+            for j in 0..m {
+                // y_meas at the internal step's ends (the samples themselves when m = 1)
+                let y0 = if j == 0 {
+                    prev.y_meas
+                } else {
+                    prev.y_meas + dy * (j as f64 / m as f64)
+                };
+                let y1 = if j + 1 == m {
+                    input.y_meas
+                } else {
+                    prev.y_meas + dy * ((j + 1) as f64 / m as f64)
+                };
+                self.advance(y0, y1, u_in)?;
             }
         }
         self.pending = Some(*input);
@@ -251,6 +273,51 @@ impl ModeObserver {
             });
         }
         Ok(z)
+    }
+
+    /// One internal step of `dt` from `y_meas = y0` to `y1` with the inflow `u_in` held.
+    fn advance(&mut self, y0: f64, y1: f64, u_in: f64) -> Result<(), DetectError> {
+        let zeta0 = self.zeta(y0);
+        if self.order == Order::First {
+            // explicit Euler on the upwind scheme, zeta and the inflow of the step's start
+            upwind_euler(self, zeta0, u_in);
+            return Ok(());
+        }
+        let dt = self.dt;
+        rhs(self, false, zeta0, u_in);
+        {
+            let n = self.n;
+            let (w, v, dw, dv) = (&self.w[..n], &self.v[..n], &self.dw[..n], &self.dv[..n]);
+            let (w1, v1) = (&mut self.w1[..n], &mut self.v1[..n]);
+            for i in 0..n {
+                w1[i] = w[i] + dt * dw[i];
+                v1[i] = v[i] + dt * dv[i];
+            }
+        }
+        let zeta1 = (y1 - self.c.q_star) - self.c.c * Self::w_outlet(self.order, &self.w1);
+        rhs(self, true, zeta1, u_in);
+        // a boolean AND (not a floating-point sum) keeps the loop vectorizable
+        let mut ok = true;
+        {
+            let n = self.n;
+            let (w1, v1, dw, dv) = (&self.w1[..n], &self.v1[..n], &self.dw[..n], &self.dv[..n]);
+            let (w, v) = (&mut self.w[..n], &mut self.v[..n]);
+            for i in 0..n {
+                let a = 0.5 * (w[i] + w1[i] + dt * dw[i]);
+                let b = 0.5 * (v[i] + v1[i] + dt * dv[i]);
+                w[i] = a;
+                v[i] = b;
+                ok &= (a.abs() < f64::INFINITY) & (b.abs() < f64::INFINITY);
+            }
+        }
+        if ok {
+            Ok(())
+        } else {
+            Err(DetectError::NonFinite {
+                mode: self.mode,
+                value: f64::NAN,
+            })
+        }
     }
 }
 
@@ -315,32 +382,29 @@ fn rhs(o: &mut ModeObserver, stage: bool, zeta: f64, u_in: f64) {
     }
 }
 
-/// One explicit Euler step of the first-order upwind scheme, in place:
-/// `W_i += dt (-(v*/dx) (W_i - W_{i-1}) + k1_i zeta)` with `W_{-1} = -h Vhat_0 + u_in`, and
-/// `V_i += dt ((v* h/dx) (V_{i+1} - V_i) + beta_i W_i + k2_i zeta)` with
-/// `V_n = l What_{n-1} + k3 zeta` (all from the old state). True when every value is finite.
-fn upwind_euler(o: &mut ModeObserver, zeta: f64, u_in: f64, dt: f64) -> bool {
+/// One explicit Euler step of the first-order upwind scheme:
+/// `W_i += -(v* dt/dx) (W_i - W_{i-1}) + dt k1_i zeta` with `W_{-1} = -h Vhat_0 + u_in`, and
+/// `V_i += (v* h dt/dx) (V_{i+1} - V_i) + dt (beta_i W_i + k2_i zeta)` with
+/// `V_n = l What_{n-1} + k3 zeta` (all from the old state).
+fn upwind_euler(o: &mut ModeObserver, zeta: f64, u_in: f64) {
     let n = o.n;
-    let a = dt * o.c.v_star / o.dx;
-    let b = dt * o.c.v_star * o.c.h / o.dx;
+    let a = o.dt * o.c.v_star / o.dx;
+    let b = o.dt * o.c.v_star * o.c.h / o.dx;
     // the old state in w, v; the new one into w1, v1, then swapped
     let (w_old, v_old) = (&o.w[..n], &o.v[..n]);
     let w_b = -o.c.h * v_old[0] + u_in;
     let v_b = o.c.l * w_old[n - 1] + o.gains.k3 * zeta;
-    let (k1, k2, beta) = (&o.gains.k1[..n], &o.gains.k2[..n], &o.beta[..n]);
+    let (k1, k2, beta) = (&o.dt_k1[..n], &o.dt_k2[..n], &o.dt_beta[..n]);
     let (w, v) = (&mut o.w1[..n], &mut o.v1[..n]);
-    let mut ok = true;
-    w[0] = w_old[0] - a * (w_old[0] - w_b) + dt * k1[0] * zeta;
+    w[0] = w_old[0] - a * (w_old[0] - w_b) + k1[0] * zeta;
     v[n - 1] = v_old[n - 1]
         + b * (v_b - v_old[n - 1])
-        + dt * (beta[n - 1] * w_old[n - 1] + k2[n - 1] * zeta);
+        + (beta[n - 1] * w_old[n - 1] + k2[n - 1] * zeta);
     {
         let (wl, wc) = (&w_old[..n - 1], &w_old[1..n]);
         let (kk, out) = (&k1[1..n], &mut w[1..n]);
         for i in 0..n - 1 {
-            let x = wc[i] - a * (wc[i] - wl[i]) + dt * kk[i] * zeta;
-            out[i] = x;
-            ok &= x.abs() < f64::INFINITY;
+            out[i] = wc[i] - a * (wc[i] - wl[i]) + kk[i] * zeta;
         }
     }
     {
@@ -348,12 +412,9 @@ fn upwind_euler(o: &mut ModeObserver, zeta: f64, u_in: f64, dt: f64) -> bool {
         let (wc, bb, kk) = (&w_old[..n - 1], &beta[..n - 1], &k2[..n - 1]);
         let out = &mut v[..n - 1];
         for i in 0..n - 1 {
-            let x = vc[i] + b * (vr[i] - vc[i]) + dt * (bb[i] * wc[i] + kk[i] * zeta);
-            out[i] = x;
-            ok &= x.abs() < f64::INFINITY;
+            out[i] = vc[i] + b * (vr[i] - vc[i]) + (bb[i] * wc[i] + kk[i] * zeta);
         }
     }
     std::mem::swap(&mut o.w, &mut o.w1);
     std::mem::swap(&mut o.v, &mut o.v1);
-    ok
 }

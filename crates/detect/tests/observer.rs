@@ -292,3 +292,47 @@ fn observer_refuses_a_step_beyond_its_cfl_limit() {
     let err = ModeObserver::new(3, c, GainKind::Derived, 0.0, 1.0, 0.1, rampguard_model::Order::Second).unwrap_err();
     assert!(err.to_string().contains("Courant"), "{err}");
 }
+
+/// A sample period beyond the CFL limit: `sampled` takes m internal steps with y interpolated
+/// linearly, which must equal `new` at `dt/m` fed the interpolated samples (same arithmetic).
+#[test]
+fn sampled_observer_equals_internal_steps_fed_interpolated_samples() {
+    for order in [Order::First, Order::Second] {
+        let c = consts()[2]; // v* h = 16 m/s: at dx 10 m, 1.5 s is Courant 2.4 -> 3 steps
+        let (dx, big) = (10.0, 1.5);
+        let mut s = ModeObserver::sampled(3, c, GainKind::Derived, 0.0, dx, big, order).unwrap();
+        assert_eq!(s.substeps(), 3);
+        let mut f =
+            ModeObserver::new(3, c, GainKind::Derived, 0.0, dx, big / 3.0, order).unwrap();
+        let y = |t: f64| c.q_star * (1.0 + 0.05 * (t / 40.0).sin());
+        let input = |t: f64, y: f64| ObserverInput {
+            y_meas: y,
+            q_s: c.q_star * (1.0 + 0.03 * (t / 70.0).cos()),
+            u_nominal: -0.5 * (y - c.q_star),
+        };
+        for k in 0..200 {
+            let t = k as f64 * big;
+            if k > 0 {
+                // the fine observer gets the interpolated samples in between, with the inflow of
+                // the previous sample (the one the sampled observer holds)
+                let tp = t - big;
+                let (y0, y1) = (y(tp), y(t));
+                for j in 1..3 {
+                    let mut inp = input(tp, y0);
+                    inp.y_meas = y0 + (y1 - y0) * (j as f64 / 3.0);
+                    f.step(&inp).unwrap();
+                }
+            }
+            let zs = s.step(&input(t, y(t))).unwrap();
+            let zf = f.step(&input(t, y(t))).unwrap();
+            assert!((zs - zf).abs() < 1e-12, "{order:?}: step {k}: {zs} vs {zf}");
+        }
+        let e: f64 = s
+            .w()
+            .iter()
+            .zip(f.w())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(e < 1e-12, "{order:?}: states differ by {e}");
+    }
+}

@@ -997,18 +997,17 @@ impl ArzPlant {
     }
 }
 
-/// `sum x_i` in a fixed order with eight interleaved partial sums (vectorizable, unlike one
-/// serial chain of additions, and the same on every machine).
+/// `sum x_i` in a fixed order with four interleaved partial sums (one vector register, unlike
+/// one serial chain of additions, and the same on every machine).
 fn lane_sum(x: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 8];
-    let chunks = x.chunks_exact(8);
+    let mut acc = [0.0f64; 4];
+    let chunks = x.chunks_exact(4);
     let rest = chunks.remainder();
     for c in chunks {
-        for k in 0..8 {
-            acc[k] += c[k];
-        }
+        let c: &[f64; 4] = c.try_into().unwrap_or(&[0.0; 4]);
+        acc = [acc[0] + c[0], acc[1] + c[1], acc[2] + c[2], acc[3] + c[3]];
     }
-    let mut total = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    let mut total = (acc[0] + acc[2]) + (acc[1] + acc[3]);
     for &r in rest {
         total += r;
     }

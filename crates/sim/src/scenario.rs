@@ -553,6 +553,12 @@ pub struct NumericsConfig {
     /// Fixed time step [s]; absent = from `cfl` (default: absent).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dt: Option<f64>,
+    /// Sample period of the loop [s]: the sensor, the supervisor, the meter (zero-order hold) and
+    /// the detectors act every `sample_dt`, whatever the grid; the plant takes as many CFL steps
+    /// as its current wave speeds need in between (`max_substeps`). Absent (default): the loop
+    /// runs at the plant's CFL step, which depends on `dx`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sample_dt: Option<f64>,
     /// Inlet density cap as a fraction of `rho_max`, in `(0, 1]` (default 0.98).
     pub rho_cap_fraction: f64,
     /// Plant model (default `arz`).
@@ -570,6 +576,7 @@ impl Default for NumericsConfig {
             order: 2,
             cfl: 0.9,
             dt: None,
+            sample_dt: None,
             rho_cap_fraction: 0.98,
             plant: PlantKind::Arz,
             max_substeps: 32,
@@ -1084,6 +1091,17 @@ impl Scenario {
             c.err("numerics.cfl", num(n.cfl), "must be <= 1");
         }
         let dt_ok = n.dt.is_none_or(|dt| c.positive("numerics.dt", dt));
+        if let Some(ts) = n.sample_dt
+            && c.positive("numerics.sample_dt", ts)
+            && n.dt.is_some()
+        {
+            c.err(
+                "numerics.sample_dt",
+                num(ts),
+                "cannot be combined with numerics.dt: give the loop's sample period or the \
+                 plant's fixed step, not both",
+            );
+        }
         if !(1..=1024).contains(&n.max_substeps) {
             c.err(
                 "numerics.max_substeps",

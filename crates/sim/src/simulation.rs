@@ -382,6 +382,24 @@ pub fn validate_against(
         (k >= kc).then(|| format!("k >= k_crit = {kc:.4} at the worst v_f"))
     };
     let mut result = scenario.validate_with(&check);
+    if let Some(m) = substeps_needed(scenario)
+        && m > u64::from(scenario.numerics.max_substeps)
+    {
+        let e = FieldError {
+            path: "numerics.max_substeps".into(),
+            value: scenario.numerics.max_substeps.to_string(),
+            rule: format!(
+                "must be >= {m}: numerics.sample_dt = {} s needs up to {m} plant steps at the \
+                 worst wave speed (dx = {} m)",
+                scenario.numerics.sample_dt.unwrap_or(0.0),
+                scenario.numerics.dx
+            ),
+        };
+        match &mut result {
+            Ok(_) => result = Err(vec![e]),
+            Err(errors) => errors.push(e),
+        }
+    }
     if scenario.numerics.plant == PlantKind::Linear {
         let e = FieldError {
             path: "numerics.plant".into(),
@@ -428,6 +446,22 @@ pub fn run_dt(scenario: &Scenario) -> Option<f64> {
     } else {
         est
     })
+}
+
+/// The loop's step: `numerics.sample_dt` if given, else [`run_dt`].
+pub fn loop_dt(scenario: &Scenario) -> Option<f64> {
+    match scenario.numerics.sample_dt {
+        Some(ts) => Some(ts),
+        None => run_dt(scenario),
+    }
+}
+
+/// With `numerics.sample_dt`, the plant substeps a loop step needs at the worst wave speed (the
+/// bound of [`run_dt`]), with the plant's 5 % margin.
+fn substeps_needed(scenario: &Scenario) -> Option<u64> {
+    let ts = scenario.numerics.sample_dt?;
+    let dt = run_dt(scenario)?;
+    Some((1.05 * ts / dt).ceil().max(1.0) as u64)
 }
 
 /// What a run records.
@@ -599,7 +633,7 @@ impl Simulation {
         let n_modes = modes.len() as u32;
         let draws = Draws::draw(scenario);
         let n = &scenario.numerics;
-        let dt = run_dt(scenario)
+        let dt = loop_dt(scenario)
             .ok_or_else(|| invalid("numerics.dt", "no time step can be estimated".into()))?;
         let grid = Grid::with_dx(seg.length, n.dx);
         let settings = StepSettings {

@@ -1,5 +1,6 @@
-//! Throughput of one detector-bank step (three mode observers, both RK stages) on the paper's
-//! modes, in observer cell-updates per second (`Throughput::Elements(3 n)`).
+//! Throughput of one detector-bank step (three mode observers) on the paper's modes, in observer
+//! cell-updates per second (`Throughput::Elements(3 n)`): second order (MUSCL, both RK stages)
+//! and first order (upwind, Euler).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rampguard_detect::{BankSettings, DetectorBank, GainKind, ObserverInput};
@@ -13,15 +14,21 @@ fn bench_bank(c: &mut Criterion) {
         .map(|m| (m.id, m.constants(&seg, 0.0).expect("paper mode")))
         .collect();
     let mut g = c.benchmark_group("bank_step");
-    for dx in [2.5f64, 10.0] {
+    use rampguard_model::Order;
+    for (order, dx) in [
+        (Order::Second, 2.5f64),
+        (Order::Second, 10.0),
+        (Order::First, 10.0),
+    ] {
         let n = (seg.length / dx).round() as u64;
         g.throughput(Throughput::Elements(3 * n));
-        g.bench_with_input(BenchmarkId::new("dx", dx), &dx, |b, &dx| {
+        let id = format!("order{}/dx", order.as_u8());
+        g.bench_with_input(BenchmarkId::new(id, dx), &dx, |b, &dx| {
             let settings = BankSettings {
                 gains: GainKind::Derived,
                 lambda: 0.0,
                 dx,
-                order: rampguard_model::Order::Second,
+                order,
             };
             let mut bank = DetectorBank::new(&modes, settings, 0.0652 * dx / 2.5).expect("bank");
             let mut k = 0u64;

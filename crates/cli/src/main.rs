@@ -456,10 +456,11 @@ fn simulate(args: RunArgs, summary: bool) -> Result<(), Failure> {
     for w in &result.summary.warnings {
         eprintln!("warning: {w}");
     }
-    if summary && !args.no_plots {
-        if let Err(e) = rampguard_report::render_run(&out) {
-            eprintln!("warning: plots not drawn: {e}");
-        }
+    if summary
+        && !args.no_plots
+        && let Err(e) = rampguard_report::render_run(&out)
+    {
+        eprintln!("warning: plots not drawn: {e}");
     }
     if summary {
         print_summary(&result, &out, wall);
@@ -625,10 +626,10 @@ fn campaign(a: CampaignArgs) -> Result<(), Failure> {
     }
     let run = run.map_err(campaign_failure)?;
     let rep = finalize(&a.out, run.timings).map_err(campaign_failure)?;
-    if !a.no_plots {
-        if let Err(e) = rampguard_report::render_campaign(&a.out) {
-            eprintln!("warning: campaign plots not drawn: {e}");
-        }
+    if !a.no_plots
+        && let Err(e) = rampguard_report::render_campaign(&a.out)
+    {
+        eprintln!("warning: campaign plots not drawn: {e}");
     }
     print_campaign(&rep, &a.out);
     if run.skipped > 0 {

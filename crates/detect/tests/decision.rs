@@ -15,7 +15,6 @@ fn settings(rule: RuleKind) -> DecisionSettings {
         n: 3,
         drift: 0.5,
         h: 1.0,
-        ..DecisionSettings::default()
     }
 }
 

@@ -10,12 +10,10 @@ fn dependencies(manifest: &str) -> Vec<String> {
             in_deps = l == "[dependencies]";
             continue;
         }
-        if in_deps {
-            if let Some((name, _)) = l.split_once('=') {
-                // `name = ...` or `name.workspace = true`
-                let name = name.trim().split('.').next().unwrap_or("");
-                deps.push(name.to_string());
-            }
+        if in_deps && let Some((name, _)) = l.split_once('=') {
+            // `name = ...` or `name.workspace = true`
+            let name = name.trim().split('.').next().unwrap_or("");
+            deps.push(name.to_string());
         }
     }
     deps

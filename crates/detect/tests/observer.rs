@@ -110,8 +110,8 @@ fn run_linear_at(
             })
             .unwrap();
         ts.push(t);
-        for j in 0..3 {
-            zs[j].push(s.zeta[j]);
+        for (z, &zeta) in zs.iter_mut().zip(&s.zeta) {
+            z.push(zeta);
         }
         plant.step(q_s + u, None).unwrap();
     }
@@ -211,13 +211,13 @@ fn mismatched_observers_do_not_converge_and_the_bank_picks_the_matched_mode() {
         let t_settle = c.round_trip_time();
         let (ts, zs) = run_linear(plant_mode, GainKind::Derived, 5.0, 1.6 * t_settle);
         let matched = max_abs_after(&ts, &zs[plant_mode], 1.1 * t_settle);
-        for j in 0..3 {
+        for (j, zj) in zs.iter().enumerate() {
             if j == plant_mode {
                 continue;
             }
             let late: Vec<f64> = ts
                 .iter()
-                .zip(&zs[j])
+                .zip(zj)
                 .filter(|(t, _)| **t >= 1.1 * t_settle)
                 .map(|(_, z)| *z)
                 .collect();

@@ -596,36 +596,38 @@ impl ArzPlant {
     /// `w_N` is the trace the outlet flux uses: the cell average (first order) or the limited
     /// reconstruction at the face (second order).
     pub fn outflow(&self) -> f64 {
-        let n = self.grid.n;
         let fd = self.fd;
-        let (rho_end, v_end) = match self.settings.order {
-            Order::First => (
-                self.rho[n - 1],
-                self.m[n - 1] / self.rho[n - 1] - fd.pressure(self.rho[n - 1]),
-            ),
-            Order::Second => {
-                let r = &self.rho[n - 3..];
-                let v: Vec<f64> = (n - 3..n)
-                    .map(|i| self.m[i] / self.rho[i] - fd.pressure(self.rho[i]))
-                    .collect();
-                let s_rho = minmod(r[2] - r[1], mc(r[1] - r[0], r[2] - r[1]));
-                let s_v = minmod(v[2] - v[1], mc(v[1] - v[0], v[2] - v[1]));
-                (r[2] + 0.5 * s_rho, v[2] + 0.5 * s_v)
-            }
-        };
         if fd.is_linear() {
             let pr = LinearPressure {
                 a: fd.v_f / fd.rho_max,
             };
-            outlet_flux(pr, rho_end, v_end, self.rho_out).0
+            self.outflow_with(pr)
         } else {
             let pr = PowerPressure {
                 v_f: fd.v_f,
                 inv_rho_m: 1.0 / fd.rho_max,
                 gamma: fd.gamma,
             };
-            outlet_flux(pr, rho_end, v_end, self.rho_out).0
+            self.outflow_with(pr)
         }
+    }
+
+    /// [`ArzPlant::outflow`] with the pressure law the stages use (no allocation, no `powf` on
+    /// the `gamma = 1` path).
+    fn outflow_with<P: Pressure>(&self, pr: P) -> f64 {
+        let n = self.grid.n;
+        let vel = |i: usize| self.m[i] / self.rho[i] - pr.p(self.rho[i]);
+        let (rho_end, v_end) = match self.settings.order {
+            Order::First => (self.rho[n - 1], vel(n - 1)),
+            Order::Second => {
+                let r = &self.rho[n - 3..];
+                let v = [vel(n - 3), vel(n - 2), vel(n - 1)];
+                let s_rho = minmod(r[2] - r[1], mc(r[1] - r[0], r[2] - r[1]));
+                let s_v = minmod(v[2] - v[1], mc(v[1] - v[0], v[2] - v[1]));
+                (r[2] + 0.5 * s_rho, v[2] + 0.5 * s_v)
+            }
+        };
+        outlet_flux(pr, rho_end, v_end, self.rho_out).0
     }
     /// Outlet velocity `v(L) = y / rho_out` [m/s] in the congested case.
     pub fn outlet_speed(&self) -> f64 {

@@ -40,6 +40,9 @@ use crate::simulation::{
 };
 use crate::table::{Column, Table};
 
+/// The critical gains of one scenario shape, or why they could not be found.
+type CriticalGains = Result<Vec<Option<f64>>, String>;
+
 /// Why a campaign could not run (a failed case is not an error: it is recorded).
 #[derive(Debug, thiserror::Error)]
 pub enum CampaignError {
@@ -653,7 +656,7 @@ pub fn run_campaign(
 
     // shapes: one validation (critical gains) per distinct nominal scenario
     let combos: BTreeSet<usize> = cases.iter().map(|c| c.combo).collect();
-    let mut kcrit: HashMap<String, (Scenario, Result<Vec<Option<f64>>, String>)> = HashMap::new();
+    let mut kcrit: HashMap<String, (Scenario, CriticalGains)> = HashMap::new();
     let mut shapes: HashMap<usize, Shape> = HashMap::new();
     for &c in &combos {
         let key = spec.twin_combo_key(c);

@@ -809,7 +809,7 @@ impl Simulation {
     /// Replaces the channel's attack (to fork a run into attacked cases before the onset).
     pub fn set_attack(&mut self, attack: &crate::scenario::AttackConfig) -> Result<(), SimError> {
         let mut sc = self.scenario.clone();
-        sc.attack = attack.clone();
+        sc.attack = *attack;
         self.channel = Channel::new(attack_settings(&sc), self.modes.len() as u32)
             .map_err(|e| invalid(e.field_name(), e.to_string()))?;
         self.scenario = sc;
@@ -841,7 +841,7 @@ impl Simulation {
         let sigma = self.supervisor.step(t, alpha);
         let sigma_applied = self.channel.transmit(t, sigma);
         let y = self.plant.outflow();
-        let y_meas = y * (1.0 + self.noise.next());
+        let y_meas = y * (1.0 + self.noise.draw());
         let u = &self.scenario.uncertainty;
         let q_s = match self.draws.mainline_phase {
             Some(phi) => {
@@ -953,7 +953,7 @@ impl Simulation {
         while !self.done() {
             self.step()?;
             if let Some(p) = progress.as_mut()
-                && self.k % report_every == 0
+                && self.k.is_multiple_of(report_every)
             {
                 p(self.k, self.steps);
             }

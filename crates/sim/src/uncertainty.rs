@@ -103,7 +103,7 @@ impl Noise {
     }
 
     /// The next relative error `e` (0 when off).
-    pub fn next(&mut self) -> f64 {
+    pub fn draw(&mut self) -> f64 {
         if !self.on {
             return 0.0;
         }

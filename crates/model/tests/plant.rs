@@ -70,11 +70,14 @@ impl Forcing for SineForcing {
     }
 }
 
-fn run_balance(
+/// 600 s of the perturbed mode-2 plant (n = 400) under `demand(t)`; `each(plant, t)` sees the
+/// state after every step.
+fn run_600(
     order: Order,
     demand: impl Fn(f64) -> f64,
     forcing: Option<&dyn Forcing>,
-) -> (f64, f64) {
+    mut each: impl FnMut(&ArzPlant, f64),
+) -> ArzPlant {
     // 50 m/s: a jammed inlet (rho near rho_cap) has |lambda1| up to about 40 m/s
     let grid = Grid::with_cells(1000.0, 400);
     let mut plant =
@@ -85,7 +88,17 @@ fn run_balance(
         if let Err(e) = plant.step(demand(t), forcing) {
             panic!("{order:?}: {e}");
         }
+        each(&plant, t);
     }
+    plant
+}
+
+fn run_balance(
+    order: Order,
+    demand: impl Fn(f64) -> f64,
+    forcing: Option<&dyn Forcing>,
+) -> (f64, f64) {
+    let plant = run_600(order, demand, forcing, |_, _| {});
     let b = *plant.balance();
     let (summed, accounted) = (plant.vehicles(), plant.vehicles_accounted());
     assert!(
@@ -525,28 +538,19 @@ fn smooth_problem_converges_at_the_scheme_order() {
     }
 }
 
-/// A long queue that drains into a low demand: the inlet goes from jam to free flow. First order
-/// runs through and conserves vehicles. Second order still breaks down here (the inlet cell nears
-/// vacuum; the CFL guard stops it with a typed error): a known limitation, docs/VALIDATION.md.
+/// A long queue that drains into a low demand: the inlet goes from jam to free flow. Both orders
+/// run through, keep v >= 0, drain the queue and conserve vehicles.
 #[test]
 fn queue_draining_into_free_flow_runs_through() {
-    // Both orders: at second order the inlet cell used to drain to near-vacuum with a negative
-    // velocity; the invariant-region check (v >= 0) now redoes such steps at first order.
+    // at second order the inlet cell used to drain to near-vacuum with a negative velocity; the
+    // invariant-region check (v >= 0) now redoes such steps at first order
     let mut finals = Vec::new();
     for order in [Order::First, Order::Second] {
-        let grid = Grid::with_cells(1000.0, 400);
-        let mut plant =
-            perturbed_plant_dt(order, 400, 0.02, settings(order).dt_for(grid.dx, 50.0, 1.0));
-        let steps = (600.0 / plant.dt()).ceil() as usize;
-        for _ in 0..steps {
-            let t = plant.time();
-            let d = if t < 200.0 { 1.6 } else { 0.3 };
-            if let Err(e) = plant.step(d, None) {
-                panic!("{order:?}: {e}");
-            }
+        let demand = |t: f64| if t < 200.0 { 1.6 } else { 0.3 };
+        let plant = run_600(order, demand, None, |plant, t| {
             let v_min = plant.velocity().iter().copied().fold(f64::INFINITY, f64::min);
             assert!(v_min >= -1e-9, "{order:?}: v = {v_min} at t = {t}");
-        }
+        });
         let b = *plant.balance();
         let err = b.relative_error(plant.vehicles(), plant.queue());
         eprintln!(

@@ -397,9 +397,8 @@ fn upwind_euler(o: &mut ModeObserver, zeta: f64, u_in: f64) {
     let (k1, k2, beta) = (&o.dt_k1[..n], &o.dt_k2[..n], &o.dt_beta[..n]);
     let (w, v) = (&mut o.w1[..n], &mut o.v1[..n]);
     w[0] = w_old[0] - a * (w_old[0] - w_b) + k1[0] * zeta;
-    v[n - 1] = v_old[n - 1]
-        + b * (v_b - v_old[n - 1])
-        + (beta[n - 1] * w_old[n - 1] + k2[n - 1] * zeta);
+    v[n - 1] =
+        v_old[n - 1] + b * (v_b - v_old[n - 1]) + (beta[n - 1] * w_old[n - 1] + k2[n - 1] * zeta);
     {
         let (wl, wc) = (&w_old[..n - 1], &w_old[1..n]);
         let (kk, out) = (&k1[1..n], &mut w[1..n]);

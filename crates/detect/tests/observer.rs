@@ -166,8 +166,13 @@ fn first_order_matched_observer_converges_and_shrinks_under_refinement() {
         let t_settle = c.round_trip_time();
         let mut prev = f64::INFINITY;
         for dx in [10.0, 5.0, 2.5] {
-            let (ts, zs) =
-                run_linear_at(plant_mode, GainKind::Derived, dx, 1.6 * t_settle, Order::First);
+            let (ts, zs) = run_linear_at(
+                plant_mode,
+                GainKind::Derived,
+                dx,
+                1.6 * t_settle,
+                Order::First,
+            );
             let z = &zs[plant_mode];
             let z0 = z.iter().take(20).map(|z| z.abs()).fold(0.0, f64::max);
             let late = max_abs_after(&ts, z, 1.1 * t_settle);
@@ -289,7 +294,16 @@ fn bank_reports_min_abs_zeta_and_its_mode() {
 #[test]
 fn observer_refuses_a_step_beyond_its_cfl_limit() {
     let c = consts()[2]; // v* h = 16 m/s
-    let err = ModeObserver::new(3, c, GainKind::Derived, 0.0, 1.0, 0.1, rampguard_model::Order::Second).unwrap_err();
+    let err = ModeObserver::new(
+        3,
+        c,
+        GainKind::Derived,
+        0.0,
+        1.0,
+        0.1,
+        rampguard_model::Order::Second,
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("Courant"), "{err}");
 }
 
@@ -302,8 +316,7 @@ fn sampled_observer_equals_internal_steps_fed_interpolated_samples() {
         let (dx, big) = (10.0, 1.5);
         let mut s = ModeObserver::sampled(3, c, GainKind::Derived, 0.0, dx, big, order).unwrap();
         assert_eq!(s.substeps(), 3);
-        let mut f =
-            ModeObserver::new(3, c, GainKind::Derived, 0.0, dx, big / 3.0, order).unwrap();
+        let mut f = ModeObserver::new(3, c, GainKind::Derived, 0.0, dx, big / 3.0, order).unwrap();
         let y = |t: f64| c.q_star * (1.0 + 0.05 * (t / 40.0).sin());
         let input = |t: f64, y: f64| ObserverInput {
             y_meas: y,

@@ -873,18 +873,11 @@ impl ArzPlant {
                 let mm = m0[i] + dt * dm[i];
                 r1[i] = r;
                 m1[i] = mm;
-                ok &= (r > floor)
-                    & (mm.abs() < f64::INFINITY)
-                    & (mm >= r * (pr.p(r) - VELOCITY_TOLERANCE));
+                ok &= admissible(pr, r, mm, floor);
             }
         }
         if !ok {
-            // non-finite values are errors; a lost positivity falls back to first order
-            return if self.stage_finite() {
-                Ok(None)
-            } else {
-                self.check_state(false, true).map(|_| None)
-            };
+            return self.stage_rejected();
         }
         let s2 = stage::<P, true>(self, pr, true, q_total[1], t0 + dt, forcing)?;
         if !s2.cfl_ok {
@@ -900,17 +893,11 @@ impl ArzPlant {
                 let mm = 0.5 * m0[i] + 0.5 * (m1[i] + dt * dm[i]);
                 r1[i] = r;
                 m1[i] = mm;
-                ok &= (r > floor)
-                    & (mm.abs() < f64::INFINITY)
-                    & (mm >= r * (pr.p(r) - VELOCITY_TOLERANCE));
+                ok &= admissible(pr, r, mm, floor);
             }
         }
         if !ok {
-            return if self.stage_finite() {
-                Ok(None)
-            } else {
-                self.check_state(false, true).map(|_| None)
-            };
+            return self.stage_rejected();
         }
         std::mem::swap(&mut self.rho, &mut self.rho1);
         std::mem::swap(&mut self.m, &mut self.m1);
@@ -943,6 +930,16 @@ impl ArzPlant {
             dt_max: self.settings.cfl * self.grid.dx / s.max_speed,
             speed: s.max_speed,
         })
+    }
+
+    /// A second-order stage left the admissible set: non-finite values are errors, a lost
+    /// positivity (or `v < 0`) falls back to first order (`Ok(None)`).
+    fn stage_rejected(&self) -> Result<Option<StepReport>, StepError> {
+        if self.stage_finite() {
+            Ok(None)
+        } else {
+            self.check_state(false, true).map(|_| None)
+        }
     }
 
     /// True when every stage value is finite (used to tell a lost positivity from a breakdown).
@@ -1019,6 +1016,13 @@ fn lane_sum(x: &[f64]) -> f64 {
 /// Velocities down to `-VELOCITY_TOLERANCE` [m/s] count as `v >= 0` (rounding near vacuum).
 const VELOCITY_TOLERANCE: f64 = 1e-9;
 
+/// The state `(rho, m)` is admissible: `rho > floor`, `m` finite and `v = m/rho - p(rho) >= 0`
+/// (tested as `m >= rho p(rho)`, no division; a boolean expression, so loops vectorize).
+#[inline(always)]
+fn admissible<P: Pressure>(pr: P, r: f64, mm: f64, floor: f64) -> bool {
+    (r > floor) & (mm.abs() < f64::INFINITY) & (mm >= r * (pr.p(r) - VELOCITY_TOLERANCE))
+}
+
 /// `rho += dt d_rho`, `m += dt d_m`; true when every `rho > 0`, every `m` is finite and every
 /// `v = m/rho - p(rho) >= 0` (tested as `m >= rho p(rho)`, no division), with boolean ANDs so
 /// the loop vectorizes.
@@ -1038,7 +1042,7 @@ fn axpy_checked<P: Pressure>(
         let mm = m[i] + dt * d_m[i];
         rho[i] = r;
         m[i] = mm;
-        ok &= (r > 0.0) & (mm.abs() < f64::INFINITY) & (mm >= r * (pr.p(r) - VELOCITY_TOLERANCE));
+        ok &= admissible(pr, r, mm, 0.0);
     }
     ok
 }

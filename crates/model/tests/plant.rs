@@ -293,7 +293,11 @@ fn substeps_equal_smaller_steps_and_conserve() {
             big.step(0.80, None).unwrap();
             steps += 1;
         }
-        assert_eq!(big.substepped_steps(), steps, "{order:?}: every step outran dt");
+        assert_eq!(
+            big.substepped_steps(),
+            steps,
+            "{order:?}: every step outran dt"
+        );
         let m = big.substeps() / steps;
         assert_eq!(big.substeps() % steps, 0, "{order:?}: uniform split");
         assert!((2..=8).contains(&m), "{order:?}: m = {m}");
@@ -342,7 +346,10 @@ fn emptying_road_runs_through_substeps() {
         }
         assert!(plant.substepped_steps() > 0, "{order:?}: no substeps");
         let min_rho = plant.rho().iter().copied().fold(f64::INFINITY, f64::min);
-        assert!(min_rho < 0.5 * rho_s, "{order:?}: the road did not empty ({min_rho})");
+        assert!(
+            min_rho < 0.5 * rho_s,
+            "{order:?}: the road did not empty ({min_rho})"
+        );
         let b = *plant.balance();
         let err = b.relative_error(plant.vehicles(), plant.queue());
         assert!(err < 1e-12, "{order:?}: balance {err}");
@@ -548,7 +555,11 @@ fn queue_draining_into_free_flow_runs_through() {
     for order in [Order::First, Order::Second] {
         let demand = |t: f64| if t < 200.0 { 1.6 } else { 0.3 };
         let plant = run_600(order, demand, None, |plant, t| {
-            let v_min = plant.velocity().iter().copied().fold(f64::INFINITY, f64::min);
+            let v_min = plant
+                .velocity()
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
             assert!(v_min >= -1e-9, "{order:?}: v = {v_min} at t = {t}");
         });
         let b = *plant.balance();
@@ -568,6 +579,9 @@ fn queue_draining_into_free_flow_runs_through() {
     let (_, fd, _, _) = mode2();
     let rho_ff = fd.rho_max * 0.5 * (1.0 - (1.0 - 4.0 * 0.3 / (fd.v_f * fd.rho_max)).sqrt());
     for r in finals {
-        assert!((r - rho_ff).abs() < 1e-6 * fd.rho_max, "rho(0) = {r}, free-flow {rho_ff}");
+        assert!(
+            (r - rho_ff).abs() < 1e-6 * fd.rho_max,
+            "rho(0) = {r}, free-flow {rho_ff}"
+        );
     }
 }

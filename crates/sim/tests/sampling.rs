@@ -57,7 +57,9 @@ fn a_fixed_sample_period_makes_the_noise_independent_of_the_grid() {
     let t = ["numerics.t_end=200", "attack.kind=none"];
     let fixed = noise_gap(&[t[0], t[1], "numerics.sample_dt=0.5"]);
     let default = noise_gap(&t);
-    eprintln!("max relative-noise gap dx 10 vs 5: sample_dt 0.5 s {fixed:e}, default loop {default:e}");
+    eprintln!(
+        "max relative-noise gap dx 10 vs 5: sample_dt 0.5 s {fixed:e}, default loop {default:e}"
+    );
     assert!(fixed < 1e-12, "fixed {fixed:e}");
     assert!(default > 1e-3, "default {default:e}");
     let r = run_sets(&[FAST[0], FAST[2], "numerics.sample_dt=0.5"]);
@@ -74,8 +76,17 @@ fn sample_period_is_validated() {
         );
     };
     bad(&["numerics.sample_dt=0.0"], "numerics.sample_dt");
-    bad(&["numerics.sample_dt=0.5", "numerics.dt=0.01"], "numerics.sample_dt");
+    bad(
+        &["numerics.sample_dt=0.5", "numerics.dt=0.01"],
+        "numerics.sample_dt",
+    );
     // 10 s at dx 2.5 m needs about 160 plant steps at 34.5 m/s
     bad(&["numerics.sample_dt=10.0"], "numerics.max_substeps");
-    assert!(validate(&load(&["numerics.sample_dt=10.0", "numerics.max_substeps=256"])).is_ok());
+    assert!(
+        validate(&load(&[
+            "numerics.sample_dt=10.0",
+            "numerics.max_substeps=256"
+        ]))
+        .is_ok()
+    );
 }

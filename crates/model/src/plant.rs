@@ -339,7 +339,7 @@ struct StageFluxes {
     capped: bool,
     /// Every interface satisfied `|S| dt/dx <= cfl`.
     cfl_ok: bool,
-    /// The largest speed (only computed when `cfl_ok` is false).
+    /// The largest wave speed of the stage [m/s].
     max_speed: f64,
 }
 
@@ -365,6 +365,9 @@ pub struct ArzPlant {
     fallback_steps: u64,
     substepped_steps: u64,
     substeps: u64,
+    /// the largest wave speed of the last stage evaluated [m/s]: a step it says would outrun
+    /// `dt` goes straight to substeps (no wasted full-step attempt)
+    last_speed: f64,
     scratch: Scratch,
 }
 
@@ -446,6 +449,7 @@ impl ArzPlant {
             fallback_steps: 0,
             substepped_steps: 0,
             substeps: 0,
+            last_speed: 0.0,
             scratch: Scratch {
                 v: vec![0.0; n],
                 s_rho: vec![0.0; n],
@@ -666,6 +670,11 @@ impl ArzPlant {
                     value: d,
                 });
             }
+        }
+        if self.settings.max_substeps > 1
+            && self.last_speed * self.dt > self.settings.cfl * self.grid.dx
+        {
+            return self.subcycle(d0, d1, forcing, self.last_speed);
         }
         match self.try_step(d0, d1, forcing) {
             Err(StepError::CflViolated { speed, .. }) if self.settings.max_substeps > 1 => {
@@ -1013,6 +1022,24 @@ fn lane_sum(x: &[f64]) -> f64 {
     total
 }
 
+/// `max x_i` of non-negative speeds with four interleaved lanes (vectorizable). Called only when
+/// every speed passed the CFL test, so none is NaN.
+fn lane_max(x: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let chunks = x.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for k in 0..4 {
+            acc[k] = fmax(acc[k], c[k]);
+        }
+    }
+    let mut m = fmax(fmax(acc[0], acc[1]), fmax(acc[2], acc[3]));
+    for &r in rest {
+        m = fmax(m, r);
+    }
+    m
+}
+
 /// Velocities down to `-VELOCITY_TOLERANCE` [m/s] count as `v >= 0` (rounding near vacuum).
 const VELOCITY_TOLERANCE: f64 = 1e-9;
 
@@ -1229,7 +1256,7 @@ fn stage<P: Pressure, const MUSCL: bool>(
     sc.f_m[n] = fm_out;
     ok &= s_in <= limit && s_out <= limit;
     let max_speed = if ok {
-        0.0
+        fmax(lane_max(&sc.speed[..n - 1]), fmax(s_in, s_out))
     } else {
         // slow path, only to report the violation
         sc.speed[..n - 1].iter().fold(
@@ -1269,6 +1296,7 @@ fn stage<P: Pressure, const MUSCL: bool>(
         }
         source = lane_sum(&sc.eta_q[..n]) * dx;
     }
+    plant.last_speed = max_speed;
     Ok(StageFluxes {
         inflow: f_in,
         outflow: f_out,

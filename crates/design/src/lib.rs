@@ -477,14 +477,17 @@ pub fn design_report(inp: &DesignInputs) -> Result<DesignReport, DesignError> {
         modes.push(mode_entry(inp, m, k)?);
         consts.push(m.constants(&inp.segment, 0.0)?);
     }
+    let ids: Vec<(u32, ModeConstants)> = inp
+        .modes
+        .iter()
+        .map(|m| m.id)
+        .zip(consts.iter().copied())
+        .collect();
     let mut theorem = Vec::new();
-    for (ma, ca) in inp.modes.iter().zip(&consts) {
-        for (mj, cj) in inp.modes.iter().zip(&consts) {
-            let p = PairConstants::new(ma.id, ca, mj.id, cj, inp.kind, inp.lambda);
-            theorem.push(theorem::es_aurs(&p));
-            theorem.push(robustness_verdict(&p, &inp.search));
-            theorem.push(sensitivity_verdict(&p, &inp.search));
-        }
+    for p in PairConstants::all_pairs(&ids, inp.kind, inp.lambda) {
+        theorem.push(theorem::es_aurs(&p));
+        theorem.push(robustness_verdict(&p, &inp.search));
+        theorem.push(sensitivity_verdict(&p, &inp.search));
     }
     let indices = inp
         .modes

@@ -61,6 +61,18 @@ pub struct PairConstants {
 }
 
 impl PairConstants {
+    /// Every (plant mode, detector mode) pair of `modes` (`(id, constants)`), plant-mode major:
+    /// `(1,1), (1,2), ..., (m,m)`.
+    pub fn all_pairs(modes: &[(u32, ModeConstants)], kind: GainKind, lambda: f64) -> Vec<Self> {
+        let mut out = Vec::with_capacity(modes.len() * modes.len());
+        for (a, ca) in modes {
+            for (j, cj) in modes {
+                out.push(Self::new(*a, ca, *j, cj, kind, lambda));
+            }
+        }
+        out
+    }
+
     /// Constants of plant mode `pa` (id `alpha`) and detector `pj` (id `j`), detector gains of
     /// `kind` with target `lambda`.
     pub fn new(

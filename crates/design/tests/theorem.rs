@@ -7,25 +7,11 @@ use rampguard_model::samples::{paper_modes, paper_segment};
 
 fn pairs() -> Vec<PairConstants> {
     let seg = paper_segment();
-    let modes = paper_modes();
-    let cs: Vec<_> = modes
+    let modes: Vec<_> = paper_modes()
         .iter()
-        .map(|m| m.constants(&seg, 0.0).unwrap())
+        .map(|m| (m.id, m.constants(&seg, 0.0).unwrap()))
         .collect();
-    let mut out = Vec::new();
-    for (a, ca) in modes.iter().zip(&cs) {
-        for (j, cj) in modes.iter().zip(&cs) {
-            out.push(PairConstants::new(
-                a.id,
-                ca,
-                j.id,
-                cj,
-                GainKind::Derived,
-                0.0,
-            ));
-        }
-    }
-    out
+    PairConstants::all_pairs(&modes, GainKind::Derived, 0.0)
 }
 
 fn hand_pair(v: f64, c: f64, h: f64, k3: f64) -> PairConstants {

@@ -17,6 +17,22 @@ fn consts() -> Vec<ModeConstants> {
         .collect()
 }
 
+/// The bank of the three paper modes (ids 1-3), `lambda = 0`.
+fn paper_bank(gains: GainKind, dx: f64, order: Order, dt: f64) -> DetectorBank {
+    let modes: Vec<(u32, ModeConstants)> = consts()
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (i as u32 + 1, *c))
+        .collect();
+    let settings = BankSettings {
+        gains,
+        lambda: 0.0,
+        dx,
+        order,
+    };
+    DetectorBank::new(&modes, settings, dt).unwrap()
+}
+
 #[test]
 fn derived_kernels_solve_the_kernel_equations_and_the_paper_kernels_do_not() {
     for c in consts() {
@@ -79,22 +95,7 @@ fn run_linear_at(
         .map(|x| c.v_star * (1.0 + 0.02 * (2.0 * PI * x / 1000.0).cos()))
         .collect();
     plant.set_from_primitive(&q, &v).unwrap();
-    let modes: Vec<(u32, ModeConstants)> = cs
-        .iter()
-        .enumerate()
-        .map(|(i, c)| (i as u32 + 1, *c))
-        .collect();
-    let mut bank = DetectorBank::new(
-        &modes,
-        BankSettings {
-            gains: kind,
-            lambda: 0.0,
-            dx,
-            order,
-        },
-        dt,
-    )
-    .unwrap();
+    let mut bank = paper_bank(kind, dx, order, dt);
     let k = 1.0;
     let (mut ts, mut zs) = (Vec::new(), vec![Vec::new(); 3]);
     while plant.t() < t_end {
@@ -260,23 +261,7 @@ fn mismatched_observers_do_not_converge_and_the_bank_picks_the_matched_mode() {
 
 #[test]
 fn bank_reports_min_abs_zeta_and_its_mode() {
-    let cs = consts();
-    let modes: Vec<(u32, ModeConstants)> = cs
-        .iter()
-        .enumerate()
-        .map(|(i, c)| (i as u32 + 1, *c))
-        .collect();
-    let mut bank = DetectorBank::new(
-        &modes,
-        BankSettings {
-            gains: GainKind::Derived,
-            lambda: 0.0,
-            dx: 10.0,
-            order: rampguard_model::Order::Second,
-        },
-        0.2,
-    )
-    .unwrap();
+    let mut bank = paper_bank(GainKind::Derived, 10.0, Order::Second, 0.2);
     // observers start at zero: zeta_j = y - q*_j; y = 0.83 is closest to q*_2 = 0.84
     let s = bank
         .step(&ObserverInput {

@@ -320,19 +320,27 @@ fn roc_perfect_separator_and_identical_distributions() {
     assert!((auc(&[(0.0, 1.0)]) - 1.0).abs() < 1e-12);
 }
 
-#[test]
-fn failing_case_is_recorded_and_the_campaign_completes() {
-    let text = r#"
+/// `seeds` seeds x two gain vectors on the fast grid: the preset's gains run, the second
+/// (1e4 with the paper's positive-feedback sign) breaks down numerically.
+fn failing_gains_spec(seeds: u32) -> CampaignSpec {
+    let text = format!(
+        r#"
 base = "fdi"
 seed = 3
 [axes]
-seeds = 2
+seeds = {seeds}
 "control.gains" = [[1.8, 1.64, 1.24], [1e4, 1e4, 1e4]]
-"#;
+"#
+    );
     let mut sets = fast_sets();
     sets.push("control.sign=paper".into());
     sets.push("control.allow_unstable=true".into());
-    let s = CampaignSpec::from_toml(text, None, &sets).unwrap();
+    CampaignSpec::from_toml(&text, None, &sets).unwrap()
+}
+
+#[test]
+fn failing_case_is_recorded_and_the_campaign_completes() {
+    let s = failing_gains_spec(2);
     let d = tmp("fail");
     let r = run_campaign(&s, &d, &opts(2), None).unwrap();
     let rep = finalize(&d, r.timings).unwrap();
@@ -560,17 +568,7 @@ mod parquet_outputs {
     #[test]
     fn parquet_outputs_hold_the_csv_tables() {
         // one seed, two gains: a case that runs and one that breaks down (blank CSV fields)
-        let text = r#"
-base = "fdi"
-seed = 3
-[axes]
-seeds = 1
-"control.gains" = [[1.8, 1.64, 1.24], [1e4, 1e4, 1e4]]
-"#;
-        let mut sets = fast_sets();
-        sets.push("control.sign=paper".into());
-        sets.push("control.allow_unstable=true".into());
-        let s = CampaignSpec::from_toml(text, None, &sets).unwrap();
+        let s = failing_gains_spec(1);
         let d = tmp("parquet");
         let r = run_campaign(&s, &d, &opts(2), None).unwrap();
         let rep = finalize(&d, r.timings).unwrap();

@@ -3,6 +3,7 @@
 
 use rampguard_model::ModeConstants;
 
+use crate::generator::{MonitorSample, ResidualGenerator, Residuals};
 use crate::{DetectError, GainKind, ModeObserver, ObserverInput};
 
 /// Settings of the detector bank.
@@ -34,6 +35,10 @@ pub struct BankSample {
 pub struct DetectorBank {
     observers: Vec<ModeObserver>,
     last: BankSample,
+    /// the channel of the outlet flow `y_meas` in a [`MonitorSample`]'s readings
+    y_channel: usize,
+    /// the last sample as [`Residuals`] (the [`ResidualGenerator`] view)
+    residuals: Residuals,
 }
 
 impl DetectorBank {
@@ -74,7 +79,20 @@ impl DetectorBank {
                 r: 0.0,
                 best: modes[0].0,
             },
+            y_channel: 0,
+            residuals: Residuals {
+                components: vec![0.0; m],
+                r: 0.0,
+                best: 0,
+            },
         })
+    }
+
+    /// The same bank reading the outlet flow `y_meas` from channel `channel` of a
+    /// [`MonitorSample`] (default 0).
+    pub fn reading_outlet(mut self, channel: usize) -> Self {
+        self.y_channel = channel;
+        self
     }
 
     /// The observers.
@@ -103,5 +121,60 @@ impl DetectorBank {
     /// The last sample.
     pub fn last(&self) -> &BankSample {
         &self.last
+    }
+}
+
+/// The paper's bank as a residual generator: components `zeta_j`, `r = min_j |zeta_j|`, `best` the
+/// minimizing observer. It reads the outlet flow, `q_s` and the intended command `U_sigma`.
+impl ResidualGenerator for DetectorBank {
+    fn labels(&self) -> Vec<String> {
+        self.observers
+            .iter()
+            .map(|o| format!("zeta_{}", o.mode()))
+            .collect()
+    }
+
+    fn component_name(&self, best: usize) -> String {
+        self.observers
+            .get(best)
+            .map_or_else(String::new, |o| o.mode().to_string())
+    }
+
+    fn step(&mut self, sample: &MonitorSample<'_>) -> Result<&Residuals, DetectError> {
+        let y_meas = sample
+            .readings
+            .get(self.y_channel)
+            .copied()
+            .ok_or(DetectError::Setting {
+                field: "readings",
+                value: sample.readings.len() as f64,
+                rule: "has no outlet flow channel for the backstepping bank",
+            })?;
+        let s = DetectorBank::step(
+            self,
+            &ObserverInput {
+                y_meas,
+                q_s: sample.q_s,
+                u_nominal: sample.u_intended,
+            },
+        )?;
+        let (r, best_mode) = (s.r, s.best);
+        let best = self
+            .observers
+            .iter()
+            .position(|o| o.mode() == best_mode)
+            .unwrap_or(0);
+        self.residuals.components.clone_from(&self.last.zeta);
+        self.residuals.r = r;
+        self.residuals.best = best;
+        Ok(&self.residuals)
+    }
+
+    fn last(&self) -> &Residuals {
+        &self.residuals
+    }
+
+    fn clone_box(&self) -> Box<dyn ResidualGenerator> {
+        Box::new(self.clone())
     }
 }

@@ -12,6 +12,7 @@ pub mod bank;
 pub mod calibrate;
 pub mod decision;
 pub mod gains;
+pub mod generator;
 pub mod observer;
 
 pub use bank::{BankSample, BankSettings, DetectorBank};
@@ -20,6 +21,7 @@ pub use calibrate::{
 };
 pub use decision::{Decision, DecisionOutput, DecisionSettings, RuleKind};
 pub use gains::{BacksteppingGains, GainKind, Kernels, kernel_residuals};
+pub use generator::{MonitorSample, ResidualGenerator, Residuals};
 pub use observer::{ModeObserver, ObserverInput};
 
 /// Failures of the detection layer (outcomes such as alarms or misses are data, not errors).

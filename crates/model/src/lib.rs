@@ -10,18 +10,24 @@
 //! - [`stability`]: closed-loop characteristic equation, rightmost roots, critical ramp gains.
 //! - [`limiters`]: slope limiters shared by the schemes.
 //! - [`samples`]: the canonical problems (the paper's modes).
+//! - [`sensor`]: sensors along the road ([`SensorLayout`], [`ArzPlant::measure`]).
+//! - [`field`]: validation problems ([`FieldError`]) shared by every crate's settings.
 
+pub mod field;
 pub mod limiters;
 pub mod linear;
 pub mod mode;
 pub mod plant;
 pub mod riemann;
 pub mod samples;
+pub mod sensor;
 pub mod stability;
 
+pub use field::{Checks, FieldError};
 pub use linear::{LinearError, LinearOrder, LinearPlant, Linearization};
 pub use mode::{FundamentalDiagram, ModeConstants, Segment, TrafficMode};
 pub use plant::{ArzPlant, Forcing, Grid, MassBalance, Order, StepError, StepReport, StepSettings};
+pub use sensor::{Quantity, SensorLayout, SensorSettings};
 pub use stability::{
     FeedbackSign, GainSearch, ModeStability, Root, RootSearch, RootSummary, StabilityError,
 };

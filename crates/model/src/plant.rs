@@ -30,6 +30,7 @@
 //! speeds instead of the worst case.
 
 use crate::limiters::{fmax, fmin, mc, minmod};
+use crate::sensor::{Quantity, SensorLayout};
 use crate::{FundamentalDiagram, Segment};
 
 /// Spatial order of the scheme.
@@ -633,6 +634,71 @@ impl ArzPlant {
         };
         outlet_flux(pr, rho_end, v_end, self.rho_out).0
     }
+    /// The noise-free readings of `layout` at the current state, in channel order (see
+    /// [`crate::sensor`]): flow at interface `j` is the outlet flux [`ArzPlant::outflow`] at
+    /// `j = n` and the HLL flux `F_rho(U_{j-1/2}^-, U_{j-1/2}^+)` of the neighbouring traces
+    /// elsewhere; speed and density are the cell's `v = m/rho - p(rho)` and `rho`.
+    ///
+    /// `out` must have `layout.len()` entries (the layout must be resolved on this grid).
+    pub fn measure(&self, layout: &SensorLayout, out: &mut [f64]) {
+        let fd = self.fd;
+        if fd.is_linear() {
+            self.measure_with(
+                LinearPressure {
+                    a: fd.v_f / fd.rho_max,
+                },
+                layout,
+                out,
+            );
+        } else {
+            self.measure_with(
+                PowerPressure {
+                    v_f: fd.v_f,
+                    inv_rho_m: 1.0 / fd.rho_max,
+                    gamma: fd.gamma,
+                },
+                layout,
+                out,
+            );
+        }
+    }
+
+    fn measure_with<P: Pressure>(&self, pr: P, layout: &SensorLayout, out: &mut [f64]) {
+        let n = self.grid.n;
+        debug_assert_eq!(layout.cells(), n, "layout resolved on another grid");
+        let vel = |i: usize| self.m[i] / self.rho[i] - pr.p(self.rho[i]);
+        // limited slope of cell i, as the second-order stages compute it
+        let slope = |f: &dyn Fn(usize) -> f64, i: usize| -> f64 {
+            let inner = |i: usize| mc(f(i) - f(i - 1), f(i + 1) - f(i));
+            if i == 0 {
+                minmod(f(1) - f(0), inner(1))
+            } else if i == n - 1 {
+                minmod(f(n - 1) - f(n - 2), inner(n - 2))
+            } else {
+                inner(i)
+            }
+        };
+        let rho = |i: usize| self.rho[i];
+        for (o, c) in out.iter_mut().zip(layout.channels()) {
+            *o = match c.quantity {
+                Quantity::Density => self.rho[c.index.min(n - 1)],
+                Quantity::Speed => vel(c.index.min(n - 1)),
+                Quantity::Flow if c.index >= n => self.outflow_with(pr),
+                Quantity::Flow => {
+                    let (l, r) = (c.index.max(1) - 1, c.index.max(1));
+                    let (mut rl, mut vl, mut rr, mut vr) = (rho(l), vel(l), rho(r), vel(r));
+                    if self.settings.order == Order::Second {
+                        rl += 0.5 * slope(&rho, l);
+                        vl += 0.5 * slope(&vel, l);
+                        rr -= 0.5 * slope(&rho, r);
+                        vr -= 0.5 * slope(&vel, r);
+                    }
+                    hll(pr, rl, vl, rr, vr).0
+                }
+            };
+        }
+    }
+
     /// Outlet velocity `v(L) = y / rho_out` [m/s] in the congested case.
     pub fn outlet_speed(&self) -> f64 {
         self.outflow() / self.rho_out

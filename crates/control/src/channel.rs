@@ -23,10 +23,12 @@
 
 use serde::{Deserialize, Serialize};
 
+use rampguard_model::field::{Checks, FieldError};
+
 use crate::{ControlError, ModeId, time_eps, time_reached};
 
-/// Which attack acts on the channel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// Which attack acts on the channel (`"none"`, `"dos"`, `"fdi"`, `"replay"` in files).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum AttackKind {
     /// No attack: `sigma~ = sigma`.
@@ -40,40 +42,49 @@ pub enum AttackKind {
     Replay,
 }
 
-/// Settings of the attack on the command channel.
-///
-/// Only the keys the chosen `kind` uses are checked; with `kind = "none"` all others are
-/// ignored, and `target_mode` / `record_*` are ignored by the kinds that do not use them.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+impl AttackKind {
+    /// The name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            AttackKind::None => "none",
+            AttackKind::Dos => "dos",
+            AttackKind::Fdi => "fdi",
+            AttackKind::Replay => "replay",
+        }
+    }
+}
+
+impl std::fmt::Display for AttackKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// `[attack]`: the attack on the command channel. All keys but `kind` are optional; which are
+/// required depends on `kind`. Only the keys the chosen `kind` uses are checked; with
+/// `kind = "none"` all others are ignored.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AttackSettings {
     /// Attack kind; default `none`.
     pub kind: AttackKind,
-    /// Onset `t_a` \[s\]; default 0. Finite, >= 0.
-    pub onset_s: f64,
+    /// Onset `t_a` \[s\]; required unless `kind = none`. Finite, >= 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub onset_s: Option<f64>,
     /// End `t_b` \[s\] (the channel passes `sigma` from `t_b` on); default `None` (never ends).
     /// Finite and > `onset_s`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub end_s: Option<f64>,
     /// Injected mode (FDI only, required there): an admissible id in `1..=m`. Default `None`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub target_mode: Option<ModeId>,
     /// Start of the recorded window \[s\] (replay only, required there). Default `None`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub record_start_s: Option<f64>,
     /// End of the recorded window \[s\] (replay only, required there): `record_start_s <
     /// record_end_s <= onset_s`. Default `None`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub record_end_s: Option<f64>,
-}
-
-impl Default for AttackSettings {
-    fn default() -> Self {
-        Self {
-            kind: AttackKind::None,
-            onset_s: 0.0,
-            end_s: None,
-            target_mode: None,
-            record_start_s: None,
-            record_end_s: None,
-        }
-    }
 }
 
 impl AttackSettings {
@@ -86,7 +97,7 @@ impl AttackSettings {
     pub fn dos(onset_s: f64, end_s: Option<f64>) -> Self {
         Self {
             kind: AttackKind::Dos,
-            onset_s,
+            onset_s: Some(onset_s),
             end_s,
             ..Self::default()
         }
@@ -96,7 +107,7 @@ impl AttackSettings {
     pub fn fdi(onset_s: f64, end_s: Option<f64>, target_mode: ModeId) -> Self {
         Self {
             kind: AttackKind::Fdi,
-            onset_s,
+            onset_s: Some(onset_s),
             end_s,
             target_mode: Some(target_mode),
             ..Self::default()
@@ -112,7 +123,7 @@ impl AttackSettings {
     ) -> Self {
         Self {
             kind: AttackKind::Replay,
-            onset_s,
+            onset_s: Some(onset_s),
             end_s,
             record_start_s: Some(record_start_s),
             record_end_s: Some(record_end_s),
@@ -120,81 +131,98 @@ impl AttackSettings {
         }
     }
 
-    /// Checks the keys `kind` uses, naming them `attack.onset_s`, `attack.target_mode`, ...
-    ///
-    /// Rules: `n_modes >= 1`; times finite and >= 0; `end_s > onset_s`; FDI needs
-    /// `target_mode` in `1..=n_modes`; replay needs `record_start_s < record_end_s <= onset_s`.
-    pub fn validate(&self, n_modes: u32) -> Result<(), ControlError> {
-        if self.kind == AttackKind::None {
-            return Ok(());
-        }
-        if n_modes < 1 {
-            return Err(ControlError::field(
-                "attack.n_modes",
-                f64::from(n_modes),
-                "must be >= 1",
-            ));
-        }
-        time("attack.onset_s", self.onset_s)?;
-        if let Some(end) = self.end_s {
-            time("attack.end_s", end)?;
-            if end <= self.onset_s {
-                return Err(ControlError::field(
-                    "attack.end_s",
-                    end,
-                    format!("must be > attack.onset_s = {}", self.onset_s),
-                ));
-            }
-        }
-        match self.kind {
-            AttackKind::None | AttackKind::Dos => {}
-            AttackKind::Fdi => {
-                let target = self.target_mode.ok_or_else(|| {
-                    ControlError::missing(
-                        "attack.target_mode",
-                        "required when attack.kind = \"fdi\"",
-                    )
-                })?;
-                if target < 1 || target > n_modes {
-                    return Err(ControlError::field(
-                        "attack.target_mode",
-                        f64::from(target),
-                        format!("must be an admissible mode id in 1..={n_modes}"),
-                    ));
-                }
-            }
-            AttackKind::Replay => {
-                let rule = "required when attack.kind = \"replay\"";
-                let start = self
-                    .record_start_s
-                    .ok_or_else(|| ControlError::missing("attack.record_start_s", rule))?;
-                let end = self
-                    .record_end_s
-                    .ok_or_else(|| ControlError::missing("attack.record_end_s", rule))?;
-                time("attack.record_start_s", start)?;
-                time("attack.record_end_s", end)?;
-                if end <= start {
-                    return Err(ControlError::field(
-                        "attack.record_end_s",
-                        end,
-                        format!("must be > attack.record_start_s = {start}"),
-                    ));
-                }
-                if end > self.onset_s {
-                    return Err(ControlError::field(
-                        "attack.record_end_s",
-                        end,
-                        format!("must be <= attack.onset_s = {}", self.onset_s),
-                    ));
-                }
-            }
-        }
-        Ok(())
+    /// The onset `t_a` [s] (0 when absent, which validation refuses unless `kind = none`).
+    pub fn onset(&self) -> f64 {
+        self.onset_s.unwrap_or(0.0)
     }
-}
 
-fn time(field: &str, value: f64) -> Result<(), ControlError> {
-    crate::finite_nonneg(field, value)
+    /// Checks the keys `kind` uses, naming them `{prefix}.onset_s`, `{prefix}.target_mode`, ...
+    ///
+    /// Rules: `onset_s` required, finite and >= 0; `end_s > onset_s`; FDI needs `target_mode`
+    /// in `1..=n_modes`; replay needs `0 <= record_start_s < record_end_s <= onset_s`. Every
+    /// problem is reported; a key that fails is not used in the rules that depend on it.
+    pub fn validate(&self, prefix: &str, n_modes: u32) -> Vec<FieldError> {
+        let mut c = Checks::new(prefix);
+        if self.kind == AttackKind::None {
+            return c.into_errors(); // every other key is ignored
+        }
+        let kind = self.kind;
+        let required = |c: &mut Checks<'_>, key: &str| {
+            c.err(
+                key,
+                "(missing)",
+                format!("is required when {} = {kind}", c.path("kind")),
+            );
+        };
+        let onset = match self.onset_s {
+            None => {
+                required(&mut c, "onset_s");
+                None
+            }
+            Some(t) => c.non_negative("onset_s", t).then_some(t),
+        };
+        if let Some(end) = self.end_s
+            && c.finite("end_s", end)
+            && let Some(on) = onset
+            && end <= on
+        {
+            c.err(
+                "end_s",
+                rampguard_model::field::num(end),
+                format!(
+                    "must be > {} = {}",
+                    c.path("onset_s"),
+                    rampguard_model::field::num(on)
+                ),
+            );
+        }
+        match kind {
+            AttackKind::None | AttackKind::Dos => {}
+            AttackKind::Fdi => match self.target_mode {
+                None => required(&mut c, "target_mode"),
+                Some(j) if !(1..=n_modes).contains(&j) => c.err(
+                    "target_mode",
+                    j.to_string(),
+                    format!("must be a mode id (1..={n_modes})"),
+                ),
+                Some(_) => {}
+            },
+            AttackKind::Replay => {
+                let start = match self.record_start_s {
+                    None => {
+                        required(&mut c, "record_start_s");
+                        None
+                    }
+                    Some(t) => c.non_negative("record_start_s", t).then_some(t),
+                };
+                match self.record_end_s {
+                    None => required(&mut c, "record_end_s"),
+                    Some(t) if c.finite("record_end_s", t) => {
+                        use rampguard_model::field::num;
+                        if let Some(s0) = start
+                            && t <= s0
+                        {
+                            c.err(
+                                "record_end_s",
+                                num(t),
+                                format!("must be > {} = {}", c.path("record_start_s"), num(s0)),
+                            );
+                        } else if let Some(on) = onset
+                            && t > on
+                        {
+                            c.err(
+                                "record_end_s",
+                                num(t),
+                                format!("must be <= {} = {}", c.path("onset_s"), num(on)),
+                            );
+                        }
+                    }
+                    Some(_) => {}
+                }
+            }
+        }
+        c.into_errors()
+    }
 }
 
 /// The command channel from the supervisor to the meter, with its (optional) attack.
@@ -211,7 +239,7 @@ pub struct Channel {
 impl Channel {
     /// A channel with the given attack, validated against `n_modes` admissible modes.
     pub fn new(settings: AttackSettings, n_modes: u32) -> Result<Self, ControlError> {
-        settings.validate(n_modes)?;
+        ControlError::check(settings.validate("attack", n_modes))?;
         Ok(Self {
             settings,
             last_delivered: None,
@@ -235,7 +263,7 @@ impl Channel {
     pub fn is_active(&self, t: f64) -> bool {
         let s = &self.settings;
         s.kind != AttackKind::None
-            && time_reached(t, s.onset_s)
+            && time_reached(t, s.onset())
             && s.end_s.is_none_or(|end| !time_reached(t, end))
     }
 
@@ -297,7 +325,7 @@ impl Channel {
         let (start, end) = (s.record_start_s?, s.record_end_s?);
         let first = self.recording.first()?;
         let period = end - start;
-        let mut phase = (t - s.onset_s).max(0.0).rem_euclid(period);
+        let mut phase = (t - s.onset()).max(0.0).rem_euclid(period);
         if period - phase <= time_eps(t) {
             phase = 0.0;
         }

@@ -8,18 +8,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{ControlError, finite_nonneg};
-
-/// Sign convention of the proportional law.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum FeedbackSign {
-    /// `U = -k (y - q*)`: negative feedback (the working sign, default).
-    #[default]
-    Negative,
-    /// `U = +k (y - q*)`: the sign as printed in the paper (positive feedback).
-    Paper,
-}
+use rampguard_model::FeedbackSign;
+use rampguard_model::field::{Checks, FieldError, num};
 
 /// Proportional ramp-meter law of one mode: `U = s k (y_meas - q*)`, `s = -1` for
 /// [`FeedbackSign::Negative`] and `s = +1` for [`FeedbackSign::Paper`], then clamped to
@@ -87,38 +77,25 @@ impl ProportionalLaw {
         u
     }
 
-    /// Checks every field, naming them `law.k`, `law.q_star`, ...
-    pub fn validate(&self) -> Result<(), ControlError> {
-        self.validate_at("law")
-    }
-
     /// Checks every field, naming them `{prefix}.k`, `{prefix}.q_star`, ...
     ///
     /// Rules: `k` and `q_star` finite and >= 0; bounds finite; `u_min <= u_max`.
-    pub fn validate_at(&self, prefix: &str) -> Result<(), ControlError> {
-        finite_nonneg(&format!("{prefix}.k"), self.k)?;
-        finite_nonneg(&format!("{prefix}.q_star"), self.q_star)?;
-        for (name, b) in [("u_min", self.u_min), ("u_max", self.u_max)] {
-            if let Some(v) = b
-                && !v.is_finite()
-            {
-                return Err(ControlError::field(
-                    &format!("{prefix}.{name}"),
-                    v,
-                    "must be finite",
-                ));
-            }
-        }
-        if let (Some(lo), Some(hi)) = (self.u_min, self.u_max)
+    pub fn validate(&self, prefix: &str) -> Vec<FieldError> {
+        let mut c = Checks::new(prefix);
+        c.non_negative("k", self.k);
+        c.non_negative("q_star", self.q_star);
+        let lo_ok = self.u_min.is_none_or(|v| c.finite("u_min", v));
+        let hi_ok = self.u_max.is_none_or(|v| c.finite("u_max", v));
+        if let (Some(lo), Some(hi), true, true) = (self.u_min, self.u_max, lo_ok, hi_ok)
             && lo > hi
         {
-            return Err(ControlError::field(
-                &format!("{prefix}.u_min"),
-                lo,
-                format!("must be <= {prefix}.u_max = {hi}"),
-            ));
+            c.err(
+                "u_min",
+                num(lo),
+                format!("must be <= {} = {}", c.path("u_max"), num(hi)),
+            );
         }
-        Ok(())
+        c.into_errors()
     }
 }
 
@@ -167,17 +144,15 @@ mod tests {
 
     #[test]
     fn validation_names_the_field() {
-        let e = ProportionalLaw::new(-1.0, 0.5).validate().unwrap_err();
-        assert_eq!(e.field_name(), "law.k");
-        let e = ProportionalLaw::new(1.0, f64::NAN)
-            .validate_at("modes[1]")
-            .unwrap_err();
-        assert_eq!(e.field_name(), "modes[1].q_star");
+        let e = ProportionalLaw::new(-1.0, 0.5).validate("law");
+        assert_eq!(e[0].path, "law.k");
+        let e = ProportionalLaw::new(1.0, f64::NAN).validate("modes[1]");
+        assert_eq!(e[0].path, "modes[1].q_star");
         let e = ProportionalLaw::new(1.0, 0.5)
             .with_bounds(Some(1.0), Some(0.0))
-            .validate()
-            .unwrap_err();
-        assert_eq!(e.field_name(), "law.u_min");
-        assert!(ProportionalLaw::new(0.0, 0.0).validate().is_ok());
+            .validate("law");
+        assert_eq!(e[0].path, "law.u_min");
+        assert!(e[0].rule.contains("law.u_max"));
+        assert!(ProportionalLaw::new(0.0, 0.0).validate("law").is_empty());
     }
 }

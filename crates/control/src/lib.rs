@@ -52,77 +52,59 @@ pub mod meter;
 pub mod supervisor;
 
 pub use channel::{AttackKind, AttackSettings, Channel};
-pub use law::{FeedbackSign, ProportionalLaw};
-pub use meter::{MeterOutput, RampMeter};
+pub use law::ProportionalLaw;
+pub use meter::{ControlSettings, MeterOutput, RampMeter};
+pub use rampguard_model::FeedbackSign;
+use rampguard_model::FieldError;
+use rampguard_model::field::num;
 pub use supervisor::{Supervisor, SupervisorSettings, SwitchEvent};
 
 /// A 1-based mode id (the paper's `alpha`, `sigma` in `M = {1, ..., m}`).
 pub type ModeId = u32;
 
-/// Invalid control settings. Each variant names the field and the rule it breaks.
+/// Invalid control settings: every violated rule, each naming its field's path.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ControlError {
-    /// A parameter outside its admissible range.
-    #[error("{field} = {value} {rule}")]
-    Field {
-        /// Path of the field, e.g. `attack.target_mode`.
-        field: String,
-        /// The offending value.
-        value: f64,
-        /// The rule, e.g. `must be an admissible mode id in 1..=3`.
-        rule: String,
-    },
-    /// A field that the chosen configuration requires but that is absent.
-    #[error("{field} is missing: {rule}")]
-    Missing {
-        /// Path of the field, e.g. `attack.target_mode`.
-        field: String,
-        /// Why it is required, e.g. `required when attack.kind = "fdi"`.
-        rule: String,
-    },
+    /// One or more parameters outside their admissible range.
+    #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
+    Invalid(Vec<FieldError>),
 }
 
 impl ControlError {
     pub(crate) fn field(field: &str, value: f64, rule: impl Into<String>) -> Self {
-        Self::Field {
-            field: field.to_owned(),
-            value,
-            rule: rule.into(),
+        Self::Invalid(vec![FieldError::new(field, num(value), rule)])
+    }
+
+    /// `Ok(())` when `errors` is empty.
+    pub(crate) fn check(errors: Vec<FieldError>) -> Result<(), Self> {
+        if errors.is_empty() {
+            Ok(())
+        } else {
+            Err(Self::Invalid(errors))
         }
     }
 
-    pub(crate) fn missing(field: &str, rule: impl Into<String>) -> Self {
-        Self::Missing {
-            field: field.to_owned(),
-            rule: rule.into(),
-        }
-    }
-
-    /// The path of the offending field.
+    /// The path of the first offending field.
     pub fn field_name(&self) -> &str {
         match self {
-            Self::Field { field, .. } | Self::Missing { field, .. } => field,
+            Self::Invalid(e) => e.first().map_or("", |e| e.path.as_str()),
+        }
+    }
+
+    /// Every problem.
+    pub fn problems(&self) -> &[FieldError] {
+        match self {
+            Self::Invalid(e) => e,
         }
     }
 }
 
-/// Tolerance used when comparing two times near `t` \[s\]: `1e-9 max(1, |t|)`.
-///
-/// Times built as `k as f64 * dt` or by repeated `t += dt` differ from the "exact" event times
-/// (e.g. `210.0 + 40.0`) by round-off only; this tolerance absorbs that and is far below any
-/// sensible step (`dt >= 1e-6 s`).
-pub fn time_eps(t: f64) -> f64 {
-    1e-9 * t.abs().max(1.0)
-}
-
-/// `a >= b` up to [`time_eps`].
-pub(crate) fn time_reached(t: f64, event: f64) -> bool {
-    t >= event - time_eps(event)
-}
-
-pub(crate) fn finite_nonneg(field: &str, value: f64) -> Result<(), ControlError> {
-    if !value.is_finite() || value < 0.0 {
-        return Err(ControlError::field(field, value, "must be finite and >= 0"));
+impl From<ControlError> for Vec<FieldError> {
+    fn from(e: ControlError) -> Self {
+        match e {
+            ControlError::Invalid(v) => v,
+        }
     }
-    Ok(())
 }
+
+pub use rampguard_model::{time_eps, time_reached};

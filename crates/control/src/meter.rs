@@ -1,6 +1,98 @@
-//! The local ramp meter: one proportional law per mode, selected by the command it receives.
+//! The local ramp meter: one proportional law per mode, selected by the command it receives,
+//! and the scenario's `[control]` settings it is built from.
+
+use rampguard_model::field::{Checks, FieldError, num};
+use rampguard_model::{FeedbackSign, samples};
+use serde::{Deserialize, Serialize};
 
 use crate::{ControlError, ModeId, ProportionalLaw};
+
+/// Largest `|U|` bound accepted [veh/s]: a ramp carries at most about 1 veh/s per lane, so
+/// bounds beyond 10 veh/s are not bounds.
+pub const MAX_COMMAND_BOUND: f64 = 10.0;
+
+/// Largest ramp gain accepted (the critical gains of the paper's modes are 1.6-5).
+pub const MAX_GAIN: f64 = 100.0;
+
+/// `[control]`: the proportional ramp law `U = -k^sigma (y - q*^sigma)` of every mode (one gain
+/// per mode, the set points are the modes' `q*`), clamped to `[u_min, u_max]` where given.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControlSettings {
+    /// `k^sigma` per mode, in mode order (default Table II's `[1.8, 2.4, 3.5]`).
+    pub gains: Vec<f64>,
+    /// Sign convention (default `negative`; `paper` is unstable for `k > 1`, erratum 3).
+    pub sign: FeedbackSign,
+    /// Accept gains the stability analysis flags as unstable (then only a warning).
+    pub allow_unstable: bool,
+    /// Lower bound on the ramp command `U` [veh/s] (default: none). `U` is signed: the inflow is
+    /// `q_in = q_s + U`, clipped at 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub u_min: Option<f64>,
+    /// Upper bound on `U` [veh/s] (default: none); `>= u_min`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub u_max: Option<f64>,
+}
+
+impl Default for ControlSettings {
+    fn default() -> Self {
+        Self {
+            gains: samples::PAPER_GAINS.to_vec(),
+            sign: FeedbackSign::Negative,
+            allow_unstable: false,
+            u_min: None,
+            u_max: None,
+        }
+    }
+}
+
+impl ControlSettings {
+    /// Checks the fields for `n_modes` modes, naming them `{prefix}.gains[i]`, ...: one gain per
+    /// mode, each in `[0, 100]`; bounds finite with `|U| <= 10 veh/s`; `u_min <= u_max`.
+    pub fn validate(&self, prefix: &str, n_modes: usize) -> Vec<FieldError> {
+        let mut c = Checks::new(prefix);
+        if self.gains.len() != n_modes {
+            let list = self.gains.iter().map(|k| num(*k)).collect::<Vec<_>>();
+            c.err(
+                "gains",
+                format!("[{}]", list.join(", ")),
+                format!(
+                    "must have one gain per mode ({n_modes}), has {}",
+                    self.gains.len()
+                ),
+            );
+        }
+        for (i, &k) in self.gains.iter().enumerate() {
+            c.within(&format!("gains[{i}]"), k, 0.0, MAX_GAIN);
+        }
+        let b = MAX_COMMAND_BOUND;
+        let lo_ok = self.u_min.is_none_or(|u| c.within("u_min", u, -b, b));
+        let hi_ok = self.u_max.is_none_or(|u| c.within("u_max", u, -b, b));
+        if let (Some(lo), Some(hi), true, true) = (self.u_min, self.u_max, lo_ok, hi_ok)
+            && lo > hi
+        {
+            c.err(
+                "u_max",
+                num(hi),
+                format!("must be >= {} = {}", c.path("u_min"), num(lo)),
+            );
+        }
+        c.into_errors()
+    }
+
+    /// The law of each mode, given the modes' set points `q*` in mode order.
+    pub fn laws(&self, q_stars: &[f64]) -> Vec<ProportionalLaw> {
+        q_stars
+            .iter()
+            .zip(&self.gains)
+            .map(|(&q, &k)| {
+                ProportionalLaw::new(k, q)
+                    .with_sign(self.sign)
+                    .with_bounds(self.u_min, self.u_max)
+            })
+            .collect()
+    }
+}
 
 /// What the meter computes in one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,9 +126,12 @@ impl RampMeter {
                 "must hold one law per mode (at least one)",
             ));
         }
-        for (i, law) in laws.iter().enumerate() {
-            law.validate_at(&format!("meter.laws[{i}]"))?;
-        }
+        let errors = laws
+            .iter()
+            .enumerate()
+            .flat_map(|(i, law)| law.validate(&format!("meter.laws[{i}]")))
+            .collect();
+        ControlError::check(errors)?;
         Ok(Self { laws })
     }
 

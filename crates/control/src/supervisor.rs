@@ -20,6 +20,8 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
+use rampguard_model::field::{Checks, FieldError};
+
 use crate::{ControlError, ModeId, time_reached};
 
 /// Tokens are compared with this tolerance (round-off of the accumulated refill).
@@ -48,32 +50,21 @@ impl Default for SupervisorSettings {
 }
 
 impl SupervisorSettings {
-    /// Checks every field, naming them `supervisor.identification_delay_s`, ...
-    pub fn validate(&self) -> Result<(), ControlError> {
-        let d = self.identification_delay_s;
-        if !d.is_finite() || d < 0.0 {
-            return Err(ControlError::field(
-                "supervisor.identification_delay_s",
-                d,
-                "must be finite and >= 0",
-            ));
-        }
+    /// Checks every field, naming them `{prefix}.identification_delay_s`, ...: the delay in
+    /// `[0, 3600] s`, `N0 >= 1`, `tau_a` in `(0, 86400] s`.
+    pub fn validate(&self, prefix: &str) -> Vec<FieldError> {
+        let mut c = Checks::new(prefix);
+        c.within(
+            "identification_delay_s",
+            self.identification_delay_s,
+            0.0,
+            3600.0,
+        );
         if self.dwell_n0 < 1 {
-            return Err(ControlError::field(
-                "supervisor.dwell_n0",
-                f64::from(self.dwell_n0),
-                "must be >= 1",
-            ));
+            c.err("dwell_n0", self.dwell_n0.to_string(), "must be >= 1");
         }
-        let tau = self.dwell_tau_a_s;
-        if !tau.is_finite() || tau <= 0.0 {
-            return Err(ControlError::field(
-                "supervisor.dwell_tau_a_s",
-                tau,
-                "must be finite and > 0",
-            ));
-        }
-        Ok(())
+        c.above_within("dwell_tau_a_s", self.dwell_tau_a_s, 0.0, 86400.0);
+        c.into_errors()
     }
 }
 
@@ -108,7 +99,7 @@ impl Supervisor {
     /// A supervisor that starts with `sigma = alpha = initial_mode` and a full bucket.
     /// Validates `settings` and `initial_mode >= 1`.
     pub fn new(settings: SupervisorSettings, initial_mode: ModeId) -> Result<Self, ControlError> {
-        settings.validate()?;
+        ControlError::check(settings.validate("supervisor"))?;
         if initial_mode < 1 {
             return Err(ControlError::field(
                 "supervisor.initial_mode",

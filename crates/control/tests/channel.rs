@@ -192,17 +192,18 @@ fn attack_settings_deserialize_lowercase() {
     assert!(serde_json::from_str::<AttackSettings>(r#"{"knd": "dos"}"#).is_err());
 }
 
-fn field(e: ControlError) -> String {
-    e.field_name().to_owned()
+/// The first problem's path, or `Ok(())`.
+fn check(e: Vec<rampguard_model::FieldError>) -> Result<(), String> {
+    e.first().map_or(Ok(()), |e| Err(e.path.clone()))
 }
 
 #[test]
 fn validation_names_the_field() {
-    let v = |s: AttackSettings| s.validate(3).map_err(field);
+    let v = |s: AttackSettings| check(s.validate("attack", 3));
     // kind = none ignores everything else.
     let junk = AttackSettings {
         kind: AttackKind::None,
-        onset_s: f64::NAN,
+        onset_s: Some(f64::NAN),
         end_s: Some(-5.0),
         target_mode: Some(99),
         record_start_s: Some(10.0),
@@ -213,7 +214,7 @@ fn validation_names_the_field() {
     // Dos ignores target/record keys.
     let dos_with_junk = AttackSettings {
         kind: AttackKind::Dos,
-        onset_s: 5.0,
+        onset_s: Some(5.0),
         end_s: None,
         ..junk
     };
@@ -238,12 +239,21 @@ fn validation_names_the_field() {
 
     let missing = AttackSettings {
         kind: AttackKind::Fdi,
-        onset_s: 1.0,
+        onset_s: Some(1.0),
         ..AttackSettings::none()
     };
-    let e = missing.validate(3).unwrap_err();
-    assert!(matches!(e, ControlError::Missing { .. }));
-    assert_eq!(field(e), "attack.target_mode");
+    let e = missing.validate("attack", 3);
+    assert_eq!(e.len(), 1);
+    assert_eq!(e[0].value, "(missing)");
+    assert_eq!(e[0].path, "attack.target_mode");
+    // a missing onset is named too, and every problem is reported at once
+    let e = AttackSettings {
+        kind: AttackKind::Fdi,
+        ..AttackSettings::none()
+    }
+    .validate("attack", 3);
+    let paths: Vec<&str> = e.iter().map(|e| e.path.as_str()).collect();
+    assert_eq!(paths, ["attack.onset_s", "attack.target_mode"]);
     assert_eq!(
         v(AttackSettings::fdi(1.0, None, 0)).unwrap_err(),
         "attack.target_mode"
@@ -280,4 +290,6 @@ fn validation_names_the_field() {
 
     let e = Channel::new(AttackSettings::fdi(1.0, None, 4), 3).unwrap_err();
     assert!(e.to_string().contains("attack.target_mode"), "{e}");
+    assert_eq!(e.field_name(), "attack.target_mode");
+    let _: &ControlError = &e;
 }

@@ -30,7 +30,7 @@ fn defaults_are_documented_values() {
     assert!(near(s.identification_delay_s, 40.0));
     assert_eq!(s.dwell_n0, 1);
     assert!(near(s.dwell_tau_a_s, 60.0));
-    assert!(s.validate().is_ok());
+    assert!(s.validate("supervisor").is_empty());
 }
 
 #[test]
@@ -166,7 +166,7 @@ fn bucket_of_two_allows_a_burst_of_two() {
 
 #[test]
 fn settings_validation_names_the_field() {
-    let bad = |s: SupervisorSettings| s.validate().unwrap_err().field_name().to_owned();
+    let bad = |s: SupervisorSettings| s.validate("supervisor")[0].path.clone();
     let d = SupervisorSettings::default();
     assert_eq!(
         bad(SupervisorSettings {

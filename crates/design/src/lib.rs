@@ -38,9 +38,23 @@ pub enum DesignError {
     /// Stability analysis failed.
     #[error(transparent)]
     Stability(#[from] rampguard_model::StabilityError),
-    /// Invalid input.
-    #[error("{0}")]
-    Input(String),
+    /// One ramp gain per mode is needed.
+    #[error("gains has {gains} entries for {modes} modes")]
+    GainCount {
+        /// Gains given.
+        gains: usize,
+        /// Modes given.
+        modes: usize,
+    },
+    /// The detector grid for the measured indices.
+    #[error("detector_dx = {dx} must be finite and > 0")]
+    DetectorDx {
+        /// The cell size given [m].
+        dx: f64,
+    },
+    /// The report could not be serialized.
+    #[error("design.json: {0}")]
+    Json(#[from] serde_json::Error),
     /// Writing the report failed.
     #[error("writing {path}: {source}")]
     Io {
@@ -459,17 +473,15 @@ pub fn sensitivity_verdict(p: &PairConstants, s: &SearchSettings) -> Verdict {
 /// Build the design report.
 pub fn design_report(inp: &DesignInputs) -> Result<DesignReport, DesignError> {
     if inp.gains.len() != inp.modes.len() {
-        return Err(DesignError::Input(format!(
-            "gains has {} entries for {} modes",
-            inp.gains.len(),
-            inp.modes.len()
-        )));
+        return Err(DesignError::GainCount {
+            gains: inp.gains.len(),
+            modes: inp.modes.len(),
+        });
     }
     if !(inp.detector_dx > 0.0 && inp.detector_dx.is_finite()) {
-        return Err(DesignError::Input(format!(
-            "detector_dx = {} must be finite and > 0",
-            inp.detector_dx
-        )));
+        return Err(DesignError::DetectorDx {
+            dx: inp.detector_dx,
+        });
     }
     let mut modes = Vec::new();
     let mut consts = Vec::new();
@@ -640,8 +652,7 @@ impl DesignReport {
         };
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let j = dir.join("design.json");
-        let text = serde_json::to_string_pretty(&self.to_json())
-            .map_err(|e| DesignError::Input(e.to_string()))?;
+        let text = serde_json::to_string_pretty(&self.to_json())?;
         std::fs::write(&j, text).map_err(io(&j))?;
         let m = dir.join("design.md");
         std::fs::write(&m, self.to_markdown()).map_err(io(&m))?;

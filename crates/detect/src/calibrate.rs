@@ -98,9 +98,9 @@ pub fn false_alarm_rates(
             let t = i as f64 * dt;
             let out = d.update(t, r);
             alarmed |= out.alarm;
-            if t + 1e-9 >= next_sample {
+            if rampguard_model::time_reached(t, next_sample) {
                 next_sample += sample_dt;
-                if t + 1e-9 >= settings.warmup_s {
+                if rampguard_model::time_reached(t, settings.warmup_s) {
                     samples += 1;
                     hits += out.decision as u64;
                 }

@@ -11,7 +11,13 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
+use rampguard_model::field::{Checks, FieldError};
+use rampguard_model::time_reached;
+
 use crate::DetectError;
+
+/// Longest moving-average window accepted [s] (an hour of samples).
+pub const MAX_WINDOW_S: f64 = 3600.0;
 
 /// The rule.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -40,8 +46,11 @@ impl RuleKind {
     }
 }
 
-/// Settings of a decision rule (defaults: the paper's threshold rule, `J = 0.02`).
+/// `[decision]`: the rule applied to the residual statistic `r(t)` and the parameters of all
+/// rules (only those of `rule` are used; all are checked). Defaults: the paper's threshold rule,
+/// `J = 0.02`, after a 200 s warm-up.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct DecisionSettings {
     /// Rule.
     pub rule: RuleKind,
@@ -92,38 +101,29 @@ impl DecisionSettings {
         }
         self
     }
-    /// Checks every field; names the first violated one.
-    pub fn validate(&self) -> Result<(), DetectError> {
-        let bad = |field: &'static str, value: f64, rule: &'static str| {
-            Err(DetectError::Setting { field, value, rule })
-        };
-        if !(self.threshold.is_finite() && self.threshold >= 0.0) {
-            return bad(
-                "decision.threshold",
-                self.threshold,
-                "must be finite and >= 0",
+    /// Checks every field, naming them `{prefix}.threshold`, ...: `J >= 0` (the rule is
+    /// `stat > J`, so `J = 0` alarms on any positive statistic), warm-up `>= 0`, window in
+    /// `(0, 3600] s`, `1 <= k <= n <= 10^4`, `drift >= 0`, `h > 0`; all finite.
+    pub fn validate(&self, prefix: &str) -> Vec<FieldError> {
+        let mut c = Checks::new(prefix);
+        c.non_negative("threshold", self.threshold);
+        c.non_negative("warmup_s", self.warmup_s);
+        c.above_within("window_s", self.window_s, 0.0, MAX_WINDOW_S);
+        if !(1..=10_000).contains(&self.n) {
+            c.err("n", self.n.to_string(), "must be in 1..=10000");
+        }
+        if self.k < 1 {
+            c.err("k", self.k.to_string(), "must be >= 1");
+        } else if self.n >= 1 && self.k > self.n {
+            c.err(
+                "k",
+                self.k.to_string(),
+                format!("must be <= {} = {}", c.path("n"), self.n),
             );
         }
-        if !(self.warmup_s.is_finite() && self.warmup_s >= 0.0) {
-            return bad(
-                "decision.warmup_s",
-                self.warmup_s,
-                "must be finite and >= 0",
-            );
-        }
-        if !(self.window_s.is_finite() && self.window_s > 0.0) {
-            return bad("decision.window_s", self.window_s, "must be finite and > 0");
-        }
-        if self.n == 0 || self.k == 0 || self.k > self.n {
-            return bad("decision.k", self.k as f64, "must satisfy 1 <= k <= n");
-        }
-        if !(self.drift.is_finite() && self.drift >= 0.0) {
-            return bad("decision.drift", self.drift, "must be finite and >= 0");
-        }
-        if !(self.h.is_finite() && self.h > 0.0) {
-            return bad("decision.h", self.h, "must be finite and > 0");
-        }
-        Ok(())
+        c.non_negative("drift", self.drift);
+        c.positive("h", self.h);
+        c.into_errors()
     }
 }
 
@@ -158,8 +158,11 @@ pub struct Decision {
 impl Decision {
     /// A rule updated every `dt` seconds, with the persistence samples every `sample_dt`.
     pub fn new(s: DecisionSettings, dt: f64, sample_dt: f64) -> Result<Self, DetectError> {
-        s.validate()?;
-        if !(dt > 0.0 && sample_dt > 0.0) {
+        let errors = s.validate("decision");
+        if !errors.is_empty() {
+            return Err(DetectError::Invalid(errors));
+        }
+        if !(dt > 0.0 && sample_dt > 0.0 && dt.is_finite() && sample_dt.is_finite()) {
             return Err(DetectError::Setting {
                 field: "output.dt",
                 value: sample_dt,
@@ -171,7 +174,8 @@ impl Decision {
             s,
             dt,
             sample_dt,
-            window: VecDeque::with_capacity(window_len + 1),
+            // grows as samples arrive: the window is bounded by the run, not allocated up front
+            window: VecDeque::new(),
             window_len,
             window_sum: 0.0,
             hits: VecDeque::with_capacity(s.n as usize + 1),
@@ -191,7 +195,7 @@ impl Decision {
     /// Feeds `r(t)`.
     pub fn update(&mut self, t: f64, r: f64) -> DecisionOutput {
         let j = self.s.threshold;
-        let warm = t + 1e-9 >= self.s.warmup_s;
+        let warm = time_reached(t, self.s.warmup_s);
         let (stat, decide) = match self.s.rule {
             RuleKind::Threshold => (r, r > j),
             RuleKind::MovingAverage => {
@@ -204,7 +208,7 @@ impl Decision {
                 (m, m > j)
             }
             RuleKind::Persistence => {
-                if t + 1e-9 >= self.next_sample {
+                if time_reached(t, self.next_sample) {
                     self.next_sample += self.sample_dt;
                     let hit = r > j;
                     self.hits.push_back(hit);

@@ -14,6 +14,7 @@ pub mod decision;
 pub mod gains;
 pub mod generator;
 pub mod observer;
+pub mod settings;
 
 pub use bank::{BankSample, BankSettings, DetectorBank};
 pub use calibrate::{
@@ -23,10 +24,14 @@ pub use decision::{Decision, DecisionOutput, DecisionSettings, RuleKind};
 pub use gains::{BacksteppingGains, GainKind, Kernels, kernel_residuals};
 pub use generator::{MonitorSample, ResidualGenerator, Residuals};
 pub use observer::{ModeObserver, ObserverInput};
+pub use settings::{DetectorKind, DetectorSettings};
 
 /// Failures of the detection layer (outcomes such as alarms or misses are data, not errors).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DetectError {
+    /// Settings that break their rules (every problem, with its path).
+    #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
+    Invalid(Vec<rampguard_model::FieldError>),
     /// An invalid setting.
     #[error("{field} = {value}: {rule}")]
     Setting {

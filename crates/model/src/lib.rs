@@ -21,28 +21,24 @@ pub mod plant;
 pub mod riemann;
 pub mod samples;
 pub mod sensor;
+pub mod sign;
 pub mod stability;
+pub mod time;
 
 pub use field::{Checks, FieldError};
 pub use linear::{LinearError, LinearOrder, LinearPlant, Linearization};
+pub use mode::mode_index;
 pub use mode::{FundamentalDiagram, ModeConstants, Segment, TrafficMode};
 pub use plant::{ArzPlant, Forcing, Grid, MassBalance, Order, StepError, StepReport, StepSettings};
 pub use sensor::{Quantity, SensorLayout, SensorSettings};
-pub use stability::{
-    FeedbackSign, GainSearch, ModeStability, Root, RootSearch, RootSummary, StabilityError,
-};
+pub use sign::FeedbackSign;
+pub use stability::{GainSearch, ModeStability, Root, RootSearch, RootSummary, StabilityError};
+pub use time::{time_eps, time_reached};
 
-/// Invalid model parameters. Each variant names the field, its value and the rule it breaks.
+/// Invalid model parameters: the violated rule, with the field's path and value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
     /// A parameter outside its admissible range.
-    #[error("{field} = {value} {rule}")]
-    Field {
-        /// Path of the field, e.g. `modes[1].rho_star`.
-        field: String,
-        /// The offending value.
-        value: f64,
-        /// The rule, e.g. `must be < segment.rho_max = 0.16`.
-        rule: String,
-    },
+    #[error("{0}")]
+    Invalid(FieldError),
 }

@@ -8,9 +8,21 @@
 use serde::{Deserialize, Serialize};
 
 use crate::ModelError;
+use crate::field::{Checks, FieldError, num};
 
-/// The freeway segment `[0, L]` and the mode-independent ARZ parameters.
+/// The 0-based position of mode `id` in a mode list sorted by id (ids are exactly `1..=m`).
+#[inline]
+pub fn mode_index(id: u32) -> usize {
+    (id as usize).saturating_sub(1)
+}
+
+/// Largest free-flow or linearization speed accepted [m/s] (288 km/h).
+pub const MAX_SPEED: f64 = 80.0;
+
+/// `[segment]`: the freeway segment `[0, L]` and the mode-independent ARZ parameters. Defaults
+/// are the paper's (`L = 1000 m`, `rho_m = 0.16 veh/m`, `gamma = 1`, `tau = 60 s`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Segment {
     /// Length `L` [m].
     pub length: f64,
@@ -22,29 +34,43 @@ pub struct Segment {
     pub tau: f64,
 }
 
-impl Segment {
-    /// Checks every field; returns the first violated rule.
-    pub fn validate(&self) -> Result<(), ModelError> {
-        positive("segment.length", self.length)?;
-        positive("segment.rho_max", self.rho_max)?;
-        positive("segment.gamma", self.gamma)?;
-        positive("segment.tau", self.tau)?;
-        Ok(())
+impl Default for Segment {
+    fn default() -> Self {
+        crate::samples::paper_segment()
     }
 }
 
-/// A traffic mode: one curve of the family of fundamental diagrams.
+impl Segment {
+    /// Admissible ranges: `10 m <= L <= 100 km`; `0 < rho_m <= 1 veh/m` (a jam of one vehicle per
+    /// metre is beyond any multi-lane road); `0.1 <= gamma <= 10` (the pressure exponents used
+    /// in the literature are 0.5-4; larger ones make `gamma p(rho)`, a wave speed, explode);
+    /// `1 s <= tau <= 3600 s`. Names the fields `{prefix}.length`, ...
+    pub fn validate(&self, prefix: &str) -> Vec<FieldError> {
+        let mut c = Checks::new(prefix);
+        c.within("length", self.length, 10.0, 1e5);
+        c.above_within("rho_max", self.rho_max, 0.0, 1.0);
+        c.within("gamma", self.gamma, 0.1, 10.0);
+        c.within("tau", self.tau, 1.0, 3600.0);
+        c.into_errors()
+    }
+}
+
+/// `[[modes]]`: a traffic mode, one curve of the family of fundamental diagrams. `id`, `v_f` and
+/// `rho_star` are required.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TrafficMode {
-    /// 1-based mode id (the paper's `alpha`).
+    /// 1-based mode id (the paper's `alpha`); modes are listed sorted by id, ids exactly `1..=m`.
     pub id: u32,
-    /// Human-readable name ("rainy", "light", "heavy").
+    /// Human-readable name ("rainy", "light", "heavy"); default `""`.
+    #[serde(default)]
     pub name: String,
     /// Free-flow velocity `v_f^alpha` [m/s].
     pub v_f: f64,
-    /// Desired (outlet) density `rho^alpha = rho*` [veh/m].
+    /// Desired (outlet) density `rho^alpha = rho*` [veh/m], `< segment.rho_max`.
     pub rho_star: f64,
-    /// Equilibrium velocity `v*` [m/s]; `None` means the equilibrium `V(rho*)`.
+    /// Equilibrium velocity `v*` [m/s]; `None` (recommended) means the equilibrium `V(rho*)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub v_star: Option<f64>,
 }
 
@@ -94,28 +120,24 @@ impl TrafficMode {
         }
     }
 
-    /// Checks the mode against the segment (names the field `modes[index].*`).
-    pub fn validate(&self, segment: &Segment, index: usize) -> Result<(), ModelError> {
-        positive(&format!("modes[{index}].v_f"), self.v_f)?;
-        positive(&format!("modes[{index}].rho_star"), self.rho_star)?;
-        if self.rho_star >= segment.rho_max {
-            return Err(ModelError::Field {
-                field: format!("modes[{index}].rho_star"),
-                value: self.rho_star,
-                rule: format!("must be < segment.rho_max = {}", segment.rho_max),
-            });
+    /// Checks the mode's own fields against a (valid) segment, naming them `{prefix}.v_f`, ...:
+    /// `1 <= v_f <= 80 m/s`, `0 < rho_star < segment.rho_max`, `0 < v_star <= v_f` when given.
+    /// The id is the scenario's business (ids `1..=m` in order).
+    pub fn validate(&self, prefix: &str, segment: &Segment) -> Vec<FieldError> {
+        let mut c = Checks::new(prefix);
+        let v_f_ok = c.within("v_f", self.v_f, 1.0, MAX_SPEED);
+        if c.positive("rho_star", self.rho_star) && self.rho_star >= segment.rho_max {
+            c.err(
+                "rho_star",
+                num(self.rho_star),
+                format!("must be < segment.rho_max = {}", num(segment.rho_max)),
+            );
         }
         if let Some(v) = self.v_star {
-            positive(&format!("modes[{index}].v_star"), v)?;
+            let hi = if v_f_ok { self.v_f } else { MAX_SPEED };
+            c.above_within("v_star", v, 0.0, hi);
         }
-        if self.id == 0 {
-            return Err(ModelError::Field {
-                field: format!("modes[{index}].id"),
-                value: 0.0,
-                rule: "mode ids are 1-based".into(),
-            });
-        }
-        Ok(())
+        c.into_errors()
     }
 
     /// Derived constants of the mode's linearization about `(q*, v*)`.
@@ -123,8 +145,15 @@ impl TrafficMode {
     /// With `dv_f != 0` the linearization point is the equilibrium of the shifted diagram
     /// (`rho*` is fixed by the outlet, `v* = V(rho*)`), whatever `v_star` says.
     pub fn constants(&self, segment: &Segment, dv_f: f64) -> Result<ModeConstants, ModelError> {
-        segment.validate()?;
-        self.validate(segment, self.id.saturating_sub(1) as usize)?;
+        let prefix = format!("modes[{}]", self.id.saturating_sub(1));
+        if let Some(e) = segment
+            .validate("segment")
+            .into_iter()
+            .chain(self.validate(&prefix, segment))
+            .next()
+        {
+            return Err(ModelError::Invalid(e));
+        }
         let fd = self.diagram(segment, dv_f);
         let rho = self.rho_star;
         let p_star = fd.pressure(rho);
@@ -135,13 +164,11 @@ impl TrafficMode {
             v_eq
         };
         if !(v_star > 0.0) {
-            return Err(ModelError::Field {
-                field: format!("modes[{}].v_star", self.id.saturating_sub(1)),
-                value: v_star,
-                rule:
-                    "the equilibrium speed V(rho*) must be > 0 (rho* below jam, v_f large enough)"
-                        .into(),
-            });
+            return Err(ModelError::Invalid(FieldError::new(
+                format!("{prefix}.v_star"),
+                num(v_star),
+                "the equilibrium speed V(rho*) must be > 0 (rho* below jam, v_f large enough)",
+            )));
         }
         Ok(ModeConstants::new(
             segment,
@@ -232,17 +259,5 @@ impl ModeConstants {
     /// True when the regime is congested: `lambda1 < 0 < lambda2`.
     pub fn is_congested(&self) -> bool {
         self.lambda1 < 0.0 && self.lambda2 > 0.0
-    }
-}
-
-fn positive(field: &str, value: f64) -> Result<(), ModelError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ModelError::Field {
-            field: field.to_string(),
-            value,
-            rule: "must be finite and > 0".into(),
-        })
     }
 }

@@ -36,29 +36,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::{ModeConstants, ModelError, Segment, TrafficMode};
 
-/// The sign of the ramp feedback.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum FeedbackSign {
-    /// `U = -k (y - q*)`: negative feedback (`s_k = +1`), the working sign.
-    Negative,
-    /// `U = +k (y - q*)`: the paper's printed sign (`s_k = -1`), unstable for `k > 1`.
-    Paper,
-}
-
-impl FeedbackSign {
-    /// `s_k` in `W(0) = -h V(0) - s_k k c W(L)`.
-    pub fn s_k(self) -> f64 {
-        match self {
-            Self::Negative => 1.0,
-            Self::Paper => -1.0,
-        }
-    }
-
-    /// The ramp command `U` for output `y`: `-s_k k (y - q*)`.
-    pub fn command(self, k: f64, y: f64, q_star: f64) -> f64 {
-        -self.s_k() * k * (y - q_star)
-    }
-}
+pub use crate::sign::FeedbackSign;
 
 /// Errors of the stability analysis.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -4,7 +4,7 @@
 //! valgrind --tool=callgrind target/release/examples/profile_case [path=value ...]`
 //! (overrides as with `--set`, e.g. `numerics.dx=10 numerics.order=1`).
 
-use rampguard_sim::{Prepared, RecordOptions, Scenario, Simulation};
+use rampguard_sim::{Prepared, ResidualRecorder, Scenario, Simulation};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let sets: Vec<String> = std::env::args().skip(1).collect();
@@ -15,21 +15,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         k_crit: vec![None, None, None],
         warnings: Vec::new(),
     };
-    let rec = RecordOptions {
-        residual_steps: true,
-        ..RecordOptions::summary_only()
-    };
-    let mut twin = Simulation::new(&nominal, &prepared, rec)?;
+    let mut twin = Simulation::new(&nominal, &prepared, true, ResidualRecorder::default())?;
     twin.run_until(300.0 - 2.0 * twin.dt())?;
     let mut fork = twin.clone();
     fork.set_attack(&attacked.attack)?;
     fork.run_to_end(None)?;
     twin.run_to_end(None)?;
-    let (a, b) = (fork.finish(), twin.finish());
+    let (a, b) = (fork.finish().0, twin.finish().0);
     println!(
         "attacked: first causal alarm {:?}; twin alarms {}",
-        a.summary.detection.and_then(|d| d.first_causal_alarm_s),
-        b.summary.detection.map_or(0, |d| d.alarms.len())
+        a.detection.and_then(|d| d.first_causal_alarm_s),
+        b.detection.map_or(0, |d| d.alarms.len())
     );
     Ok(())
 }

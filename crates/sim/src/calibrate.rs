@@ -6,12 +6,13 @@
 //! paper's reading, or per run). Both rates are reported with Wilson intervals.
 
 use rayon::prelude::*;
-use serde::Serialize;
 
-use rampguard_detect::{Rate, RateBasis, ResidualSeries};
+use rampguard_control::AttackKind;
+use rampguard_detect::{RateBasis, ResidualSeries};
+pub use rampguard_schema::CalibrationReport;
 
-use crate::scenario::{AttackKind, Scenario};
-use crate::simulation::{RecordOptions, SimError, Simulation, decision_settings, prepare};
+use crate::scenario::Scenario;
+use crate::simulation::{ResidualRecorder, SimError, Simulation, prepare};
 
 /// SplitMix64 finalizer: decorrelates nearby inputs.
 fn splitmix(mut z: u64) -> u64 {
@@ -27,35 +28,6 @@ pub fn derived_seed(seed: u64, index: u64) -> u64 {
     splitmix(seed ^ splitmix(index.wrapping_add(0x5EED)))
 }
 
-/// `calibration.json`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct CalibrationReport {
-    /// Scenario name.
-    pub scenario: String,
-    /// The calibrated threshold (`J`; `h` for CUSUM).
-    pub threshold: f64,
-    /// Rule name.
-    pub rule: String,
-    /// The rule's parameters, with the calibrated threshold in place.
-    pub decision: rampguard_detect::DecisionSettings,
-    /// Warm-up [s].
-    pub warmup_s: f64,
-    /// What `far_target` means: "sample" or "run".
-    pub basis: RateBasis,
-    /// Target rate.
-    pub far_target: f64,
-    /// Fraction of output samples after warm-up at which the rule decides "attack".
-    pub per_sample_far: Rate,
-    /// Fraction of nominal runs with at least one alarm after warm-up.
-    pub per_run_far: Rate,
-    /// Number of nominal runs.
-    pub runs: usize,
-    /// Their seeds (`ChaCha8Rng`, one stream per source).
-    pub seeds: Vec<u64>,
-    /// Plain-language reading of the rates.
-    pub notes: Vec<String>,
-}
-
 /// Calibrates the threshold of `scenario`'s decision rule on `runs` nominal twins.
 pub fn calibrate_scenario(
     scenario: &Scenario,
@@ -69,18 +41,16 @@ pub fn calibrate_scenario(
     let seeds: Vec<u64> = (0..runs as u64)
         .map(|i| derived_seed(scenario.seed, i))
         .collect();
-    let record = RecordOptions {
-        residual_steps: true,
-        ..RecordOptions::summary_only()
-    };
     let results: Vec<Result<(Vec<f64>, f64), SimError>> = seeds
         .par_iter()
         .map(|&seed| {
             let mut sc = nominal.clone();
             sc.seed = seed;
-            let mut sim = Simulation::new(&sc, &prepared, record)?;
+            let mut sim = Simulation::new(&sc, &prepared, true, ResidualRecorder::default())?;
             sim.run_to_end(None)?;
-            Ok((sim.residual_steps().to_vec(), sim.dt()))
+            let dt = sim.dt();
+            let (_, rec, _) = sim.finish();
+            Ok((rec.r, dt))
         })
         .collect();
     let mut series = Vec::with_capacity(runs);
@@ -90,7 +60,7 @@ pub fn calibrate_scenario(
         dt = d;
         series.push(ResidualSeries { r });
     }
-    let settings = decision_settings(&scenario.decision);
+    let settings = scenario.decision;
     let cal = rampguard_detect::calibrate(&series, &settings, dt, scenario.output.dt, basis, far)
         .map_err(SimError::Detect)?;
     let ps = cal.rates.per_sample.value;
@@ -127,6 +97,8 @@ pub fn calibrate_scenario(
         per_run_far: cal.rates.per_run,
         runs,
         seeds,
+        detector: scenario.detector.kind,
+        sensors: scenario.sensor_list(),
         notes,
     })
 }

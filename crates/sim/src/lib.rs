@@ -2,37 +2,52 @@
 //!
 //! Scenarios and the simulation loop.
 //!
-//! - [`simulation`]: the closed-loop time loop ([`run`]), [`validate`] with the stability check.
-//! - [`uncertainty`]: the random draws (one `ChaCha8Rng` stream per source) and the forcing.
+//! - [`scenario`]: the TOML document ([`Scenario`]) made of the components' settings, parsing,
+//!   printing, loading and validation ([`FieldError`], [`Warning`]).
+//! - [`clock`]: the one place that derives the time step, the loop period and the step budget.
+//! - [`build`]: the one place that builds a run (plant, meter, supervisor, channel, sensors,
+//!   detector) and the design inputs from a scenario.
+//! - [`simulation`]: [`Simulation`], the type that owns the closed loop, with its
+//!   [`Recorder`]; [`prepare`] (validation with the stability check), [`run`].
+//! - [`uncertainty`]: the uncertainty settings, the random draws (one `ChaCha8Rng` stream per
+//!   source) and the processes they drive; [`sensors`]: the sensors and their noise;
+//!   [`schedule`]: the true mode over time.
 //! - [`output`]: `summary.json`, `timeseries.csv`, `fields.csv`, `scenario.toml`.
-//!
-//! - [`scenario`]: the TOML schema ([`Scenario`]), parsing, printing, loading and validation
-//!   ([`FieldError`], [`Warning`]).
-//! - [`overrides`]: `--set path=value` on the TOML tree.
-//! - [`presets`]: the embedded preset scenarios (`scenarios/*.toml`).
-//! - [`campaign`]: Monte Carlo campaigns; [`table`]: their typed output tables (CSV, and Parquet
-//!   with the `parquet` feature).
+//! - [`overrides`]: `--set path=value` on the TOML tree; [`presets`]: the embedded presets.
+//! - [`calibrate`]: thresholds from nominal twins; [`campaign`]: Monte Carlo campaigns;
+//!   [`table`]: their typed output tables (CSV, and Parquet with the `parquet` feature).
 
+pub mod build;
 pub mod calibrate;
 pub mod campaign;
+pub mod clock;
 pub mod output;
 pub mod overrides;
 pub mod presets;
 pub mod scenario;
+pub mod schedule;
+pub mod sensors;
 pub mod simulation;
 pub mod table;
 pub mod uncertainty;
 
+pub use clock::Clock;
 pub use output::write_outputs;
 pub use overrides::apply_override;
 pub use presets::DEFAULT_PRESET;
+pub use rampguard_control::{AttackKind, AttackSettings, ControlSettings, SupervisorSettings};
+pub use rampguard_detect::{DecisionSettings, DetectorKind, DetectorSettings, RuleKind};
+pub use rampguard_model::{FeedbackSign, Quantity, SensorSettings, TrafficMode};
+pub use rampguard_schema as schema;
 pub use scenario::{
-    AttackConfig, AttackKind, ControlConfig, ControlSign, DecisionConfig, DecisionRule,
-    DetectorConfig, DetectorGains, FieldError, ForcingUncertainty, GainCheck, InitialConfig,
-    MainlineUncertainty, ModeChange, ModeConfig, NoiseConfig, NoiseKind, NumericsConfig,
-    OutputConfig, PlantKind, Scenario, ScenarioError, ScheduleConfig, SegmentConfig,
-    SupervisorConfig, UncertaintyConfig, VfUncertainty, Warning,
+    FieldError, InitialSettings, ModeChange, NumericsSettings, OutputSettings, PlantKind, Scenario,
+    ScenarioError, ScheduleSettings, Segment, Warning,
 };
 pub use simulation::{
-    Prepared, RecordOptions, RunResult, SimError, Simulation, prepare, run, run_with, validate,
+    Prepared, Recorder, ResidualRecorder, RunRecorder, RunResult, SimError, Simulation,
+    critical_gains, prepare, prepare_with, run, run_with,
+};
+pub use uncertainty::{
+    ForcingUncertainty, MainlineUncertainty, NoiseKind, NoiseSettings, UncertaintySettings,
+    VfUncertainty,
 };

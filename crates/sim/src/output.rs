@@ -55,38 +55,38 @@ pub fn write_outputs(dir: &Path, result: &RunResult) -> io::Result<()> {
     Ok(())
 }
 
-/// `timeseries.csv`: the loop's signals, and with detection `r, r_stat, zeta_1..zeta_m,
-/// best_detector, alarm`.
+/// `timeseries.csv`: the loop's signals, then with detection `r, r_stat`, the generator's
+/// components (`zeta_1..zeta_m` for the backstepping bank), `best_detector, alarm`, then one
+/// column per sensor channel (`flow_1000m`, ...: measured values).
 pub fn timeseries_csv(result: &RunResult) -> String {
-    let m = result
-        .timeseries
-        .iter()
-        .find_map(|s| s.detection.as_ref().map(|d| d.zeta.len()))
-        .unwrap_or(0);
+    let detect = result.timeseries.iter().any(|s| s.detection.is_some());
     let mut ts =
         String::from("t,alpha,sigma,sigma_applied,q_s,u_nominal,u_applied,q_in,y,y_meas,queue");
-    if m > 0 {
+    if detect {
         ts.push_str(",r,r_stat");
-        for j in 1..=m {
-            let _ = write!(ts, ",zeta_{j}");
+        for c in &result.components {
+            let _ = write!(ts, ",{c}");
         }
         ts.push_str(",best_detector,alarm");
+    }
+    for c in &result.channels {
+        let _ = write!(ts, ",{c}");
     }
     ts.push('\n');
     for s in &result.timeseries {
         let _ = write!(
             ts,
             "{},{},{},{},{},{},{},{},{},{},{}",
-            num(s.t),
-            s.alpha,
-            s.sigma,
-            s.sigma_applied,
-            num(s.q_s),
-            num(s.u_nominal),
-            num(s.u_applied),
-            num(s.q_in),
-            num(s.y),
-            num(s.y_meas),
+            num(s.signals.t),
+            s.signals.alpha,
+            s.signals.sigma,
+            s.signals.sigma_applied,
+            num(s.signals.q_s),
+            num(s.signals.u_nominal),
+            num(s.signals.u_applied),
+            num(s.signals.q_in),
+            num(s.signals.y),
+            num(s.signals.y_meas),
             num(s.queue)
         );
         if let Some(d) = &s.detection {
@@ -95,6 +95,9 @@ pub fn timeseries_csv(result: &RunResult) -> String {
                 let _ = write!(ts, ",{}", num(*z));
             }
             let _ = write!(ts, ",{},{}", d.best_detector, u8::from(d.alarm));
+        }
+        for v in &s.readings {
+            let _ = write!(ts, ",{}", num(*v));
         }
         ts.push('\n');
     }

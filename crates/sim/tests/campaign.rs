@@ -9,7 +9,7 @@ use rampguard_sim::campaign::{
     finalize, group_stats, merge, quantile, roc_kind, roc_of, run_campaign, statistics,
     write_outputs,
 };
-use rampguard_sim::{RecordOptions, Scenario, Simulation, prepare};
+use rampguard_sim::{ResidualRecorder, Scenario, Simulation, prepare};
 
 /// Fast numerics: dx = 10 m, first order, 350 s, onset 250 s (warm-up 200 s).
 fn fast_sets() -> Vec<String> {
@@ -150,21 +150,18 @@ fn forked_runs_equal_unforked_runs() {
         let mut nominal = attacked.clone();
         nominal.attack.kind = rampguard_sim::AttackKind::None;
         let prepared = prepare(&attacked).unwrap();
-        let rec = RecordOptions {
-            residual_steps: true,
-            ..RecordOptions::summary_only()
-        };
-        let mut direct = Simulation::new(&attacked, &prepared, rec).unwrap();
+        let rec = ResidualRecorder::default();
+        let mut direct = Simulation::new(&attacked, &prepared, true, rec.clone()).unwrap();
         direct.run_to_end(None).unwrap();
-        let mut twin = Simulation::new(&nominal, &prepared, rec).unwrap();
+        let mut twin = Simulation::new(&nominal, &prepared, true, rec).unwrap();
         twin.run_until(250.0 - 2.0 * twin.dt()).unwrap();
         let mut fork = twin.clone();
         fork.set_attack(&attacked.attack).unwrap();
         fork.run_to_end(None).unwrap();
-        assert_eq!(direct.residual_steps(), fork.residual_steps(), "{kind}");
-        let (d, f) = (direct.finish(), fork.finish());
-        assert_eq!(d.summary, f.summary, "{kind}");
-        assert!(d.summary.attack.effective_s.is_some(), "{kind}");
+        assert_eq!(direct.recorder().r, fork.recorder().r, "{kind}");
+        let (d, f) = (direct.finish().0, fork.finish().0);
+        assert_eq!(d, f, "{kind}");
+        assert!(d.attack.effective_s.is_some(), "{kind}");
     }
 }
 
@@ -320,8 +317,8 @@ fn roc_perfect_separator_and_identical_distributions() {
     assert!((auc(&[(0.0, 1.0)]) - 1.0).abs() < 1e-12);
 }
 
-/// `seeds` seeds x two gain vectors on the fast grid: the preset's gains run, the second
-/// (1e4 with the paper's positive-feedback sign) breaks down numerically.
+/// `seeds` seeds x two gain vectors on the fast grid: the preset's gains run, the second (5.0 in
+/// mode 3, above its critical gain) is refused by the stability check, and its cases fail.
 fn failing_gains_spec(seeds: u32) -> CampaignSpec {
     let text = format!(
         r#"
@@ -329,13 +326,10 @@ base = "fdi"
 seed = 3
 [axes]
 seeds = {seeds}
-"control.gains" = [[1.8, 1.64, 1.24], [1e4, 1e4, 1e4]]
+"control.gains" = [[1.8, 1.64, 1.24], [1.8, 1.64, 5.0]]
 "#
     );
-    let mut sets = fast_sets();
-    sets.push("control.sign=paper".into());
-    sets.push("control.allow_unstable=true".into());
-    CampaignSpec::from_toml(&text, None, &sets).unwrap()
+    CampaignSpec::from_toml(&text, None, &fast_sets()).unwrap()
 }
 
 #[test]
@@ -345,15 +339,18 @@ fn failing_case_is_recorded_and_the_campaign_completes() {
     let r = run_campaign(&s, &d, &opts(2), None).unwrap();
     let rep = finalize(&d, r.timings).unwrap();
     assert_eq!(rep.cases, 4);
-    assert_eq!(rep.failed, 2);
+    assert_eq!(rep.failed, 2, "{:?}", rep.failures);
     assert!(
         rep.failures
             .iter()
-            .all(|(i, e)| *i >= 2 && e.contains("breakdown"))
+            .all(|(i, e)| *i >= 2 && e.contains("control.gains[2]") && e.contains("unstable")),
+        "{:?}",
+        rep.failures
     );
     let csv = std::fs::read_to_string(d.join("cases.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 5);
-    assert!(csv.contains("numerical breakdown"));
+    // the error text spans lines (one per problem), quoted in its CSV field
+    assert_eq!(csv.matches("\"invalid scenario:").count(), 2);
+    assert!(csv.contains("is unstable"));
     let _ = std::fs::remove_dir_all(d);
 }
 
@@ -567,7 +564,7 @@ mod parquet_outputs {
 
     #[test]
     fn parquet_outputs_hold_the_csv_tables() {
-        // one seed, two gains: a case that runs and one that breaks down (blank CSV fields)
+        // one seed, two gains: a case that runs and one that is refused (blank CSV fields)
         let s = failing_gains_spec(1);
         let d = tmp("parquet");
         let r = run_campaign(&s, &d, &opts(2), None).unwrap();
@@ -599,7 +596,7 @@ mod parquet_outputs {
         let eff = b.column(col("effective_s")).as_primitive::<Float64Type>();
         let err = b.column(col("error")).as_string::<i32>();
         let (ok, failed) = if err.is_null(0) { (0, 1) } else { (1, 0) };
-        assert!(err.value(failed).contains("breakdown"));
+        assert!(err.value(failed).contains("unstable"));
         assert_eq!(rows[ok][col("error")], "");
         assert!(!eff.is_null(ok));
         assert_eq!(eff.value(ok).to_string(), rows[ok][col("effective_s")]);

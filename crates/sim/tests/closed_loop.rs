@@ -1,5 +1,6 @@
 //! Closed-loop runs of the presets: conservation, equilibrium, reproducibility, settling.
 
+use rampguard_sim::SimError;
 use rampguard_sim::{RunResult, Scenario, run};
 
 fn run_preset(name: &str, sets: &[&str]) -> RunResult {
@@ -29,21 +30,30 @@ fn conservation_rain() {
 fn equilibrium_stays_at_q_star() {
     let r = run_preset("equilibrium", &[]);
     let i = (r.scenario.schedule.initial_mode - 1) as usize;
-    let q_star = r.summary.modes[i].q_star;
+    let q_star = r.summary.modes[i].constants.q_star;
     let worst = r
         .timeseries
         .iter()
-        .map(|s| (s.y - q_star).abs())
+        .map(|s| (s.signals.y - q_star).abs())
         .fold(0.0, f64::max);
     println!("equilibrium: max |y - q*| = {worst:e}");
     assert!(worst <= 1e-10, "max |y - q*| = {worst:e}");
-    assert!(r.timeseries.last().unwrap().t >= 600.0 - 1e-6);
+    assert!(r.timeseries.last().unwrap().signals.t >= 600.0 - 1e-6);
 }
 
 fn ts_bits(r: &RunResult) -> Vec<u64> {
     r.timeseries
         .iter()
-        .flat_map(|s| [s.t, s.q_s, s.u_applied, s.y, s.y_meas, s.queue])
+        .flat_map(|s| {
+            [
+                s.signals.t,
+                s.signals.q_s,
+                s.signals.u_applied,
+                s.signals.y,
+                s.signals.y_meas,
+                s.queue,
+            ]
+        })
         .map(f64::to_bits)
         .collect()
 }
@@ -81,12 +91,12 @@ fn noise_off_keeps_other_draws() {
 fn assert_settles(name: &str) {
     let r = run_preset(name, &["uncertainty.enabled=false", "numerics.t_end=600"]);
     let i = (r.scenario.schedule.initial_mode - 1) as usize;
-    let q_star = r.summary.modes[i].q_star;
+    let q_star = r.summary.modes[i].constants.q_star;
     let worst = r
         .timeseries
         .iter()
-        .filter(|s| s.t >= 500.0)
-        .map(|s| (s.y - q_star).abs())
+        .filter(|s| s.signals.t >= 500.0)
+        .map(|s| (s.signals.y - q_star).abs())
         .fold(0.0, f64::max);
     println!("{name}: max |y - q*| over [500, 600] s = {worst:e}");
     assert!(worst <= 0.015, "{name}: {worst}");
@@ -120,10 +130,16 @@ fn critical_gains_at_the_worst_v_f_bound_the_preset_gains() {
     // Table II's gains are refused for modes 2 and 3, naming the fields.
     let bad = Scenario::load_with_overrides("nominal", &["control.gains=[1.8, 2.4, 3.5]".into()])
         .unwrap();
-    let errs = rampguard_sim::validate(&bad).unwrap_err();
+    // the cheap rules pass; the stability check refuses them
+    assert!(bad.validate().is_ok());
+    let Err(SimError::Invalid(errs)) = rampguard_sim::prepare(&bad) else {
+        panic!("Table II's gains must be refused");
+    };
     let paths: Vec<&str> = errs.iter().map(|e| e.path.as_str()).collect();
     assert_eq!(paths, ["control.gains[1]", "control.gains[2]"]);
     // paper-table runs them with a warning.
-    let w = rampguard_sim::validate(&Scenario::load("paper-table").unwrap()).unwrap();
+    let w = rampguard_sim::prepare(&Scenario::load("paper-table").unwrap())
+        .unwrap()
+        .warnings;
     assert!(w.iter().any(|w| w.path == "control.gains[2]"), "{w:?}");
 }

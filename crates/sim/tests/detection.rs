@@ -2,7 +2,7 @@
 
 use rampguard_detect::RateBasis;
 use rampguard_sim::calibrate::{calibrate_scenario, derived_seed};
-use rampguard_sim::{RecordOptions, Scenario, run_with};
+use rampguard_sim::{Scenario, run};
 
 fn load(spec: &str, sets: &[&str]) -> Scenario {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
@@ -10,16 +10,8 @@ fn load(spec: &str, sets: &[&str]) -> Scenario {
 }
 
 fn residual(sc: &Scenario) -> (Vec<f64>, Vec<f64>, rampguard_sim::RunResult) {
-    let r = run_with(
-        sc,
-        RecordOptions {
-            fields: false,
-            ..RecordOptions::default()
-        },
-        None,
-    )
-    .unwrap();
-    let t = r.timeseries.iter().map(|s| s.t).collect();
+    let r = run(sc, None).unwrap();
+    let t = r.timeseries.iter().map(|s| s.signals.t).collect();
     let v = r
         .timeseries
         .iter()

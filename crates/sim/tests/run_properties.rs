@@ -3,7 +3,7 @@
 //! breakdown is a typed error).
 
 use proptest::prelude::*;
-use rampguard_sim::{RecordOptions, Scenario, SimError, run_with};
+use rampguard_sim::{Scenario, SimError, run};
 
 const FIELDS: [&str; 10] = [
     "numerics.t_end",
@@ -52,13 +52,13 @@ proptest! {
                 return Ok(());
             }
         };
-        match run_with(&scenario, RecordOptions::default(), None) {
+        match run(&scenario, None) {
             Ok(r) => {
                 prop_assert!(r.summary.conservation.relative_error.is_finite());
                 for s in &r.timeseries {
                     let d = s.detection.as_ref().map(|d| d.r).unwrap_or(0.0);
-                    for x in [s.t, s.q_s, s.u_nominal, s.u_applied, s.q_in, s.y, s.y_meas, s.queue, d] {
-                        prop_assert!(x.is_finite(), "non-finite sample at t = {}", s.t);
+                    for x in [s.signals.t, s.signals.q_s, s.signals.u_nominal, s.signals.u_applied, s.signals.q_in, s.signals.y, s.signals.y_meas, s.queue, d] {
+                        prop_assert!(x.is_finite(), "non-finite sample at t = {}", s.signals.t);
                     }
                 }
                 for f in &r.fields {

@@ -1,7 +1,7 @@
 //! `numerics.sample_dt`: the loop's sample period, independent of the grid.
 
-use rampguard_sim::simulation::run_dt;
-use rampguard_sim::{RunResult, Scenario, run, validate};
+use rampguard_sim::Clock;
+use rampguard_sim::{RunResult, Scenario, run};
 
 fn load(sets: &[&str]) -> Scenario {
     let sets: Vec<String> = sets.iter().map(ToString::to_string).collect();
@@ -18,15 +18,20 @@ const FAST: [&str; 3] = ["numerics.t_end=200", "numerics.dx=10", "attack.onset_s
 #[test]
 fn sample_period_equal_to_the_cfl_step_is_the_default_loop() {
     let base = run_sets(&FAST);
-    let dt = run_dt(&load(&FAST)).unwrap();
+    let dt = Clock::of(&load(&FAST)).unwrap().plant_dt;
     let set = format!("numerics.sample_dt={dt:?}");
     let sampled = run_sets(&[FAST[0], FAST[1], FAST[2], &set]);
     assert_eq!(sampled.summary.numerics.substepped_steps, 0);
     assert_eq!(base.timeseries.len(), sampled.timeseries.len());
     for (a, b) in base.timeseries.iter().zip(&sampled.timeseries) {
-        assert_eq!(a.y.to_bits(), b.y.to_bits(), "t = {}", a.t);
+        assert_eq!(
+            a.signals.y.to_bits(),
+            b.signals.y.to_bits(),
+            "t = {}",
+            a.signals.t
+        );
         let (ra, rb) = (a.detection.as_ref().unwrap(), b.detection.as_ref().unwrap());
-        assert_eq!(ra.r.to_bits(), rb.r.to_bits(), "t = {}", a.t);
+        assert_eq!(ra.r.to_bits(), rb.r.to_bits(), "t = {}", a.signals.t);
     }
 }
 
@@ -46,8 +51,13 @@ fn a_fixed_sample_period_makes_the_noise_independent_of_the_grid() {
         let mut worst = 0.0f64;
         let mut shared = 0;
         for a in &coarse.timeseries {
-            if let Some(b) = fine.timeseries.iter().find(|b| (b.t - a.t).abs() < 1e-9) {
-                worst = worst.max((a.y_meas / a.y - b.y_meas / b.y).abs());
+            if let Some(b) = fine
+                .timeseries
+                .iter()
+                .find(|b| (b.signals.t - a.signals.t).abs() < 1e-9)
+            {
+                worst = worst
+                    .max((a.signals.y_meas / a.signals.y - b.signals.y_meas / b.signals.y).abs());
                 shared += 1;
             }
         }
@@ -69,7 +79,7 @@ fn a_fixed_sample_period_makes_the_noise_independent_of_the_grid() {
 #[test]
 fn sample_period_is_validated() {
     let bad = |sets: &[&str], path: &str| {
-        let errs = validate(&load(sets)).expect_err("must be refused");
+        let errs = load(sets).validate().expect_err("must be refused");
         assert!(
             errs.iter().any(|e| e.path == path),
             "{sets:?}: expected an error at {path}, got {errs:?}"
@@ -83,10 +93,8 @@ fn sample_period_is_validated() {
     // 10 s at dx 2.5 m needs about 160 plant steps at 34.5 m/s
     bad(&["numerics.sample_dt=10.0"], "numerics.max_substeps");
     assert!(
-        validate(&load(&[
-            "numerics.sample_dt=10.0",
-            "numerics.max_substeps=256"
-        ]))
-        .is_ok()
+        load(&["numerics.sample_dt=10.0", "numerics.max_substeps=256"])
+            .validate()
+            .is_ok()
     );
 }

@@ -5,8 +5,8 @@ use rampguard_model::samples;
 use rampguard_sim::overrides::{PathSegment, parse_path, parse_value};
 use rampguard_sim::presets;
 use rampguard_sim::{
-    AttackKind, ControlSign, DEFAULT_PRESET, FieldError, ModeConfig, Scenario, ScenarioError,
-    apply_override,
+    AttackKind, Clock, DEFAULT_PRESET, FeedbackSign, FieldError, Scenario, ScenarioError,
+    TrafficMode, apply_override,
 };
 
 fn preset(name: &str) -> Scenario {
@@ -71,13 +71,10 @@ fn every_preset_parses_and_validates() {
 
 #[test]
 fn presets_carry_the_paper_segment_modes_and_gains() {
-    let paper: Vec<ModeConfig> = samples::paper_modes()
-        .into_iter()
-        .map(ModeConfig::from)
-        .collect();
+    let paper: Vec<TrafficMode> = samples::paper_modes();
     for name in presets::names() {
         let s = preset(name);
-        assert_eq!(s.segment(), samples::paper_segment(), "{name}");
+        assert_eq!(s.segment, samples::paper_segment(), "{name}");
         // Table II's gains only in paper-table; elsewhere <= 0.75 k_crit at the worst v_f.
         let gains = if name == "paper-table" {
             samples::PAPER_GAINS.to_vec()
@@ -86,13 +83,10 @@ fn presets_carry_the_paper_segment_modes_and_gains() {
         };
         assert_eq!(s.control.gains, gains, "{name}");
         assert_eq!(s.control.allow_unstable, name == "paper-table", "{name}");
-        assert_eq!(s.control.sign, ControlSign::Negative, "{name}");
+        assert_eq!(s.control.sign, FeedbackSign::Negative, "{name}");
         assert!((s.numerics.t_end - 600.0).abs() < 1e-12);
         if name == "paper-table" {
-            let table: Vec<ModeConfig> = samples::paper_table_modes()
-                .into_iter()
-                .map(ModeConfig::from)
-                .collect();
+            let table: Vec<TrafficMode> = samples::paper_table_modes();
             assert_eq!(s.modes, table);
         } else {
             assert_eq!(s.modes, paper, "{name}");
@@ -251,7 +245,11 @@ fn rule_segment_parameters_finite_positive() {
     rule(&["segment.rho_max=0.0"], "segment.rho_max", "0.0");
     rule(&["segment.gamma=nan"], "segment.gamma", "NaN");
     let e = rule(&["segment.tau=inf"], "segment.tau", "inf");
-    assert!(e.rule.contains("finite and > 0"));
+    assert!(e.rule.contains("finite"), "{e}");
+    // physically meaningful ranges
+    rule(&["segment.rho_max=1e308"], "segment.rho_max", "1e308");
+    rule(&["segment.gamma=1e6"], "segment.gamma", "1000000.0");
+    rule(&["segment.tau=1e-300"], "segment.tau", "1e-300");
 }
 
 #[test]
@@ -340,81 +338,38 @@ fn rule_control_gains() {
 }
 
 #[test]
-fn gain_check_hook_errors_unless_allow_unstable() {
-    let check = |c: &rampguard_model::ModeConstants, k: f64, sign: ControlSign| {
-        (k > 2.0 && sign == ControlSign::Negative).then(|| format!("k > 2 with v* = {}", c.v_star))
-    };
+fn gain_check_errors_unless_allow_unstable() {
+    // critical gains given: 2.0 for modes 2 and 3, none found for mode 1
+    let k_crit = [None, Some(2.0), Some(2.0)];
     let paper_gains = "control.gains=[1.8, 2.4, 3.5]";
     let s = with("nominal", &[paper_gains]);
-    let errs = s.validate_with(&check).unwrap_err();
+    let errs = s.validate_with(Some(&k_crit)).unwrap_err();
     let paths: Vec<&str> = errs.iter().map(|e| e.path.as_str()).collect();
     assert_eq!(paths, ["control.gains[1]", "control.gains[2]"]);
     assert_eq!(errs[0].value, "2.4");
-    assert!(errs[0].rule.contains("v* = 7") && errs[0].rule.contains("allow_unstable"));
+    assert!(errs[0].rule.contains("k_crit = 2.0000") && errs[0].rule.contains("allow_unstable"));
 
     let s = with("nominal", &[paper_gains, "control.allow_unstable=true"]);
-    let warnings = s.validate_with(&check).unwrap();
+    let warnings = s.validate_with(Some(&k_crit)).unwrap();
     assert_eq!(warnings.len(), 2);
     assert_eq!(warnings[1].path, "control.gains[2]");
-    // validate() accepts every gain
-    preset("nominal").validate().unwrap();
+    // validate() (no critical gains) accepts every gain
+    s.validate().unwrap();
+    with("nominal", &[paper_gains]).validate().unwrap();
 }
 
 #[test]
-fn paper_sign_is_a_warning() {
-    let w = with("nominal", &["control.sign=paper"]).validate().unwrap();
-    assert_eq!(w.len(), 1);
-    assert_eq!(w[0].path, "control.sign");
-}
-
-#[test]
-fn rule_supervisor() {
-    rule(
-        &["supervisor.identification_delay_s=-40.0"],
-        "supervisor.identification_delay_s",
-        "-40.0",
-    );
-    rule(
-        &["supervisor.dwell_tau_a_s=0.0"],
-        "supervisor.dwell_tau_a_s",
-        "0.0",
-    );
-}
-
-#[test]
-fn rule_numerics() {
-    rule(&["numerics.t_end=0.0"], "numerics.t_end", "0.0");
-    rule(&["numerics.dx=-2.5"], "numerics.dx", "-2.5");
-    let e = rule(&["numerics.dx=2000.0"], "numerics.dx", "2000.0");
-    assert!(e.rule.contains("segment.length"), "{e}");
-    let e = rule(&["numerics.dx=0.001"], "numerics.dx", "0.001");
-    assert!(e.rule.contains("cells"), "{e}");
-    rule(&["numerics.order=3"], "numerics.order", "3");
-    rule(&["numerics.order=0"], "numerics.order", "0");
-    rule(&["numerics.cfl=0.0"], "numerics.cfl", "0.0");
-    let e = rule(&["numerics.cfl=1.5"], "numerics.cfl", "1.5");
-    assert!(e.rule.contains("<= 1"));
-    rule(&["numerics.dt=-0.1"], "numerics.dt", "-0.1");
-    let e = rule(&["numerics.dt=10.0"], "numerics.dt", "10.0");
-    assert!(e.rule.contains("CFL"), "{e}");
-    rule(
-        &["numerics.rho_cap_fraction=1.5"],
-        "numerics.rho_cap_fraction",
-        "1.5",
-    );
-    let e = rule(&["numerics.t_end=1e9"], "numerics.t_end", "1000000000.0");
-    assert!(e.rule.contains("time steps"), "{e}");
-    // a fine but legal dt counts steps from dt
-    let e = rule(&["numerics.dt=1e-5"], "numerics.t_end", "600.0");
-    assert!(e.rule.contains("1e-5"), "{e}");
-}
-
-#[test]
-fn estimated_dt_uses_the_fastest_wave() {
+fn the_plant_step_is_the_cfl_step_of_the_fastest_possible_wave() {
     let s = preset("nominal");
-    // mode 3: gamma p* = 24, v* = 8 -> max |lambda| = 16 m/s
-    let dt = s.estimated_dt().unwrap();
-    assert!((dt - 0.9 * 5.0 / (1.25 * 16.0)).abs() < 1e-12, "{dt}");
+    let dx = s.numerics.dx;
+    // the modes' equilibria: mode 3 has gamma p* = 24, v* = 8 -> max |lambda| = 16 m/s, margin
+    // 1.25; every ARZ wave is bounded by max(1, gamma) (v_f + half-width) = 32 + 2.5 m/s
+    let eq = 0.9 * dx / (1.25 * 16.0);
+    let bound = 0.9 * dx / 34.5;
+    let c = Clock::of(&s).unwrap();
+    assert!((c.plant_dt - eq.min(bound)).abs() < 1e-15, "{}", c.plant_dt);
+    assert!((c.loop_dt - c.plant_dt).abs() < 1e-15);
+    assert_eq!(c.steps, (600.0 / c.plant_dt - 1e-9).ceil() as usize);
 }
 
 #[test]
@@ -435,13 +390,37 @@ fn rule_uncertainty_levels() {
     );
     let e = rule(
         &[
-            "uncertainty.mainline.amplitude=0.7",
+            "uncertainty.mainline.amplitude=0.8",
             "uncertainty.mainline.offset=-0.3",
         ],
         "uncertainty.mainline.amplitude",
-        "0.7",
+        "0.8",
     );
-    assert!(e.rule.contains("offset") && e.rule.contains("< 1"), "{e}");
+    assert!(
+        e.rule.contains("offset") && e.rule.contains("below 0"),
+        "{e}"
+    );
+    // demand from 0 to 150 % of capacity is allowed (mode 3: q* = 0.96, capacity 1.28 veh/s)
+    assert!(
+        with(
+            "fdi",
+            &[
+                "uncertainty.mainline.amplitude=0.5",
+                "uncertainty.mainline.offset=0.5"
+            ]
+        )
+        .validate()
+        .is_ok()
+    );
+    let e = rule(
+        &[
+            "uncertainty.mainline.amplitude=0.5",
+            "uncertainty.mainline.offset=0.6",
+        ],
+        "uncertainty.mainline.offset",
+        "0.6",
+    );
+    assert!(e.rule.contains("capacity"), "{e}");
     rule(
         &["uncertainty.mainline.offset=inf"],
         "uncertainty.mainline.offset",
@@ -457,12 +436,17 @@ fn rule_uncertainty_levels() {
         "uncertainty.v_f.half_width",
         "-2.5",
     );
-    let e = rule(
+    rule(
         &["uncertainty.v_f.half_width=24.0"],
         "uncertainty.v_f.half_width",
         "24.0",
     );
-    assert!(e.rule.contains("modes[i].v_f = 24.0"), "{e}");
+    let e = rule(
+        &["modes[0].v_f=15.0", "uncertainty.v_f.half_width=16.0"],
+        "uncertainty.v_f.half_width",
+        "16.0",
+    );
+    assert!(e.rule.contains("modes[i].v_f = 15.0"), "{e}");
     rule(
         &["uncertainty.forcing.amplitude=nan"],
         "uncertainty.forcing.amplitude",
@@ -621,7 +605,14 @@ fn rule_detector() {
 
 #[test]
 fn rule_decision() {
-    rule(&["decision.threshold=0.0"], "decision.threshold", "0.0");
+    // J = 0 is a valid threshold (the rule is stat > J); a negative one is not
+    assert!(with("fdi", &["decision.threshold=0.0"]).validate().is_ok());
+    rule(&["decision.threshold=-0.1"], "decision.threshold", "-0.1");
+    rule(
+        &["decision.window_s=1e9"],
+        "decision.window_s",
+        "1000000000.0",
+    );
     rule(&["decision.warmup_s=-1.0"], "decision.warmup_s", "-1.0");
     rule(&["decision.window_s=0.0"], "decision.window_s", "0.0");
     rule(&["decision.k=0"], "decision.k", "0");

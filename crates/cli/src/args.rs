@@ -1,0 +1,194 @@
+//! The command line: commands, their arguments and the value enums (clap derive).
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use rampguard_sim::DEFAULT_PRESET;
+
+#[derive(Parser)]
+#[command(
+    name = "rampguard",
+    version,
+    about = "Freeway ramp metering under switching attacks: simulate, attack, detect"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// The main job: the closed loop with its attack and the detectors; writes the outputs,
+    /// plots and report.html, and prints a summary (default preset `fdi`).
+    Run(RunArgs),
+    /// The closed loop without detectors (preset name or TOML file); writes the outputs.
+    Simulate(SimulateArgs),
+    /// List the presets, or print one as TOML that runs unchanged.
+    Presets {
+        /// Preset to print.
+        name: Option<String>,
+    },
+    /// Threshold from a false-alarm rate on nominal Monte Carlo runs; writes calibration.json.
+    Calibrate(CalibrateArgs),
+    /// Closed-loop stability, Theorem 1 verdicts and measured detector indices; writes
+    /// design.json and design.md.
+    Design(DesignArgs),
+    /// Monte Carlo campaign: a campaign file (base + axes) or a plain scenario with --runs seeds;
+    /// each case is an attacked run with its nominal twin. Writes cases.jsonl (streamed),
+    /// cases.csv, campaign.json (statistics per group, ROC, AUC, timings) and roc.csv (built
+    /// with the `parquet` feature: also cases.parquet and roc.parquet).
+    Campaign(CampaignArgs),
+    /// Combine campaign shard directories into one cases.csv, campaign.json and roc.csv (and,
+    /// with the `parquet` feature, cases.parquet and roc.parquet).
+    Merge {
+        /// Shard output directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Redraw the plots and report.html of a saved run, campaign or design directory.
+    Report {
+        /// The output directory.
+        dir: PathBuf,
+    },
+}
+
+/// What `--far` means.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Basis {
+    /// Per output sample after the warm-up (the paper's P(r > J)).
+    Sample,
+    /// Per run: the fraction of nominal runs with any alarm after the warm-up.
+    Run,
+}
+
+/// A decision rule (its parameters come from the scenario's `[decision]`).
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Rule {
+    /// `stat > J`.
+    Threshold,
+    /// Moving average over `decision.window_s` above `J`.
+    MovingAverage,
+    /// `k` of the last `n` output samples above `J`.
+    Persistence,
+    /// CUSUM above `h`.
+    Cusum,
+}
+
+impl Rule {
+    /// The detect crate's rule.
+    pub fn kind(self) -> rampguard_sim::RuleKind {
+        use rampguard_sim::RuleKind;
+        match self {
+            Rule::Threshold => RuleKind::Threshold,
+            Rule::MovingAverage => RuleKind::MovingAverage,
+            Rule::Persistence => RuleKind::Persistence,
+            Rule::Cusum => RuleKind::Cusum,
+        }
+    }
+}
+
+/// The scenario, its overrides and its seed (shared by every command that runs a scenario).
+#[derive(Args, Clone)]
+pub struct ScenarioArgs {
+    /// Preset name or scenario file.
+    #[arg(default_value = DEFAULT_PRESET)]
+    pub scenario: String,
+    /// `path=value` override, e.g. `--set numerics.t_end=60` (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub sets: Vec<String>,
+    /// Master seed (replaces the scenario's `seed`; any 64-bit unsigned integer).
+    #[arg(long, allow_negative_numbers = true)]
+    pub seed: Option<u64>,
+}
+
+#[derive(Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output directory (default `out/<scenario name>`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Use the decision rule, threshold and parameters of a calibration.json (from `calibrate`).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Do not draw plots and report.html.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+#[derive(Args)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output directory (default `out/<scenario name>`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct CalibrateArgs {
+    /// The scenario (its attack is turned off).
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Target false-alarm rate, in [0, 1).
+    #[arg(long, default_value_t = 0.15)]
+    pub far: f64,
+    /// Number of nominal runs.
+    #[arg(long, default_value_t = 40, allow_negative_numbers = true)]
+    pub runs: usize,
+    /// What --far means.
+    #[arg(long, value_enum, default_value_t = Basis::Sample)]
+    pub basis: Basis,
+    /// Decision rule (its parameters come from the scenario's [decision]).
+    #[arg(long, value_enum)]
+    pub rule: Option<Rule>,
+    /// Output directory (default `out/<scenario>-calibration`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct CampaignArgs {
+    /// Campaign file (TOML with `base` and `[axes]`), or a preset / scenario file.
+    #[arg(default_value = DEFAULT_PRESET)]
+    pub spec: String,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of seeds (default 100 for a plain scenario; replaces a campaign file's seeds).
+    #[arg(long, allow_negative_numbers = true)]
+    pub runs: Option<u64>,
+    /// Run the shard `i/n` (1-based): the cases whose 0-based index is i-1 mod n.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Worker threads (default RAYON_NUM_THREADS, then all cores).
+    #[arg(long, allow_negative_numbers = true)]
+    pub threads: Option<usize>,
+    /// Skip the cases already in OUT/cases.jsonl.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run at most this many new cases (then write the outputs of what is done).
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Use the decision rule, threshold and parameters of a calibration.json (from `calibrate`).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// `path=value` override of the base scenario (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub sets: Vec<String>,
+    /// Do not draw plots and report.html.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+#[derive(Args)]
+pub struct DesignArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output directory (default `out/<scenario>-design`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}

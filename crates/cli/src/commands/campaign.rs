@@ -1,0 +1,79 @@
+//! `rampguard campaign` and `rampguard merge`: Monte Carlo campaigns and their shards.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use rampguard_sim::campaign::{CampaignSpec, RunOptions, finalize, run_campaign};
+
+use crate::args::CampaignArgs;
+use crate::commands::read_calibration;
+use crate::failure::Failure;
+use crate::print;
+
+/// `--shard i/n`, 1-based.
+fn parse_shard(s: &str) -> Result<(usize, usize), Failure> {
+    s.split_once('/')
+        .and_then(|(i, n)| Some((i.trim().parse().ok()?, n.trim().parse().ok()?)))
+        .filter(|&(i, n): &(usize, usize)| i >= 1 && i <= n)
+        .ok_or_else(|| Failure::input(format!("--shard {s}: expected i/n with 1 <= i <= n")))
+}
+
+pub fn campaign(a: CampaignArgs) -> Result<(), Failure> {
+    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    if a.runs == Some(0) {
+        return Err(Failure::input("--runs must be >= 1"));
+    }
+    let mut spec = CampaignSpec::load(&a.spec, a.runs, &a.sets)?;
+    if let Some(path) = &a.calibration {
+        let cal = read_calibration(path)?;
+        spec.apply_calibration(&cal, &path.display().to_string())?;
+    }
+    let opts = RunOptions {
+        threads: a.threads,
+        shard,
+        resume: a.resume,
+        limit: a.limit,
+        no_fork: false,
+    };
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} cases  {per_sec}  ETA {eta}",
+        ) {
+            b.set_style(style);
+        }
+        b
+    });
+    let tick = |k: usize, n: usize| {
+        if let Some(b) = &bar {
+            b.set_length(n as u64);
+            b.set_position(k as u64);
+        }
+    };
+    let run = run_campaign(&spec, &a.out, &opts, Some(&tick));
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let run = run?;
+    let rep = finalize(&a.out, run.timings)?;
+    if !a.no_plots
+        && let Err(e) = rampguard_report::render_campaign(&a.out)
+    {
+        eprintln!("warning: campaign plots not drawn: {e}");
+    }
+    print::campaign(&rep, &a.out);
+    if run.skipped > 0 {
+        println!("resumed       {} cases already done", run.skipped);
+    }
+    Ok(())
+}
+
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
+    let rep = rampguard_sim::campaign::merge(dirs, out)?;
+    if let Err(e) = rampguard_report::render_campaign(out) {
+        eprintln!("warning: campaign plots not drawn: {e}");
+    }
+    print::campaign(&rep, out);
+    Ok(())
+}

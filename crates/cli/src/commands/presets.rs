@@ -1,0 +1,31 @@
+//! `rampguard presets [NAME]`: list the presets, or print one as TOML.
+
+use rampguard_sim::{DEFAULT_PRESET, Scenario, presets};
+
+use crate::failure::Failure;
+
+pub fn presets(name: Option<String>) -> Result<(), Failure> {
+    match name {
+        Some(n) => {
+            let text = presets::get(&n).ok_or_else(|| {
+                Failure::input(format!(
+                    "unknown preset `{n}`; presets: {}",
+                    presets::names().join(", ")
+                ))
+            })?;
+            print!("{text}");
+        }
+        None => {
+            for n in presets::names() {
+                let s = Scenario::load(n)?;
+                let default = if n == DEFAULT_PRESET {
+                    " (default)"
+                } else {
+                    ""
+                };
+                println!("{n:<12} {}{default}", s.description);
+            }
+        }
+    }
+    Ok(())
+}

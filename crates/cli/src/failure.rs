@@ -1,0 +1,67 @@
+//! Failures and their exit codes: 0 ran (whatever the traffic or the detector did), 1 numerical
+//! breakdown, 2 bad input (each problem on its own line, naming the field).
+
+use rampguard_sim::campaign::CampaignError;
+use rampguard_sim::{ScenarioError, SimError};
+
+/// A failure with its exit code and the lines to print on stderr.
+pub struct Failure {
+    pub code: u8,
+    pub lines: Vec<String>,
+}
+
+impl Failure {
+    /// Bad input (exit 2).
+    pub fn input(line: impl Into<String>) -> Self {
+        Self {
+            code: 2,
+            lines: vec![format!("error: {}", line.into())],
+        }
+    }
+
+    /// A file could not be written (exit 1).
+    pub fn io(line: impl Into<String>) -> Self {
+        Self {
+            code: 1,
+            lines: vec![format!("error: {}", line.into())],
+        }
+    }
+}
+
+impl From<ScenarioError> for Failure {
+    fn from(e: ScenarioError) -> Self {
+        match e {
+            ScenarioError::Invalid(errors) => invalid(&errors),
+            e => Failure::input(e.to_string()),
+        }
+    }
+}
+
+fn invalid(errors: &[rampguard_sim::FieldError]) -> Failure {
+    let mut lines = vec!["error: invalid scenario:".to_string()];
+    lines.extend(errors.iter().map(|e| format!("  {e}")));
+    Failure { code: 2, lines }
+}
+
+impl From<SimError> for Failure {
+    fn from(e: SimError) -> Self {
+        match e {
+            SimError::Invalid(errors) => invalid(&errors),
+            e => Failure {
+                code: 1,
+                lines: vec![format!("error: {e}")],
+            },
+        }
+    }
+}
+
+impl From<CampaignError> for Failure {
+    fn from(e: CampaignError) -> Self {
+        match e {
+            CampaignError::Io { .. } => Failure::io(e.to_string()),
+            CampaignError::Scenario(e) => e.into(),
+            CampaignError::Sim(e) => e.into(),
+            e => Failure::input(e.to_string()),
+        }
+    }
+}

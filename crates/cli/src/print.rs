@@ -1,0 +1,170 @@
+//! What the commands print on stdout.
+
+use std::path::Path;
+
+use rampguard_sim::RunResult;
+use rampguard_sim::schema::{CalibrationReport, CampaignReport};
+
+/// The result of `rampguard calibrate`.
+pub fn calibration(rep: &CalibrationReport, wall: f64, path: &Path) {
+    println!(
+        "scenario        {} ({} nominal runs, {wall:.1} s wall)",
+        rep.scenario, rep.runs
+    );
+    println!("rule            {} (warm-up {} s)", rep.rule, rep.warmup_s);
+    let basis = match rep.basis {
+        rampguard_detect::RateBasis::Sample => "sample",
+        rampguard_detect::RateBasis::Run => "run",
+    };
+    println!(
+        "threshold       {:.6} for a {basis} false-alarm rate of {}",
+        rep.threshold, rep.far_target
+    );
+    println!(
+        "per sample      {:.4} [{:.4}, {:.4}]",
+        rep.per_sample_far.value, rep.per_sample_far.lo, rep.per_sample_far.hi
+    );
+    println!(
+        "per run         {:.3} [{:.3}, {:.3}] ({} of {})",
+        rep.per_run_far.value,
+        rep.per_run_far.lo,
+        rep.per_run_far.hi,
+        rep.per_run_far.count,
+        rep.per_run_far.trials
+    );
+    for n in &rep.notes {
+        println!("note            {n}");
+    }
+    println!("written         {}", path.display());
+}
+
+/// The one-screen summary of `rampguard run`.
+pub fn run_summary(r: &RunResult, out: &Path, wall: f64) {
+    let s = &r.summary;
+    let (ymin, ymax) = r
+        .timeseries
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+            (lo.min(x.signals.y), hi.max(x.signals.y))
+        });
+    println!("scenario      {} (seed {})", s.scenario, s.seed);
+    println!(
+        "numerics      dx = {} m, dt = {:.4} s, order {}, {} steps",
+        s.numerics.dx, s.numerics.dt, s.numerics.order, s.numerics.steps
+    );
+    println!(
+        "conservation  relative error {:.3e} (in {:.2}, out {:.2}, queue {:.2} veh)",
+        s.conservation.relative_error,
+        s.conservation.inflow,
+        s.conservation.outflow,
+        s.conservation.queue_end
+    );
+    let eff = s
+        .attack
+        .effective_s
+        .map_or_else(|| "never".to_string(), |t| format!("{t:.2} s"));
+    println!("attack        {}, effective at {eff}", s.attack.kind);
+    println!("outflow y     [{ymin:.4}, {ymax:.4}] veh/s");
+    match &s.detection {
+        Some(d) => {
+            println!(
+                "detection     rule {}, threshold {:.4}, warm-up {} s",
+                d.rule, d.threshold, d.warmup_s
+            );
+            match (d.first_alarm_s, d.delay_s) {
+                (Some(a), Some(dl)) => println!(
+                    "              first alarm {a:.1} s, delay {dl:.1} s after the effective time"
+                ),
+                _ => println!("              no alarm at or after the effective time"),
+            }
+            println!(
+                "              false alarms (after warm-up, before the effective time): {}",
+                d.alarms_before_effective
+            );
+            if let Some(tc) = d.first_causal_alarm_s {
+                println!(
+                    "              first alarm after the attack could reach the sensor: {tc:.1} s"
+                );
+            }
+            if let Some(te) = d.earliest_visible_s {
+                println!(
+                    "              earliest time the outlet sensor can see the attack: {te:.1} s (effective + L/v*)"
+                );
+            }
+        }
+        None => println!("detection     off"),
+    }
+    let im = &s.impact;
+    println!(
+        "impact        {:.2} veh-h on the road, {:.2} veh-h queued (max queue {:.1} veh), min spacing at the outlet {:.2} m",
+        im.vehicle_hours_road, im.vehicle_hours_queue, im.max_queue_veh, im.min_spacing_last_cell_m
+    );
+    println!(
+        "steps         {} redone as {} plant substeps (CFL); {} redone at first order (positivity)",
+        s.numerics.substepped_steps, s.numerics.substeps, s.fallback_steps
+    );
+    println!("wall time     {wall:.2} s");
+    println!(
+        "outputs       {} (summary.json, timeseries.csv, fields.csv, scenario.toml, report.html)",
+        out.display()
+    );
+}
+
+/// The per-group statistics of a campaign.
+pub fn campaign(rep: &CampaignReport, out: &Path) {
+    let t = &rep.timings;
+    println!(
+        "campaign      {} ({} of {} cases recorded, {} failed)",
+        rep.name, rep.cases, rep.cases_total, rep.failed
+    );
+    println!(
+        "timings       {} cases ({} simulations) in {:.2} s on {} threads: {:.1} cases/s",
+        t.cases, t.simulations, t.wall_s, t.threads, t.cases_per_second
+    );
+    for g in &rep.groups {
+        let name = if g.group.is_empty() {
+            "all".to_string()
+        } else {
+            g.group
+                .iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let d = &g.detection;
+        println!("group         {name}");
+        println!(
+            "  detection   {:.3} [{:.3}, {:.3}] ({} of {}, {} missed)",
+            d.value, d.lo, d.hi, d.count, d.trials, g.misses
+        );
+        if let Some(dl) = &g.delay_s {
+            println!(
+                "  delay       p10 {:.1} / median {:.1} / p90 {:.1} s (min {:.1}, max {:.1})",
+                dl.p10, dl.p50, dl.p90, dl.min, dl.max
+            );
+        }
+        let f = &g.false_alarm_per_run;
+        println!(
+            "  FAR run     {:.3} [{:.3}, {:.3}] ({} of {} twins)",
+            f.value, f.lo, f.hi, f.count, f.trials
+        );
+        let s = &g.false_alarm_per_sample;
+        println!("  FAR sample  {:.4} [{:.4}, {:.4}]", s.value, s.lo, s.hi);
+        if let Some(a) = g.auc {
+            println!("  AUC         {a:.3}");
+        }
+    }
+    if let (Some(a), Some(c), Some(w)) = (rep.auc, rep.auc_causal, rep.auc_window) {
+        println!(
+            "ROC           AUC {a:.3}, causal AUC {c:.3}, window-matched AUC {w:.3} (threshold rule on r)"
+        );
+    }
+    for (i, e) in rep.failures.iter().take(5) {
+        println!("failed        case {i}: {e}");
+    }
+    println!(
+        "outputs       {} ({})",
+        out.display(),
+        rampguard_sim::campaign::OUTPUT_FILES.join(", ")
+    );
+}

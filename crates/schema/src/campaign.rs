@@ -1,0 +1,230 @@
+//! A campaign's files: `spec.json` (what was run), `cases.jsonl` (one [`CaseRecord`] per line)
+//! and `campaign.json` ([`CampaignReport`]: statistics per group, ROC, timings).
+
+use rampguard_detect::Rate;
+use serde::{Deserialize, Serialize};
+
+/// One case's result (a line of `cases.jsonl`, a row of `cases.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaseRecord {
+    /// Case index.
+    pub index: usize,
+    /// Axis values (TOML text), in axis order.
+    pub axes: Vec<(String, String)>,
+    /// Seeds-axis index.
+    pub seed_index: usize,
+    /// Run seed.
+    pub seed: u64,
+    /// Identifies the nominal twin (seed and non-attack axes).
+    pub twin: String,
+    /// The error of a failed case.
+    pub error: Option<String>,
+    /// Attack kind of the attacked run.
+    pub attack: String,
+    /// First time the delivered command differed [s].
+    pub effective_s: Option<f64>,
+    /// The scenario's rule detected the attack.
+    pub detected: bool,
+    /// First alarm at or after the effective time [s].
+    pub first_alarm_s: Option<f64>,
+    /// Its delay [s].
+    pub delay_s: Option<f64>,
+    /// First alarm after `earliest_visible_s` [s].
+    pub first_causal_alarm_s: Option<f64>,
+    /// `first_causal_alarm_s - effective_s` [s].
+    pub causal_delay_s: Option<f64>,
+    /// Alarms of the attacked run after warm-up and before the effective time.
+    pub false_alarms: usize,
+    /// Alarms of the twin after warm-up.
+    pub twin_alarms: usize,
+    /// Output samples of the twin after warm-up.
+    pub twin_samples: u64,
+    /// Of those, samples at which the rule decided "attack".
+    pub twin_samples_alarmed: u64,
+    /// Max of `r` after warm-up in the twin (ROC).
+    pub twin_max_r: Option<f64>,
+    /// Max of `r` over the attacked run's window `[max(effective, warm-up), t_end]` in the
+    /// twin (window-matched ROC).
+    pub twin_max_r_window: Option<f64>,
+    /// Max of `r` over `[max(effective, warm-up), t_end]` in the attacked run (ROC).
+    pub attacked_max_r: Option<f64>,
+    /// Max of `r` over `[max(earliest_visible, warm-up), t_end]` (causal ROC).
+    pub attacked_max_r_causal: Option<f64>,
+    /// Attacked minus twin total vehicle-hours.
+    pub extra_vehicle_hours: Option<f64>,
+    /// Largest ramp queue of the attacked run [veh].
+    pub max_queue_veh: Option<f64>,
+    /// Largest ramp queue of the twin [veh].
+    pub twin_max_queue_veh: Option<f64>,
+    /// Larger relative conservation error of the two runs.
+    pub conservation_error: Option<f64>,
+    /// Wall time of the case (not deterministic) [s].
+    pub wall_s: f64,
+}
+
+/// Timings of one invocation.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Timings {
+    /// Cases run (each with its twin).
+    pub cases: usize,
+    /// Simulations built (twins + attacked runs; a fork counts as one).
+    pub simulations: usize,
+    /// Wall time of running the cases [s].
+    pub wall_s: f64,
+    /// `cases / wall_s`.
+    pub cases_per_second: f64,
+    /// Threads.
+    pub threads: usize,
+}
+
+/// The `spec.json` written next to the cases (what `merge` needs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpecFile {
+    /// Campaign name.
+    pub name: String,
+    /// Base.
+    pub base: String,
+    /// Campaign seed.
+    pub seed: u64,
+    /// Cases in the whole campaign.
+    pub cases: usize,
+    /// Axis names.
+    pub axes: Vec<String>,
+    /// Group-by axes.
+    pub group_by: Vec<String>,
+}
+
+/// Min, quantiles (linear interpolation between order statistics), max and mean.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Distribution {
+    /// Number of values.
+    pub n: usize,
+    /// Smallest.
+    pub min: f64,
+    /// 10 % quantile.
+    pub p10: f64,
+    /// Median.
+    pub p50: f64,
+    /// 90 % quantile.
+    pub p90: f64,
+    /// Largest.
+    pub max: f64,
+    /// Mean.
+    pub mean: f64,
+}
+
+/// The `q` quantile of sorted `v` (`(n - 1) q` interpolated, R type 7).
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let h = (sorted.len() - 1) as f64 * q;
+    let lo = h.floor() as usize;
+    let hi = h.ceil() as usize;
+    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+}
+
+impl Distribution {
+    /// The distribution of `values` (None when empty).
+    pub fn of(values: &[f64]) -> Option<Self> {
+        if values.is_empty() {
+            return None;
+        }
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        Some(Self {
+            n: v.len(),
+            min: v[0],
+            p10: quantile(&v, 0.1),
+            p50: quantile(&v, 0.5),
+            p90: quantile(&v, 0.9),
+            max: v[v.len() - 1],
+            mean: v.iter().sum::<f64>() / v.len() as f64,
+        })
+    }
+}
+
+/// Statistics of one group of cases.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupStats {
+    /// The group's name: `axis=value` pairs joined by ", " (`all` without `group_by`); the same
+    /// text as the `group` column of `cases.csv`.
+    pub name: String,
+    /// The group's axis values.
+    pub group: Vec<(String, String)>,
+    /// Cases.
+    pub cases: usize,
+    /// Failed cases (excluded from everything below).
+    pub failed: usize,
+    /// Cases whose attack never changed the command (excluded from detection).
+    pub not_effective: usize,
+    /// Detected attacks (scenario's rule) among the effective ones, Wilson 95 %.
+    pub detection: Rate,
+    /// Missed attacks.
+    pub misses: u64,
+    /// Detection delays [s].
+    pub delay_s: Option<Distribution>,
+    /// Delays of the first causal alarm [s].
+    pub causal_delay_s: Option<Distribution>,
+    /// Per run: distinct twins with any alarm after warm-up.
+    pub false_alarm_per_run: Rate,
+    /// Per output sample after warm-up in the twins (samples autocorrelated: the interval is
+    /// optimistic).
+    pub false_alarm_per_sample: Rate,
+    /// Attacked runs with an alarm before the effective time.
+    pub attacked_early_alarm: Rate,
+    /// Extra vehicle-hours of the attack over the twin.
+    pub extra_vehicle_hours: Option<Distribution>,
+    /// Largest ramp queue of the attacked runs [veh].
+    pub max_queue_veh: Option<Distribution>,
+    /// AUC of this group's ROC (threshold rule on r).
+    pub auc: Option<f64>,
+}
+
+/// One ROC point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RocPoint {
+    /// Threshold `J` on `r` (alarm: `r > J`).
+    pub threshold: f64,
+    /// Per-run false-alarm rate of the twins.
+    pub fpr: f64,
+    /// Detection rate of the attacked runs.
+    pub tpr: f64,
+    /// Detection rate counting only alarms after `earliest_visible_s`.
+    pub tpr_causal: f64,
+    /// False-alarm rate of the twins over their attacked runs' windows (window-matched ROC).
+    pub fpr_window: f64,
+}
+
+/// `campaign.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CampaignReport {
+    /// Campaign name.
+    pub name: String,
+    /// Base scenario.
+    pub base: String,
+    /// Campaign seed.
+    pub seed: u64,
+    /// Cases in the campaign.
+    pub cases_total: usize,
+    /// Cases with a record.
+    pub cases: usize,
+    /// Failed cases.
+    pub failed: usize,
+    /// The errors of the failed cases (index, message).
+    pub failures: Vec<(usize, String)>,
+    /// Group-by axes.
+    pub group_by: Vec<String>,
+    /// Statistics per group.
+    pub groups: Vec<GroupStats>,
+    /// What the ROC means.
+    pub roc_rule: String,
+    /// ROC points over the whole campaign.
+    pub roc: Vec<RocPoint>,
+    /// Its area.
+    pub auc: Option<f64>,
+    /// Area of the causal ROC.
+    pub auc_causal: Option<f64>,
+    /// Area of the window-matched ROC (each twin over its attacked run's window: equal-length
+    /// windows, so a detector that does not react scores 0.5).
+    pub auc_window: Option<f64>,
+    /// Timings (of the invocations that ran the cases).
+    pub timings: Timings,
+}

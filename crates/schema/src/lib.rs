@@ -1,0 +1,25 @@
+//! # rampguard-schema
+//!
+//! The output contract: every file the simulation writes and the report reads, as typed serde
+//! data (`Serialize` and `Deserialize`), so that nothing reads an output by JSON pointer and
+//! nothing is derived twice.
+//!
+//! - [`summary`]: `summary.json` of a run ([`Summary`]).
+//! - [`campaign`]: `spec.json`, `cases.jsonl` and `campaign.json` of a campaign.
+//! - [`calibration`]: `calibration.json` ([`CalibrationReport`]).
+//!
+//! It depends on the domain crates (model, control, detect) for the names their types give the
+//! outputs, never on the simulation.
+
+pub mod calibration;
+pub mod campaign;
+pub mod summary;
+
+pub use calibration::CalibrationReport;
+pub use campaign::{
+    CampaignReport, CaseRecord, Distribution, GroupStats, RocPoint, SpecFile, Timings,
+};
+pub use summary::{
+    AttackSummary, Conservation, DetectionSummary, Draws, Impact, ModeSummary, NumericsSummary,
+    Summary, SwitchSummary, UncertaintySummary,
+};

@@ -1,0 +1,197 @@
+//! `summary.json`: what one run did (numerics, modes, draws, vehicle accounting, attack,
+//! detection, traffic impact, supervisor switches, warnings).
+
+use rampguard_control::AttackKind;
+use rampguard_model::ModeConstants;
+use serde::{Deserialize, Serialize};
+
+/// `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Master seed.
+    pub seed: u64,
+    /// Numerics.
+    pub numerics: NumericsSummary,
+    /// Modes in id order.
+    pub modes: Vec<ModeSummary>,
+    /// Random draws.
+    pub uncertainty: UncertaintySummary,
+    /// Vehicle accounting.
+    pub conservation: Conservation,
+    /// The attack.
+    pub attack: AttackSummary,
+    /// Detection metrics (runs with detection).
+    pub detection: Option<DetectionSummary>,
+    /// Traffic impact.
+    pub impact: Impact,
+    /// The supervisor's switches.
+    pub supervisor_switches: Vec<SwitchSummary>,
+    /// Second-order steps redone at first order.
+    pub fallback_steps: u64,
+    /// Validation warnings.
+    pub warnings: Vec<String>,
+}
+
+impl Summary {
+    /// `v*` of mode `id` [m/s], if the run has that mode.
+    pub fn v_star_of(&self, id: u32) -> Option<f64> {
+        self.modes
+            .iter()
+            .find(|m| m.id == id)
+            .map(|m| m.constants.v_star)
+    }
+
+    /// The segment length `L` [m] (every mode carries it).
+    pub fn segment_length(&self) -> Option<f64> {
+        self.modes.first().map(|m| m.constants.length)
+    }
+}
+
+/// `summary.numerics`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NumericsSummary {
+    /// Cell size actually used [m].
+    pub dx: f64,
+    /// Time step of the loop [s].
+    pub dt: f64,
+    /// Spatial order.
+    pub order: u32,
+    /// CFL number.
+    pub cfl: f64,
+    /// Number of loop steps.
+    pub steps: usize,
+    /// Loop steps the plant redid as substeps (the traffic outran the CFL limit of `dt`).
+    pub substepped_steps: u64,
+    /// Plant substeps taken by those steps in all.
+    pub substeps: u64,
+}
+
+/// One mode: its linearization constants, its ramp gain and its critical gain.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModeSummary {
+    /// Mode id.
+    pub id: u32,
+    /// The constants at the nominal `v_f` (SI units: `v_f`, `v_star` in m/s, `rho_star` in
+    /// veh/m, `q_star` in veh/s, ...).
+    #[serde(flatten)]
+    pub constants: ModeConstants,
+    /// Ramp gain.
+    pub k: f64,
+    /// Critical gain at the worst `v_f` (`None`: none found up to the search bound).
+    pub k_crit: Option<f64>,
+}
+
+/// `summary.conservation`: vehicle accounting over the run [veh].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Conservation {
+    /// On the road at the start.
+    pub vehicles_start: f64,
+    /// On the road at the end.
+    pub vehicles_end: f64,
+    /// Admitted at the inlet.
+    pub inflow: f64,
+    /// Demanded at the inlet.
+    pub demanded: f64,
+    /// Left at the outlet.
+    pub outflow: f64,
+    /// Queue at the start.
+    pub queue_start: f64,
+    /// Queue at the end.
+    pub queue_end: f64,
+    /// Net in-domain source (forcing).
+    pub source: f64,
+    /// Relative balance error.
+    pub relative_error: f64,
+}
+
+/// `summary.attack`: the attack and when it first changed the command.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AttackSummary {
+    /// Attack kind.
+    pub kind: AttackKind,
+    /// Onset [s].
+    pub onset_s: Option<f64>,
+    /// First time the delivered command differed from the nominal one [s].
+    pub effective_s: Option<f64>,
+}
+
+/// `summary.detection`: the decision rule and its outcome.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DetectionSummary {
+    /// Rule name.
+    pub rule: String,
+    /// Threshold the rule used (`J`, or `h` for CUSUM).
+    pub threshold: f64,
+    /// Warm-up [s].
+    pub warmup_s: f64,
+    /// First alarm at or after the attack's effective time [s].
+    pub first_alarm_s: Option<f64>,
+    /// `first_alarm_s - effective_s` [s].
+    pub delay_s: Option<f64>,
+    /// An alarm at or after the effective time exists.
+    pub detected: bool,
+    /// Alarms in `[warmup_s, effective_s)` (every alarm after warm-up when no attack took
+    /// effect): false alarms.
+    pub alarms_before_effective: usize,
+    /// Every alarm time after the warm-up [s].
+    pub alarms: Vec<f64>,
+    /// Effective time + `L/v*`: no causal detector can see an inlet change at the outlet earlier.
+    pub earliest_visible_s: Option<f64>,
+    /// First alarm at or after `earliest_visible_s` (an alarm between the effective time and
+    /// this one cannot have been caused by the attack: the outlet had not seen it yet).
+    pub first_causal_alarm_s: Option<f64>,
+}
+
+/// `summary.impact`: the traffic outcome.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Impact {
+    /// Vehicle-hours travelled on the segment.
+    pub vehicle_hours_road: f64,
+    /// Vehicle-hours waited in the ramp queue.
+    pub vehicle_hours_queue: f64,
+    /// Their sum.
+    pub vehicle_hours_total: f64,
+    /// Largest ramp queue [veh].
+    pub max_queue_veh: f64,
+    /// Smallest spacing `1/rho` in the last cell before the outlet [m].
+    pub min_spacing_last_cell_m: f64,
+    /// Vehicles that left the segment.
+    pub vehicles_out: f64,
+}
+
+/// One supervisor switch.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SwitchSummary {
+    /// Time [s].
+    pub t: f64,
+    /// From mode.
+    pub from: u32,
+    /// To mode.
+    pub to: u32,
+}
+
+/// `summary.uncertainty`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UncertaintySummary {
+    /// Master switch.
+    pub enabled: bool,
+    /// The draws.
+    pub draws: Draws,
+}
+
+/// The per-run random draws and the generator they came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Draws {
+    /// Generator name.
+    pub rng: String,
+    /// Master seed.
+    pub seed: u64,
+    /// Mainline phase `phi` in `[0, 2 pi)`; `None` when the source is off.
+    pub mainline_phase: Option<f64>,
+    /// `v_f` offset per mode (id order) [m/s]; zeros when the source is off.
+    pub v_f_offsets: Vec<f64>,
+    /// Forcing phase `phi_eta` in `[0, 2 pi)`; `None` when the source is off.
+    pub forcing_phase: Option<f64>,
+}

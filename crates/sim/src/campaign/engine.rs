@@ -1,0 +1,357 @@
+//! The campaign engine. Case `i` uses seed `derived_seed(campaign seed, seed index)`, so its
+//! result depends on neither threads, shard nor order. Cases that share a seed and all
+//! non-`attack.*` axis values share one nominal twin, simulated once; each attacked run is
+//! forked from its twin just before the attack can act (`run_until`, `clone`, `set_attack`), so
+//! the common prefix is simulated once. Every finished case is appended to `cases.jsonl`
+//! (flushed), so `resume` skips what an interrupted campaign finished.
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::io::Write;
+use std::path::Path;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use rampguard_control::AttackKind;
+use rampguard_schema::{CaseRecord, SpecFile, Timings};
+use rayon::prelude::*;
+
+use super::record::{base_record, fin, finish_run, read_records};
+use super::spec::{CampaignSpec, Case};
+use super::{CampaignError, io_err};
+use crate::scenario::Scenario;
+use crate::simulation::{
+    Prepared, ResidualRecorder, SimError, Simulation, critical_gains, prepare_with,
+};
+
+/// The critical gains of one scenario shape, or why it is refused.
+type CriticalGains = Result<Vec<Option<f64>>, SimError>;
+
+/// Engine options.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Threads (None: `RAYON_NUM_THREADS`, then all cores).
+    pub threads: Option<usize>,
+    /// `(i, n)`, 1-based: run the cases whose index is `i - 1` mod `n`.
+    pub shard: Option<(usize, usize)>,
+    /// Skip the cases already in `cases.jsonl`.
+    pub resume: bool,
+    /// Stop after this many new cases (lowest indices first): tests, dry runs.
+    pub limit: Option<usize>,
+    /// Fork attacked runs from their twins (default on; off: every run from t = 0).
+    pub no_fork: bool,
+}
+
+/// What [`run_campaign`] did.
+#[derive(Debug, Clone)]
+pub struct CampaignRun {
+    /// Timings of this invocation.
+    pub timings: Timings,
+    /// Cases skipped (already in `cases.jsonl`).
+    pub skipped: usize,
+    /// Cases of the shard (or campaign).
+    pub total: usize,
+}
+
+/// One combination of the axes: its attacked scenario and its preparation (or why it is
+/// refused, recorded in every case of it).
+pub(crate) struct Shape {
+    pub(crate) attacked: Scenario,
+    prepared: Result<Prepared, String>,
+}
+
+/// Runs `spec` into `dir` (`cases.jsonl` streamed; call [`finalize`] for the other outputs).
+/// `progress(done, total)` is called after each case.
+pub fn run_campaign(
+    spec: &CampaignSpec,
+    dir: &Path,
+    opts: &RunOptions,
+    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+) -> Result<CampaignRun, CampaignError> {
+    std::fs::create_dir_all(dir).map_err(|e| io_err("create", dir, e))?;
+    let sf = SpecFile {
+        name: spec.name.clone(),
+        base: spec.base.clone(),
+        seed: spec.seed,
+        cases: spec.cases().len(),
+        axes: spec.axes.iter().map(|(k, _)| k.clone()).collect(),
+        group_by: spec.group_by.clone(),
+    };
+    let sp = dir.join("spec.json");
+    std::fs::write(
+        &sp,
+        serde_json::to_string_pretty(&sf).unwrap_or_default() + "\n",
+    )
+    .map_err(|e| io_err("write", &sp, e))?;
+    let mut cases = spec.cases();
+    if let Some((i, n)) = opts.shard {
+        if n == 0 || i == 0 || i > n {
+            return Err(CampaignError::Option {
+                option: "shard",
+                value: format!("{i}/{n}"),
+                rule: "need 1 <= i <= n".into(),
+            });
+        }
+        cases.retain(|c| c.index % n == i - 1);
+    }
+    let total = cases.len();
+    let jsonl = dir.join("cases.jsonl");
+    let done: BTreeSet<usize> = if opts.resume {
+        read_records(dir)?.iter().map(|r| r.index).collect()
+    } else {
+        BTreeSet::new()
+    };
+    if !opts.resume && jsonl.exists() {
+        std::fs::remove_file(&jsonl).map_err(|e| io_err("remove", &jsonl, e))?;
+    }
+    let before = cases.len();
+    cases.retain(|c| !done.contains(&c.index));
+    let skipped = before - cases.len();
+    if let Some(k) = opts.limit {
+        cases.truncate(k);
+    }
+
+    // shapes: one validation (critical gains) per distinct nominal scenario
+    let combos: BTreeSet<usize> = cases.iter().map(|c| c.combo).collect();
+    let mut kcrit: HashMap<String, (Scenario, CriticalGains)> = HashMap::new();
+    let mut shapes: HashMap<usize, Shape> = HashMap::new();
+    for &c in &combos {
+        let key = spec.twin_combo_key(c);
+        if !kcrit.contains_key(&key) {
+            let nominal = spec.scenario(c, true)?;
+            // the cheap rules first: an invalid shape costs no root search
+            let ok = nominal.validate().map_err(SimError::Invalid).and_then(|_| {
+                let kc = critical_gains(&nominal);
+                prepare_with(&nominal, &kc).map(|_| kc)
+            });
+            kcrit.insert(key.clone(), (nominal, ok));
+        }
+        let attacked = spec.scenario(c, false)?;
+        let prepared = match &kcrit[&key].1 {
+            Ok(kc) => prepare_with(&attacked, kc).map_err(|e| e.to_string()),
+            Err(e) => Err(e.to_string()),
+        };
+        shapes.insert(c, Shape { attacked, prepared });
+    }
+    // twin jobs: (twin key, seed index) -> cases
+    let mut jobs: BTreeMap<(String, usize), Vec<Case>> = BTreeMap::new();
+    for c in cases {
+        jobs.entry((spec.twin_combo_key(c.combo), c.seed_index))
+            .or_default()
+            .push(c);
+    }
+    let jobs: Vec<((String, usize), Vec<Case>)> = jobs.into_iter().collect();
+
+    let threads = opts
+        .threads
+        .or_else(|| {
+            std::env::var("RAYON_NUM_THREADS")
+                .ok()
+                .and_then(|v| v.parse().ok())
+        })
+        .filter(|&n| n > 0)
+        .unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        });
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| CampaignError::Option {
+            option: "threads",
+            value: threads.to_string(),
+            rule: format!("no thread pool: {e}"),
+        })?;
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&jsonl)
+        .map_err(|e| io_err("open", &jsonl, e))?;
+    // an interrupted write may have left a partial last line: start on a fresh one
+    if let Ok(text) = std::fs::read(&jsonl)
+        && text.last().is_some_and(|&b| b != b'\n')
+    {
+        file.write_all(b"\n")
+            .map_err(|e| io_err("append to", &jsonl, e))?;
+    }
+    let writer = Mutex::new((std::io::BufWriter::new(file), None::<std::io::Error>));
+    let n_cases: usize = jobs.iter().map(|(_, v)| v.len()).sum();
+    let finished = AtomicUsize::new(0);
+    let sims = AtomicUsize::new(0);
+    let start = Instant::now();
+    pool.install(|| {
+        jobs.par_iter().for_each(|((tkey, _), job)| {
+            let (nominal, kc) = &kcrit[tkey];
+            let recs = run_job(spec, nominal, kc, &shapes, job, opts.no_fork, &sims);
+            let mut w = writer.lock().unwrap_or_else(|e| e.into_inner());
+            for r in recs {
+                let line = serde_json::to_string(&r).unwrap_or_default();
+                if let Err(e) = writeln!(w.0, "{line}").and_then(|_| w.0.flush()) {
+                    w.1 = Some(e);
+                }
+                let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
+                if let Some(p) = progress {
+                    p(k, n_cases);
+                }
+            }
+        });
+    });
+    let wall = start.elapsed().as_secs_f64();
+    let (_, err) = writer.into_inner().unwrap_or_else(|e| e.into_inner());
+    if let Some(e) = err {
+        return Err(io_err("append to", &jsonl, e));
+    }
+    Ok(CampaignRun {
+        timings: Timings {
+            cases: n_cases,
+            simulations: sims.load(Ordering::Relaxed),
+            wall_s: wall,
+            cases_per_second: if wall > 0.0 {
+                n_cases as f64 / wall
+            } else {
+                0.0
+            },
+            threads,
+        },
+        skipped,
+        total,
+    })
+}
+
+/// The time at which an attacked run is forked from its twin: two steps before its channel can
+/// differ from none (onset, or the replay recording's start).
+fn fork_time(s: &Scenario, dt: f64) -> f64 {
+    let a = &s.attack;
+    let mut t = a.onset_s.unwrap_or(0.0);
+    if a.kind == AttackKind::Replay {
+        t = t.min(a.record_start_s.unwrap_or(0.0));
+    }
+    (t - 2.0 * dt).max(0.0)
+}
+
+fn run_job(
+    spec: &CampaignSpec,
+    nominal: &Scenario,
+    nominal_kcrit: &CriticalGains,
+    shapes: &HashMap<usize, Shape>,
+    job: &[Case],
+    no_fork: bool,
+    sims: &AtomicUsize,
+) -> Vec<CaseRecord> {
+    let t0 = Instant::now();
+    let record = ResidualRecorder::default();
+    let mut twin_sc = nominal.clone();
+    twin_sc.seed = job[0].seed;
+    let fail =
+        |c: &Case, e: String| base_record(spec, c, shapes[&c.combo].attacked.attack.kind, Some(e));
+    // every case of the job shares the nominal's validation; an invalid nominal fails them all
+    let twin_prepared = match nominal_kcrit {
+        Ok(kc) => Prepared {
+            k_crit: kc.clone(),
+            warnings: Vec::new(),
+        },
+        Err(e) => return job.iter().map(|c| fail(c, e.to_string())).collect(),
+    };
+    let mut twin = match Simulation::new(&twin_sc, &twin_prepared, true, record.clone()) {
+        Ok(s) => s,
+        Err(e) => return job.iter().map(|c| fail(c, e.to_string())).collect(),
+    };
+    sims.fetch_add(1, Ordering::Relaxed);
+    let dt = twin.dt();
+    // attacked runs, forked in order of their fork time
+    let mut order: Vec<&Case> = job.iter().collect();
+    order.sort_by(|a, b| {
+        let fa = fork_time(&shapes[&a.combo].attacked, dt);
+        let fb = fork_time(&shapes[&b.combo].attacked, dt);
+        fa.total_cmp(&fb).then(a.index.cmp(&b.index))
+    });
+    let mut forks: Vec<(&Case, Result<Simulation<ResidualRecorder>, String>)> = Vec::new();
+    let mut twin_err: Option<String> = None;
+    for c in order {
+        let shape = &shapes[&c.combo];
+        let prepared = match &shape.prepared {
+            Ok(p) => p,
+            Err(e) => {
+                forks.push((c, Err(e.clone())));
+                continue;
+            }
+        };
+        let mut sc = shape.attacked.clone();
+        sc.seed = c.seed;
+        let sim = if no_fork {
+            Simulation::new(&sc, prepared, true, record.clone()).map_err(|e| e.to_string())
+        } else if let Some(e) = &twin_err {
+            Err(e.clone())
+        } else {
+            match twin.run_until(fork_time(&sc, dt)) {
+                Err(e) => {
+                    twin_err = Some(e.to_string());
+                    Err(e.to_string())
+                }
+                Ok(()) => {
+                    let mut a = twin.clone();
+                    a.set_attack(&sc.attack)
+                        .map(|_| a)
+                        .map_err(|e| e.to_string())
+                }
+            }
+        };
+        if sim.is_ok() {
+            sims.fetch_add(1, Ordering::Relaxed);
+        }
+        forks.push((c, sim));
+    }
+    let twin_out = match twin_err {
+        Some(e) => Err(e),
+        None => twin
+            .run_to_end(None)
+            .map(|_| finish_run(twin, &twin_sc))
+            .map_err(|e| e.to_string()),
+    };
+    let n = job.len() as f64;
+    let twin_wall = t0.elapsed().as_secs_f64() / n;
+    let mut out = Vec::with_capacity(job.len());
+    for (c, sim) in forks {
+        let t1 = Instant::now();
+        let shape = &shapes[&c.combo];
+        let res = sim.and_then(|mut s| {
+            s.run_to_end(None).map_err(|e| e.to_string())?;
+            Ok(finish_run(s, &shape.attacked))
+        });
+        let mut rec = match (&twin_out, res) {
+            (Err(e), _) => fail(c, format!("nominal twin: {e}")),
+            (_, Err(e)) => fail(c, e),
+            (Ok(tw), Ok(a)) => {
+                let mut r = base_record(spec, c, shape.attacked.attack.kind, None);
+                r.effective_s = a.effective;
+                if let Some(d) = &a.det {
+                    r.detected = d.detected;
+                    r.first_alarm_s = d.first_alarm_s;
+                    r.delay_s = d.delay_s;
+                    r.first_causal_alarm_s = d.first_causal_alarm_s;
+                    r.causal_delay_s = d.first_causal_alarm_s.zip(a.effective).map(|(x, e)| x - e);
+                    r.false_alarms = d.alarms_before_effective;
+                }
+                r.twin_alarms = tw.det.as_ref().map_or(0, |d| d.alarms.len());
+                r.twin_samples = tw.samples;
+                r.twin_samples_alarmed = tw.samples_alarmed;
+                r.twin_max_r = tw.max_warm;
+                r.twin_max_r_window = a
+                    .effective
+                    .and_then(|te| tw.max_from(te.max(shape.attacked.decision.warmup_s)));
+                r.attacked_max_r = a.max_eff;
+                r.attacked_max_r_causal = a.max_causal;
+                r.extra_vehicle_hours = fin(a.vh - tw.vh);
+                r.max_queue_veh = fin(a.max_queue);
+                r.twin_max_queue_veh = fin(tw.max_queue);
+                r.conservation_error = fin(a.cons.abs().max(tw.cons.abs()));
+                r
+            }
+        };
+        rec.wall_s = twin_wall + t1.elapsed().as_secs_f64();
+        out.push(rec);
+    }
+    out.sort_by_key(|r| r.index);
+    out
+}

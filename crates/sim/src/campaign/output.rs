@@ -1,0 +1,223 @@
+//! A campaign directory's files: `cases.csv` and `roc.csv` (and Parquet with the feature) built
+//! once as typed tables, `campaign.json`, and the merge of shard directories.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use rampguard_schema::{CampaignReport, CaseRecord, RocPoint, SpecFile, Timings};
+
+use super::record::read_records;
+use super::stats::{group_name, statistics};
+use super::{CampaignError, io_err};
+use crate::table::{Column, Table};
+
+/// The `cases.csv` table (and `cases.parquet`): one row per record, sorted by index; every
+/// column deterministic except `wall_s`. Column names are the CSV header.
+pub fn cases_table(sf: &SpecFile, records: &[CaseRecord]) -> Table {
+    let mut recs: Vec<&CaseRecord> = records.iter().collect();
+    recs.sort_by_key(|r| r.index);
+    let axis =
+        |r: &CaseRecord, a: &str| r.axes.iter().find(|(k, _)| k == a).map(|(_, v)| v.clone());
+    let count = |n: usize| i64::try_from(n).unwrap_or(i64::MAX);
+    let mut cols = vec![
+        Column::int("case", recs.iter().map(|r| count(r.index))),
+        Column::text(
+            "group",
+            recs.iter().map(|r| {
+                let group: Vec<(String, String)> = sf
+                    .group_by
+                    .iter()
+                    .map(|g| (g.clone(), axis(r, g).unwrap_or_default()))
+                    .collect();
+                group_name(&group)
+            }),
+        ),
+    ];
+    for a in &sf.axes {
+        cols.push(Column::text_opt(a, recs.iter().map(|r| axis(r, a))));
+    }
+    let f = |name: &str, get: fn(&CaseRecord) -> Option<f64>| {
+        Column::float_opt(name, recs.iter().map(|r| get(r)))
+    };
+    let n = |name: &str, get: fn(&CaseRecord) -> usize| {
+        Column::int(name, recs.iter().map(|r| count(get(r))))
+    };
+    cols.extend([
+        n("seed_index", |r| r.seed_index),
+        Column::uint("seed", recs.iter().map(|r| r.seed)),
+        Column::text("attack", recs.iter().map(|r| r.attack.clone())),
+        Column::text_opt("error", recs.iter().map(|r| r.error.clone())),
+        f("effective_s", |r| r.effective_s),
+        Column::bool("detected", recs.iter().map(|r| r.detected)),
+        f("first_alarm_s", |r| r.first_alarm_s),
+        f("delay_s", |r| r.delay_s),
+        f("first_causal_alarm_s", |r| r.first_causal_alarm_s),
+        f("causal_delay_s", |r| r.causal_delay_s),
+        n("false_alarms", |r| r.false_alarms),
+        n("twin_alarms", |r| r.twin_alarms),
+        Column::uint("twin_samples", recs.iter().map(|r| r.twin_samples)),
+        Column::uint(
+            "twin_samples_alarmed",
+            recs.iter().map(|r| r.twin_samples_alarmed),
+        ),
+        f("twin_max_r", |r| r.twin_max_r),
+        f("twin_max_r_window", |r| r.twin_max_r_window),
+        f("attacked_max_r", |r| r.attacked_max_r),
+        f("attacked_max_r_causal", |r| r.attacked_max_r_causal),
+        f("extra_vehicle_hours", |r| r.extra_vehicle_hours),
+        f("max_queue_veh", |r| r.max_queue_veh),
+        f("twin_max_queue_veh", |r| r.twin_max_queue_veh),
+        f("conservation_error", |r| r.conservation_error),
+        Column::float("wall_s", recs.iter().map(|r| r.wall_s), Some(6)),
+    ]);
+    Table { columns: cols }
+}
+
+/// `cases.csv` text: [`cases_table`] as CSV.
+pub fn cases_csv(sf: &SpecFile, records: &[CaseRecord]) -> String {
+    cases_table(sf, records).to_csv()
+}
+
+/// The `roc.csv` table (and `roc.parquet`): `threshold,fpr,tpr,tpr_causal,fpr_window`.
+pub fn roc_table(points: &[RocPoint]) -> Table {
+    let col =
+        |name: &str, get: fn(&RocPoint) -> f64| Column::float(name, points.iter().map(get), None);
+    Table {
+        columns: vec![
+            col("threshold", |p| p.threshold),
+            col("fpr", |p| p.fpr),
+            col("tpr", |p| p.tpr),
+            col("tpr_causal", |p| p.tpr_causal),
+            col("fpr_window", |p| p.fpr_window),
+        ],
+    }
+}
+
+/// The files of a finished campaign directory (`cases.jsonl`, then what [`write_outputs`]
+/// writes, which depends on the `parquet` feature).
+pub const OUTPUT_FILES: &[&str] = &[
+    "cases.jsonl",
+    "cases.csv",
+    "campaign.json",
+    "roc.csv",
+    #[cfg(feature = "parquet")]
+    "cases.parquet",
+    #[cfg(feature = "parquet")]
+    "roc.parquet",
+];
+
+/// Writes `cases.csv`, `campaign.json` and `roc.csv` into `out` from `records`
+/// (duplicated indices: the first record wins); with the `parquet` feature also
+/// `cases.parquet` and `roc.parquet` (the same tables, typed). See [`OUTPUT_FILES`].
+pub fn write_outputs(
+    out: &Path,
+    sf: &SpecFile,
+    records: &[CaseRecord],
+    timings: Timings,
+) -> Result<CampaignReport, CampaignError> {
+    std::fs::create_dir_all(out).map_err(|e| io_err("create", out, e))?;
+    let mut seen = BTreeSet::new();
+    let mut recs: Vec<CaseRecord> = records
+        .iter()
+        .filter(|r| seen.insert(r.index))
+        .cloned()
+        .collect();
+    recs.sort_by_key(|r| r.index);
+    let rep = statistics(sf, &recs, timings);
+    let w = |name: &str, text: String| -> Result<(), CampaignError> {
+        let p = out.join(name);
+        std::fs::write(&p, text).map_err(|e| io_err("write", &p, e))
+    };
+    let cases = cases_table(sf, &recs);
+    w("cases.csv", cases.to_csv())?;
+    w(
+        "campaign.json",
+        serde_json::to_string_pretty(&rep).unwrap_or_default() + "\n",
+    )?;
+    let roc = roc_table(&rep.roc);
+    w("roc.csv", roc.to_csv())?;
+    #[cfg(feature = "parquet")]
+    for (name, t) in [("cases.parquet", &cases), ("roc.parquet", &roc)] {
+        let p = out.join(name);
+        t.write_parquet(&p).map_err(|e| io_err("write", &p, e))?;
+    }
+    if !out.join("spec.json").exists() {
+        w(
+            "spec.json",
+            serde_json::to_string_pretty(sf).unwrap_or_default() + "\n",
+        )?;
+    }
+    Ok(rep)
+}
+
+/// Writes the outputs of a campaign directory from its `cases.jsonl` (records read back, so a
+/// run, a resumed run and a merge give the same files).
+pub fn finalize(dir: &Path, timings: Timings) -> Result<CampaignReport, CampaignError> {
+    let sf = read_spec(dir)?;
+    let recs = read_records(dir)?;
+    write_outputs(dir, &sf, &recs, timings)
+}
+
+fn read_spec(dir: &Path) -> Result<SpecFile, CampaignError> {
+    let p = dir.join("spec.json");
+    let t = std::fs::read_to_string(&p).map_err(|e| io_err("read", &p, e))?;
+    serde_json::from_str(&t).map_err(|e| io_err("parse", &p, e))
+}
+
+/// Combines shard directories (their `cases.jsonl`) into `out`: `cases.jsonl` and the
+/// [`write_outputs`] files. Timings: cases and simulations summed, wall time summed, threads
+/// the largest.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<CampaignReport, CampaignError> {
+    let first = dirs.first().ok_or_else(|| CampaignError::Option {
+        option: "merge",
+        value: String::new(),
+        rule: "needs at least one shard directory".into(),
+    })?;
+    let sf = read_spec(first)?;
+    let mut recs = Vec::new();
+    let mut t = Timings::default();
+    for d in dirs {
+        let s = read_spec(d)?;
+        if s != sf {
+            return Err(CampaignError::Mismatch {
+                path: d.clone(),
+                message: format!("is not a shard of the same campaign as {}", first.display()),
+            });
+        }
+        recs.extend(read_records(d)?);
+        if let Ok(text) = std::fs::read_to_string(d.join("campaign.json"))
+            && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
+            && let Some(ti) = v
+                .get("timings")
+                .and_then(|x| serde_json::from_value::<Timings>(x.clone()).ok())
+        {
+            t.cases += ti.cases;
+            t.simulations += ti.simulations;
+            t.wall_s += ti.wall_s;
+            t.threads = t.threads.max(ti.threads);
+        }
+    }
+    t.cases_per_second = if t.wall_s > 0.0 {
+        t.cases as f64 / t.wall_s
+    } else {
+        0.0
+    };
+    std::fs::create_dir_all(out).map_err(|e| io_err("create", out, e))?;
+    let mut seen = BTreeSet::new();
+    recs.retain(|r| seen.insert(r.index));
+    recs.sort_by_key(|r| r.index);
+    let p = out.join("spec.json");
+    std::fs::write(
+        &p,
+        serde_json::to_string_pretty(&sf).unwrap_or_default() + "\n",
+    )
+    .map_err(|e| io_err("write", &p, e))?;
+    let mut jl = String::new();
+    for r in &recs {
+        jl.push_str(&serde_json::to_string(r).unwrap_or_default());
+        jl.push('\n');
+    }
+    let p = out.join("cases.jsonl");
+    std::fs::write(&p, jl).map_err(|e| io_err("write", &p, e))?;
+    write_outputs(out, &sf, &recs, t)
+}

@@ -1,0 +1,157 @@
+//! One case's record (a line of `cases.jsonl`): what the attacked run and its twin gave.
+
+use std::io::BufRead;
+use std::path::Path;
+
+use rampguard_control::AttackKind;
+use rampguard_detect::{ResidualSeries, false_alarm_rates};
+use rampguard_model::time_reached;
+use rampguard_schema::{CaseRecord, DetectionSummary};
+
+use super::spec::{CampaignSpec, Case, display_value};
+use super::{CampaignError, io_err};
+use crate::scenario::Scenario;
+use crate::simulation::{ResidualRecorder, Simulation};
+
+pub(crate) fn fin(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// The largest `r(t_k)` with `t_k = k dt >= t0` (`None` when there is none or it is not finite).
+fn max_from(r: &[f64], dt: f64, t0: f64) -> Option<f64> {
+    let m = r
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| time_reached(*i as f64 * dt, t0))
+        .map(|(_, &x)| x)
+        .fold(f64::NEG_INFINITY, f64::max);
+    fin(m)
+}
+
+/// What one finished run gives the records.
+#[derive(Debug, Clone)]
+pub(crate) struct RunOut {
+    pub(crate) vh: f64,
+    pub(crate) max_queue: f64,
+    pub(crate) cons: f64,
+    pub(crate) effective: Option<f64>,
+    pub(crate) det: Option<DetectionSummary>,
+    pub(crate) max_warm: Option<f64>,
+    pub(crate) max_eff: Option<f64>,
+    pub(crate) max_causal: Option<f64>,
+    pub(crate) samples: u64,
+    pub(crate) samples_alarmed: u64,
+    /// `r` per loop step (kept for twins: their attacked runs' windows are known later)
+    r: Vec<f64>,
+    dt: f64,
+}
+
+impl RunOut {
+    /// The largest `r` from `t0` on.
+    pub(crate) fn max_from(&self, t0: f64) -> Option<f64> {
+        max_from(&self.r, self.dt, t0)
+    }
+}
+
+/// The record-relevant outcome of a finished run of `scenario`: its summary's impact and
+/// detection, the maxima of `r` after the warm-up, the effective time and the causal bound, and
+/// (for a twin) its per-sample false alarms.
+pub(crate) fn finish_run(sim: Simulation<ResidualRecorder>, scenario: &Scenario) -> RunOut {
+    let dt = sim.dt();
+    let (s, rec, _) = sim.finish();
+    let r = rec.r;
+    let warm = scenario.decision.warmup_s;
+    let effective = s.attack.effective_s;
+    let det = s.detection.clone();
+    let (samples, samples_alarmed) = if effective.is_none() && !r.is_empty() {
+        false_alarm_rates(
+            &[ResidualSeries { r: r.clone() }],
+            &scenario.decision,
+            dt,
+            scenario.output.dt,
+        )
+        .map(|f| (f.per_sample.trials, f.per_sample.count))
+        .unwrap_or((0, 0))
+    } else {
+        (0, 0)
+    };
+    RunOut {
+        vh: s.impact.vehicle_hours_total,
+        max_queue: s.impact.max_queue_veh,
+        cons: s.conservation.relative_error,
+        effective,
+        max_warm: max_from(&r, dt, warm),
+        max_eff: effective.and_then(|te| max_from(&r, dt, te.max(warm))),
+        max_causal: det
+            .as_ref()
+            .and_then(|d| d.earliest_visible_s)
+            .and_then(|tv| max_from(&r, dt, tv.max(warm))),
+        det,
+        samples,
+        samples_alarmed,
+        r: if effective.is_none() { r } else { Vec::new() },
+        dt,
+    }
+}
+
+pub(crate) fn base_record(
+    spec: &CampaignSpec,
+    c: &Case,
+    attack: AttackKind,
+    error: Option<String>,
+) -> CaseRecord {
+    let vals = spec.combo_values(c.combo);
+    CaseRecord {
+        index: c.index,
+        axes: spec
+            .axes
+            .iter()
+            .zip(vals)
+            .map(|((k, _), v)| (k.clone(), display_value(v)))
+            .collect(),
+        seed_index: c.seed_index,
+        seed: c.seed,
+        twin: format!("{}#{}", spec.twin_combo_key(c.combo), c.seed_index),
+        error,
+        attack: attack.to_string(),
+        effective_s: None,
+        detected: false,
+        first_alarm_s: None,
+        delay_s: None,
+        first_causal_alarm_s: None,
+        causal_delay_s: None,
+        false_alarms: 0,
+        twin_alarms: 0,
+        twin_samples: 0,
+        twin_samples_alarmed: 0,
+        twin_max_r: None,
+        twin_max_r_window: None,
+        attacked_max_r: None,
+        attacked_max_r_causal: None,
+        extra_vehicle_hours: None,
+        max_queue_veh: None,
+        twin_max_queue_veh: None,
+        conservation_error: None,
+        wall_s: 0.0,
+    }
+}
+
+/// Reads `cases.jsonl` (a truncated last line, from an interrupted run, is ignored).
+pub fn read_records(dir: &Path) -> Result<Vec<CaseRecord>, CampaignError> {
+    let p = dir.join("cases.jsonl");
+    if !p.exists() {
+        return Ok(Vec::new());
+    }
+    let f = std::fs::File::open(&p).map_err(|e| io_err("open", &p, e))?;
+    let mut out = Vec::new();
+    for line in std::io::BufReader::new(f).lines() {
+        let line = line.map_err(|e| io_err("read", &p, e))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        if let Ok(r) = serde_json::from_str::<CaseRecord>(&line) {
+            out.push(r);
+        }
+    }
+    Ok(out)
+}

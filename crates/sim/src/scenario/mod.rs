@@ -1,0 +1,244 @@
+//! The scenario: one TOML document describing a run.
+//!
+//! The document is made of the components' own settings types, each with
+//! `#[serde(deny_unknown_fields)]` (a misspelt key is an error naming the key), `#[serde(default)]`
+//! (a missing key takes the documented default, mostly the paper's value) and one
+//! `validate(prefix)`:
+//!
+//! | table | type | crate |
+//! |---|---|---|
+//! | `[segment]` | [`Segment`] | model |
+//! | `[[modes]]` | [`TrafficMode`] | model |
+//! | `[[sensors]]` | [`SensorSettings`] | model |
+//! | `[control]` | [`ControlSettings`] | control |
+//! | `[supervisor]` | [`SupervisorSettings`] | control |
+//! | `[attack]` | [`AttackSettings`] | control |
+//! | `[detector]` | [`DetectorSettings`] | detect |
+//! | `[decision]` | [`DecisionSettings`] | detect |
+//! | `[uncertainty]` | [`UncertaintySettings`] | sim ([`crate::uncertainty`]) |
+//! | `[schedule]`, `[initial]`, `[numerics]`, `[output]` | [`schema`] | sim |
+//!
+//! - [`load`]: parsing, printing, loading (preset name or file), `--set` overrides, calibration;
+//! - [`validate`]: every problem at once, as [`FieldError`]s naming the TOML path, the value and
+//!   the rule, plus [`Warning`]s.
+
+pub mod load;
+pub mod schema;
+pub mod validate;
+
+use std::fmt;
+
+use rampguard_control::{AttackSettings, ControlSettings, SupervisorSettings};
+use rampguard_detect::{DecisionSettings, DetectorSettings};
+use rampguard_model::{SensorSettings, TrafficMode, samples};
+use serde::{Deserialize, Serialize};
+
+pub use rampguard_model::{FieldError, Segment};
+pub use schema::{
+    InitialSettings, ModeChange, NumericsSettings, OutputSettings, PlantKind, ScheduleSettings,
+};
+
+use crate::uncertainty::UncertaintySettings;
+
+/// Something legal but probably unintended (a non-equilibrium mode, the paper's control sign).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Warning {
+    /// TOML path the warning is about.
+    pub path: String,
+    /// What is odd and what it implies.
+    pub message: String,
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.path, self.message)
+    }
+}
+
+/// Failures to obtain a scenario: parse, override, I/O, unknown spec, or invalid fields.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioError {
+    /// The TOML text does not parse or does not fit the schema; `message` is toml's, with the
+    /// line and column (and the key for an unknown or mistyped one).
+    #[error("{origin}: {message}")]
+    Parse {
+        /// Where the text came from (`preset \`fdi\``, a file path, `scenario`).
+        origin: String,
+        /// toml's message.
+        message: String,
+    },
+    /// A `--set path=value` override failed; `message` names the path.
+    #[error("--set {assignment}: {message}")]
+    Override {
+        /// The assignment as given, e.g. `modes[1].v_f=30`.
+        assignment: String,
+        /// The path part, e.g. `modes[1].v_f`.
+        path: String,
+        /// What went wrong, naming the path.
+        message: String,
+    },
+    /// A scenario file could not be read.
+    #[error("cannot read scenario file {path}: {message}")]
+    Io {
+        /// The file path.
+        path: String,
+        /// The I/O error.
+        message: String,
+    },
+    /// `spec` is neither a preset name nor an existing file.
+    #[error("`{spec}` is neither a preset nor a scenario file; presets: {}", presets.join(", "))]
+    UnknownSpec {
+        /// What was asked for.
+        spec: String,
+        /// The preset names.
+        presets: Vec<String>,
+    },
+    /// The scenario could not be printed as TOML.
+    #[error("cannot print the scenario as TOML: {0}")]
+    Serialize(String),
+    /// A calibration file does not apply to this scenario.
+    #[error("calibration {path}: {message}")]
+    Calibration {
+        /// The file.
+        path: String,
+        /// Why it does not apply.
+        message: String,
+    },
+    /// Validation failed; every violated rule.
+    #[error("invalid scenario:\n  {}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n  "))]
+    Invalid(Vec<FieldError>),
+}
+
+impl From<Vec<FieldError>> for ScenarioError {
+    fn from(errors: Vec<FieldError>) -> Self {
+        ScenarioError::Invalid(errors)
+    }
+}
+
+/// A complete run description. Defaults: the paper's segment and (equilibrium) modes, mode 1
+/// throughout, paper gains with the negative sign, all uncertainties on, no attack, the outlet
+/// flow sensor only.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Scenario {
+    /// Preset name or free text (default `""`).
+    pub name: String,
+    /// What the scenario is about (default `""`).
+    pub description: String,
+    /// Master seed: every random draw of a run derives from it (default 1). Any `u64`: TOML
+    /// integers stop at `2^63 - 1`, so larger seeds are written (and read) as strings.
+    #[serde(with = "seed_text")]
+    pub seed: u64,
+    /// The road segment.
+    pub segment: Segment,
+    /// The admissible traffic modes, sorted by id, ids exactly `1..=m` (default: the paper's
+    /// three modes with `v_f = 24/28/32 m/s`, `rho* = 0.12`).
+    pub modes: Vec<TrafficMode>,
+    /// The true traffic mode over time.
+    pub schedule: ScheduleSettings,
+    /// The ramp-metering law.
+    pub control: ControlSettings,
+    /// The supervisor that identifies the mode and sends the switching command.
+    pub supervisor: SupervisorSettings,
+    /// Uncertainties: mainline flow, free-flow speed, in-domain forcing, sensor noise.
+    pub uncertainty: UncertaintySettings,
+    /// The initial state.
+    pub initial: InitialSettings,
+    /// Grid, time stepping, plant model.
+    pub numerics: NumericsSettings,
+    /// Sampling of the recorded outputs.
+    pub output: OutputSettings,
+    /// The attack on the switching command.
+    pub attack: AttackSettings,
+    /// The sensors the detectors read (`[[sensors]]`); empty (default): the outlet flow only,
+    /// the paper's `y`.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sensors: Vec<SensorSettings>,
+    /// The residual generator.
+    pub detector: DetectorSettings,
+    /// The decision rule on the residual.
+    pub decision: DecisionSettings,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Self {
+            name: String::new(),
+            description: String::new(),
+            seed: 1,
+            segment: Segment::default(),
+            modes: samples::paper_modes(),
+            schedule: ScheduleSettings::default(),
+            control: ControlSettings::default(),
+            supervisor: SupervisorSettings::default(),
+            uncertainty: UncertaintySettings::default(),
+            initial: InitialSettings::default(),
+            numerics: NumericsSettings::default(),
+            output: OutputSettings::default(),
+            attack: AttackSettings::default(),
+            sensors: Vec::new(),
+            detector: DetectorSettings::default(),
+            decision: DecisionSettings::default(),
+        }
+    }
+}
+
+impl Scenario {
+    /// The sensors in effect: `[[sensors]]`, or the outlet flow sensor when none is listed.
+    pub fn sensor_list(&self) -> Vec<SensorSettings> {
+        if self.sensors.is_empty() {
+            vec![SensorSettings::outlet(self.segment.length)]
+        } else {
+            self.sensors.clone()
+        }
+    }
+
+    /// The observers' scheme order: `detector.order`, else `numerics.order`.
+    pub fn detector_order(&self) -> u32 {
+        self.detector.resolved_order(self.numerics.order)
+    }
+
+    /// Observer cell size: `detector.dx`, else `max(numerics.dx, 10 m)`.
+    pub fn detector_dx(&self) -> f64 {
+        self.detector.resolved_dx(self.numerics.dx)
+    }
+}
+
+/// A `u64` seed in TOML: an integer up to `i64::MAX`, a decimal string beyond (TOML integers are
+/// 64-bit signed). Reading accepts both.
+pub mod seed_text {
+    use serde::{Deserializer, Serializer, de};
+
+    /// Writes `seed` as an integer when TOML can hold it, else as its decimal string.
+    pub fn serialize<S: Serializer>(seed: &u64, s: S) -> Result<S::Ok, S::Error> {
+        match i64::try_from(*seed) {
+            Ok(v) => s.serialize_i64(v),
+            Err(_) => s.serialize_str(&seed.to_string()),
+        }
+    }
+
+    /// Reads a non-negative integer or a decimal string of a `u64`.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+        struct Seed;
+        impl de::Visitor<'_> for Seed {
+            type Value = u64;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(
+                    "a seed: an integer in 0..=18446744073709551615 (as a string above 2^63 - 1)",
+                )
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<u64, E> {
+                Ok(v)
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<u64, E> {
+                u64::try_from(v).map_err(|_| E::custom(format!("seed {v} must be >= 0")))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<u64, E> {
+                v.trim().parse().map_err(|_| {
+                    E::custom(format!("seed \"{v}\" is not an integer in 0..=2^64 - 1"))
+                })
+            }
+        }
+        d.deserialize_any(Seed)
+    }
+}

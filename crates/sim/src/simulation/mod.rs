@@ -1,0 +1,344 @@
+//! The closed-loop time loop: schedule -> supervisor -> channel -> sensors -> meter -> detector
+//! -> plant.
+//!
+//! [`Simulation`] is the one type that owns the loop; [`Simulation::step`] advances one loop
+//! period `dt` ([`crate::clock`]). At `t_k = k dt`:
+//! 1. `alpha = alpha(t_k)` (a change sets the plant's diagram, with the mode's drawn `v_f`
+//!    offset, and outlet density `rho*`);
+//! 2. `sigma = supervisor.step(t_k, alpha)`, `sigma~ = channel.transmit(t_k, sigma)`;
+//! 3. the sensors read the plant: `y = q(L)`, `y_meas = y (1 + e)` and every channel;
+//! 4. `q_s = q*_alpha (1 + offset + a sin(2 pi t/P + phi))`; the meter gives `q_in = q_s + U`
+//!    (`U` of the applied command; the nominal one is what the monitor expects);
+//! 5. the residual generator takes what the monitor knows (`sigma`, `U_sigma`, `q_s`, the
+//!    readings), the decision rule its statistic;
+//! 6. the impact accounts and the recorder see the step;
+//! 7. the plant advances to `t_{k+1}` with `q_in` held and the forcing.
+//!
+//! It reads no settings: everything it needs was built once ([`crate::build`]). It is `Clone`,
+//! so a run can be forked (an attacked case and its nominal twin share everything before the
+//! attack can act).
+
+pub mod metrics;
+pub mod prepare;
+pub mod recorder;
+pub mod summary;
+
+use std::sync::Arc;
+
+use rampguard_control::{AttackSettings, Channel, RampMeter, Supervisor};
+use rampguard_detect::{Decision, DetectError, MonitorSample, ResidualGenerator};
+use rampguard_model::{
+    ArzPlant, Forcing, FundamentalDiagram, ModeConstants, StepError, mode_index,
+};
+use rampguard_schema::{Draws, Summary};
+
+use crate::build;
+use crate::clock::Clock;
+use crate::scenario::{FieldError, Scenario, ScenarioError, Warning};
+use crate::schedule::ModeSchedule;
+use crate::sensors::SensorSuite;
+use crate::uncertainty::{MainlineDemand, SinusoidalForcing};
+
+pub use metrics::ImpactAccumulator;
+pub use prepare::{Prepared, critical_gains, prepare, prepare_with};
+pub use recorder::{
+    DetectionSample, DetectionView, FieldSample, Recorder, ResidualRecorder, RunRecorder, Sample,
+    Signals, StepView,
+};
+
+/// Why a run could not be done.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The scenario is invalid (every violated rule).
+    #[error("{}", ScenarioError::Invalid(.0.clone()))]
+    Invalid(Vec<FieldError>),
+    /// The plant broke down numerically.
+    #[error("numerical breakdown: {0}")]
+    Step(#[from] StepError),
+    /// The residual generator broke down numerically.
+    #[error("detector breakdown: {0}")]
+    Detect(DetectError),
+}
+
+impl From<rampguard_control::ControlError> for SimError {
+    fn from(e: rampguard_control::ControlError) -> Self {
+        SimError::Invalid(e.into())
+    }
+}
+
+/// The detection part of a run: the generator, the rule and the alarms so far.
+#[derive(Debug, Clone)]
+pub(crate) struct Detection {
+    pub(crate) generator: Box<dyn ResidualGenerator>,
+    pub(crate) decision: Decision,
+    pub(crate) alarms: Vec<f64>,
+    /// `component_name(best)` of the last step
+    pub(crate) best_name: String,
+    pub(crate) best: usize,
+}
+
+/// Everything a finished run produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunResult {
+    /// The resolved scenario.
+    pub scenario: Scenario,
+    /// Summary.
+    pub summary: Summary,
+    /// Time series.
+    pub timeseries: Vec<Sample>,
+    /// Sampled fields.
+    pub fields: Vec<FieldSample>,
+    /// The residual generator's component names (timeseries columns), empty without detection.
+    pub components: Vec<String>,
+    /// The sensor channels' column names (`flow_1000m`, ...).
+    pub channels: Vec<String>,
+}
+
+/// The closed loop of one scenario and seed, with recorder `R`.
+#[derive(Debug, Clone)]
+pub struct Simulation<R: Recorder = ()> {
+    pub(crate) scenario: Arc<Scenario>,
+    pub(crate) prepared: Arc<Prepared>,
+    pub(crate) clock: Clock,
+    pub(crate) k: usize,
+    pub(crate) alpha: u32,
+    pub(crate) consts: Arc<Vec<ModeConstants>>,
+    /// each mode's diagram with its drawn `v_f` offset
+    pub(crate) diagrams: Arc<Vec<FundamentalDiagram>>,
+    pub(crate) draws: Draws,
+    pub(crate) schedule: ModeSchedule,
+    pub(crate) mainline: MainlineDemand,
+    pub(crate) plant: ArzPlant,
+    pub(crate) meter: RampMeter,
+    pub(crate) supervisor: Supervisor,
+    pub(crate) channel: Channel,
+    pub(crate) sensors: SensorSuite,
+    pub(crate) forcing: Option<SinusoidalForcing>,
+    pub(crate) detection: Option<Detection>,
+    pub(crate) impact: ImpactAccumulator,
+    pub(crate) recorder: R,
+}
+
+impl<R: Recorder> Simulation<R> {
+    /// Builds the loop of `scenario` (validated by [`prepare`]) with the detectors on or off.
+    pub fn new(
+        scenario: &Scenario,
+        prepared: &Prepared,
+        detect: bool,
+        recorder: R,
+    ) -> Result<Self, SimError> {
+        build::simulation(scenario, prepared, detect, recorder)
+    }
+
+    /// Current time `k dt` [s].
+    pub fn time(&self) -> f64 {
+        self.clock.time(self.k)
+    }
+
+    /// The loop period [s].
+    pub fn dt(&self) -> f64 {
+        self.clock.loop_dt
+    }
+
+    /// Number of loop steps of the run.
+    pub fn steps(&self) -> usize {
+        self.clock.steps
+    }
+
+    /// True when the run has reached `t_end`.
+    pub fn done(&self) -> bool {
+        self.k > self.clock.steps
+    }
+
+    /// The recorder.
+    pub fn recorder(&self) -> &R {
+        &self.recorder
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &ArzPlant {
+        &self.plant
+    }
+
+    /// The validation warnings of the scenario.
+    pub fn warnings(&self) -> &[Warning] {
+        &self.prepared.warnings
+    }
+
+    /// Replaces the channel's attack (to fork a run into attacked cases before the onset).
+    pub fn set_attack(&mut self, attack: &AttackSettings) -> Result<(), SimError> {
+        self.channel = Channel::new(*attack, self.consts.len() as u32)?;
+        Arc::make_mut(&mut self.scenario).attack = *attack;
+        Ok(())
+    }
+
+    /// Advances one loop step (the recorder sees the sample at the current time first).
+    pub fn step(&mut self) -> Result<(), SimError> {
+        if self.done() {
+            return Ok(());
+        }
+        let dt = self.clock.loop_dt;
+        let k = self.k;
+        let t = self.clock.time(k);
+        let mode = self.schedule.mode_at(t);
+        if mode != self.alpha {
+            self.alpha = mode;
+            let i = mode_index(mode);
+            self.plant
+                .set_diagram(self.diagrams[i], self.consts[i].rho_star);
+            if let Some(f) = self.forcing.as_mut() {
+                f.set_equilibrium(self.consts[i].q_star, self.consts[i].v_star);
+            }
+        }
+        let alpha = self.alpha;
+        let i = mode_index(alpha);
+        let sigma = self.supervisor.step(t, alpha);
+        let sigma_applied = self.channel.transmit(t, sigma);
+        let (y, y_meas) = self.sensors.read(&self.plant);
+        let q_s = self.mainline.at(t, self.consts[i].q_star);
+        let out = self.meter.command(sigma, sigma_applied, y_meas, q_s);
+        // detection: what the monitor knows, nothing else
+        let det = match self.detection.as_mut() {
+            Some(d) => {
+                let res = d
+                    .generator
+                    .step(&MonitorSample {
+                        t,
+                        sigma,
+                        u_intended: out.u_nominal,
+                        q_s,
+                        readings: self.sensors.measured(),
+                    })
+                    .map_err(SimError::Detect)?;
+                let (r, best) = (res.r, res.best);
+                let o = d.decision.update(t, r);
+                if o.alarm {
+                    d.alarms.push(t);
+                }
+                if best != d.best || d.best_name.is_empty() {
+                    d.best = best;
+                    d.best_name = d.generator.component_name(best);
+                }
+                Some((r, o.stat, o.decision))
+            }
+            None => None,
+        };
+        self.impact.observe(&self.plant, dt);
+        let last = k == self.clock.steps;
+        let detection = match (&self.detection, det) {
+            (Some(d), Some((r, stat, decision))) => Some(DetectionView {
+                r,
+                stat,
+                components: &d.generator.last().components,
+                best: d.best,
+                best_name: &d.best_name,
+                decision,
+            }),
+            _ => None,
+        };
+        self.recorder.record(&StepView {
+            k,
+            dt,
+            last,
+            signals: Signals {
+                t,
+                alpha,
+                sigma,
+                sigma_applied,
+                q_s,
+                u_nominal: out.u_nominal,
+                u_applied: out.u_applied,
+                q_in: out.q_demand,
+                y,
+                y_meas,
+            },
+            readings: self.sensors.measured(),
+            clean: self.sensors.clean(),
+            detection,
+            plant: &self.plant,
+        });
+        self.k += 1;
+        if last {
+            return Ok(());
+        }
+        let forcing = self.forcing.as_ref().map(|f| f as &dyn Forcing);
+        let report = self.plant.step(out.q_demand, forcing)?;
+        self.impact.outflow_veh += report.outflow;
+        Ok(())
+    }
+
+    /// Runs to `t_end`; `progress(step, steps)` is called now and then.
+    pub fn run_to_end(
+        &mut self,
+        progress: Option<&mut dyn FnMut(usize, usize)>,
+    ) -> Result<(), SimError> {
+        let mut progress = progress;
+        let report_every = (self.clock.steps / 200).max(1);
+        while !self.done() {
+            self.step()?;
+            if let Some(p) = progress.as_mut()
+                && self.k.is_multiple_of(report_every)
+            {
+                p(self.k, self.clock.steps);
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs until the time reaches `t` (a fork point) or the end.
+    pub fn run_until(&mut self, t: f64) -> Result<(), SimError> {
+        while !self.done() && self.time() + 0.5 * self.dt() < t {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// The summary of the run so far and its recorder.
+    pub fn finish(self) -> (Summary, R, Scenario) {
+        let summary = summary::summary(&self);
+        let scenario = Arc::unwrap_or_clone(self.scenario);
+        (summary, self.recorder, scenario)
+    }
+}
+
+impl Simulation<RunRecorder> {
+    /// The summary and the recorded series.
+    pub fn into_result(self) -> RunResult {
+        let components = self
+            .detection
+            .as_ref()
+            .map(|d| d.generator.labels())
+            .unwrap_or_default();
+        let channels = self.sensors.columns();
+        let (summary, rec, scenario) = self.finish();
+        RunResult {
+            scenario,
+            summary,
+            timeseries: rec.timeseries,
+            fields: rec.fields,
+            components,
+            channels,
+        }
+    }
+}
+
+/// Runs `scenario` with detection after [`prepare`]; `progress(step, steps)` is called now and
+/// then.
+pub fn run(
+    scenario: &Scenario,
+    progress: Option<&mut dyn FnMut(usize, usize)>,
+) -> Result<RunResult, SimError> {
+    run_with(scenario, true, progress)
+}
+
+/// [`run`] with the detectors on or off (`simulate`).
+pub fn run_with(
+    scenario: &Scenario,
+    detect: bool,
+    progress: Option<&mut dyn FnMut(usize, usize)>,
+) -> Result<RunResult, SimError> {
+    let prepared = prepare(scenario)?;
+    let mut sim = Simulation::new(scenario, &prepared, detect, RunRecorder::new(scenario))?;
+    sim.run_to_end(progress)?;
+    Ok(sim.into_result())
+}

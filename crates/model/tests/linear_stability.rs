@@ -396,7 +396,7 @@ fn paper_sign_critical_gain_is_one() {
     let search = RootSearch::default();
     for c in paper_constants() {
         let kc = critical_gain(&c, FeedbackSign::Paper).unwrap().unwrap();
-        assert!((kc - 1.0).abs() < 1e-6, "k_crit(paper) = {kc}");
+        assert!((kc - 1.0).abs() < 1e-12, "k_crit(paper) = {kc}");
         let r = rightmost_root(&c, 1.5, FeedbackSign::Paper, &search).unwrap();
         assert!(r.s.im == 0.0 && r.s.re > 0.0, "rightmost root {}", r.s);
     }

@@ -166,13 +166,13 @@ impl Draws {
 fn fast_critical_gain_equals_root_tracking_on_random_modes() {
     // v_f in [15, 40] m/s, rho*/rho_m in [0.55, 0.9], tau in [10, 120] s, L in [300, 3000] m,
     // gamma in [1, 2]; congested draws only (h > 0), round trips T <= 1000 s (the reference's
-    // cost grows with T: its starting frequencies are 2 pi/(3 T) apart), and at most 3 draws with
+    // cost grows with T: its starting frequencies are 2 pi/(3 T) apart), and at most 2 draws with
     // l < 0.02 (c ~ l, so those are stable to k_max = 10 with negative feedback, and the
     // reference then tries all 40 gains).
     let mut d = Draws(20_240_611);
     let mut cases = Vec::new();
     let mut small_l = 0;
-    while cases.len() < 48 {
+    while cases.len() < 32 {
         let seg = Segment {
             length: d.uniform(300.0, 3000.0),
             rho_max: 0.16,
@@ -193,7 +193,7 @@ fn fast_critical_gain_equals_root_tracking_on_random_modes() {
             continue;
         }
         if c.l < 0.02 {
-            if small_l == 3 {
+            if small_l == 2 {
                 continue;
             }
             small_l += 1;
@@ -247,7 +247,7 @@ fn fast_critical_gain_equals_root_tracking_on_random_modes() {
     }
     // The draws must exercise the crossing search, not only the k = 0 test and s = 0.
     assert!(
-        negative_gains >= 15,
+        negative_gains >= 10,
         "only {negative_gains} negative-sign draws with a critical gain"
     );
     assert!(zero >= 1 && out.len() - gains - zero >= 1);

@@ -5,7 +5,7 @@ use rampguard_detect::Rate;
 use serde::{Deserialize, Serialize};
 
 /// One case's result (a line of `cases.jsonl`, a row of `cases.csv`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct CaseRecord {
     /// Case index.
     pub index: usize,
@@ -58,6 +58,42 @@ pub struct CaseRecord {
     pub twin_max_queue_veh: Option<f64>,
     /// Larger relative conservation error of the two runs.
     pub conservation_error: Option<f64>,
+    /// The causal bound: the first time a sensor's noise-free reading departed from the twin's by
+    /// more than 0.1 % [s].
+    #[serde(default)]
+    pub earliest_visible_s: Option<f64>,
+    /// `x_s/v*` of the scheduled mode at the effective time (a reference) [s].
+    #[serde(default)]
+    pub nominal_transport_s: Option<f64>,
+    /// Max of `r` over `[warm-up, earliest_visible_s)` in the attacked run: at a threshold below
+    /// it, the attacked run alarms before the attack could be seen (a false alarm).
+    #[serde(default)]
+    pub attacked_max_r_pre_bound: Option<f64>,
+    /// Alarms of the attacked run (scenario's rule) after warm-up and before the bound.
+    #[serde(default)]
+    pub alarms_before_bound: usize,
+    /// The scenario's rule detected the attack causally: a first alarm at or after the bound and
+    /// none after warm-up before it.
+    #[serde(default)]
+    pub causal_detected: bool,
+    /// The generator's most likely component at the first causal alarm.
+    #[serde(default)]
+    pub hypothesis: Option<String>,
+    /// Whether that names the law the meter applied then.
+    #[serde(default)]
+    pub hypothesis_correct: Option<bool>,
+    /// At the campaign's calibrated operating point: detected causally.
+    #[serde(default)]
+    pub op_detected: Option<bool>,
+    /// At the operating point: the first alarm minus the effective time [s].
+    #[serde(default)]
+    pub op_delay_s: Option<f64>,
+    /// At the operating point: the first alarm minus the causal bound [s].
+    #[serde(default)]
+    pub op_delay_after_bound_s: Option<f64>,
+    /// At the operating point: the twin alarmed after warm-up.
+    #[serde(default)]
+    pub op_twin_alarm: Option<bool>,
     /// Wall time of the case (not deterministic) [s].
     pub wall_s: f64,
 }
@@ -78,7 +114,7 @@ pub struct Timings {
 }
 
 /// The `spec.json` written next to the cases (what `merge` needs).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct SpecFile {
     /// Campaign name.
     pub name: String,
@@ -92,6 +128,9 @@ pub struct SpecFile {
     pub axes: Vec<String>,
     /// Group-by axes.
     pub group_by: Vec<String>,
+    /// The base scenario's residual generator.
+    #[serde(default)]
+    pub detector: String,
 }
 
 /// Min, quantiles (linear interpolation between order statistics), max and mean.
@@ -176,6 +215,61 @@ pub struct GroupStats {
     pub max_queue_veh: Option<Distribution>,
     /// AUC of this group's ROC (threshold rule on r).
     pub auc: Option<f64>,
+    /// AUC of this group's causal ROC (an alarm before the bound is a false alarm).
+    #[serde(default)]
+    pub auc_causal: Option<f64>,
+    /// Distinct `x_s/v*` references of the group's cases [s] (the L/v* column for outlet-only
+    /// sensing).
+    #[serde(default)]
+    pub transport_time_s: Vec<f64>,
+    /// The measured causal bound after the effective time, `earliest_visible_s - effective_s`
+    /// [s].
+    #[serde(default)]
+    pub causal_bound_s: Option<Distribution>,
+    /// Causal detections (scenario's rule) among the effective attacks.
+    #[serde(default)]
+    pub causal_detection: Option<Rate>,
+    /// Causally detected runs whose hypothesis names the applied law.
+    #[serde(default)]
+    pub isolation: Option<Rate>,
+    /// The group at the campaign's calibrated operating point.
+    #[serde(default)]
+    pub operating_point: Option<OperatingPoint>,
+}
+
+/// Detection at a threshold calibrated on held-out nominal twins for a per-run false-alarm
+/// rate (threshold rule on `r`; an alarm before the causal bound counts as a false alarm and the
+/// run as not detected).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OperatingPoint {
+    /// The target per-run false-alarm rate.
+    pub far_target: f64,
+    /// The threshold `J` on `r`.
+    pub threshold: f64,
+    /// Per-run false-alarm rate of the evaluated twins at `J` (Wilson 95 %).
+    pub false_alarm_per_run: Rate,
+    /// Causal detections among the effective attacks at `J` (Wilson 95 %).
+    pub detection: Rate,
+    /// First alarm minus the effective time [s].
+    pub delay_s: Option<Distribution>,
+    /// First alarm minus the causal bound [s].
+    pub delay_after_bound_s: Option<Distribution>,
+}
+
+/// The held-out calibration of a campaign's operating point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CampaignCalibration {
+    /// Nominal twins used (seeds disjoint from the evaluated ones).
+    pub runs: usize,
+    /// The first few of their seeds (the rest follow from the campaign seed).
+    pub seeds: Vec<u64>,
+    /// Target per-run false-alarm rate.
+    pub far_target: f64,
+    /// The threshold `J` on `r`: the smallest whose per-run rate on the calibration twins is at
+    /// most the target.
+    pub threshold: f64,
+    /// The calibration twins' per-run rate at `J` (Wilson 95 %).
+    pub false_alarm_per_run: Rate,
 }
 
 /// One ROC point.
@@ -225,6 +319,12 @@ pub struct CampaignReport {
     /// Area of the window-matched ROC (each twin over its attacked run's window: equal-length
     /// windows, so a detector that does not react scores 0.5).
     pub auc_window: Option<f64>,
+    /// The held-out calibration of the operating point, when the campaign has one.
+    #[serde(default)]
+    pub calibration: Option<CampaignCalibration>,
+    /// The residual generator of the base scenario.
+    #[serde(default)]
+    pub detector: String,
     /// Timings (of the invocations that ran the cases).
     pub timings: Timings,
 }

@@ -17,9 +17,10 @@ pub mod summary;
 
 pub use calibration::CalibrationReport;
 pub use campaign::{
-    CampaignReport, CaseRecord, Distribution, GroupStats, RocPoint, SpecFile, Timings,
+    CampaignCalibration, CampaignReport, CaseRecord, Distribution, GroupStats, OperatingPoint,
+    RocPoint, SpecFile, Timings,
 };
 pub use summary::{
     AttackSummary, Conservation, DetectionSummary, Draws, Impact, ModeSummary, NumericsSummary,
-    Summary, SwitchSummary, UncertaintySummary,
+    SensorSummary, Summary, SwitchSummary, UncertaintySummary,
 };

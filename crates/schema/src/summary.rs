@@ -1,8 +1,10 @@
 //! `summary.json`: what one run did (numerics, modes, draws, vehicle accounting, attack,
 //! detection, traffic impact, supervisor switches, warnings).
 
+use std::collections::BTreeMap;
+
 use rampguard_control::AttackKind;
-use rampguard_model::ModeConstants;
+use rampguard_model::{ModeConstants, Quantity};
 use serde::{Deserialize, Serialize};
 
 /// `summary.json`.
@@ -32,6 +34,31 @@ pub struct Summary {
     pub fallback_steps: u64,
     /// Validation warnings.
     pub warnings: Vec<String>,
+    /// The sensors the detectors read, with their noise streams.
+    #[serde(default)]
+    pub sensors: Vec<SensorSummary>,
+    /// The unit of every numeric field, by path (`conservation.inflow`: `veh`, ...).
+    #[serde(default)]
+    pub units: BTreeMap<String, String>,
+    /// The software that wrote it (`rampguard <crate version>`).
+    #[serde(default)]
+    pub version: String,
+}
+
+/// One sensor of the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensorSummary {
+    /// Position [m].
+    pub position_m: f64,
+    /// What it reads.
+    pub measures: Vec<Quantity>,
+    /// Its relative noise level.
+    pub noise_level: f64,
+    /// Its `ChaCha8Rng` stream (`None`: the outlet flow is the meter's measurement `y`, stream
+    /// 3).
+    pub stream: Option<u64>,
+    /// Its timeseries columns (`flow_75m`, ...).
+    pub columns: Vec<String>,
 }
 
 impl Summary {
@@ -142,6 +169,29 @@ pub struct DetectionSummary {
     /// First alarm at or after `earliest_visible_s` (an alarm between the effective time and
     /// this one cannot have been caused by the attack: the outlet had not seen it yet).
     pub first_causal_alarm_s: Option<f64>,
+    /// The residual generator (`backstepping`, ...).
+    #[serde(default)]
+    pub detector: String,
+    /// How `earliest_visible_s` was obtained: `measured` (the first time a sensor's noise-free
+    /// reading departed from the nominal twin's by more than 0.1 %) or `transport`
+    /// (effective + L/v*, when no twin was simulated).
+    #[serde(default)]
+    pub causal_bound: String,
+    /// `x_s/v*` of the scheduled mode at the effective time, for the sensor nearest the inlet
+    /// (a reference, not a bound) [s].
+    #[serde(default)]
+    pub nominal_transport_s: Option<f64>,
+    /// `first_causal_alarm_s - effective_s` [s].
+    #[serde(default)]
+    pub causal_delay_s: Option<f64>,
+    /// Alarms after the warm-up and before `earliest_visible_s` (false alarms: the attack could
+    /// not have caused them).
+    #[serde(default)]
+    pub alarms_before_bound: usize,
+    /// The generator's most likely component at the first causal alarm (the law most likely
+    /// applied: a mode id, or `previous` for a blocked switch).
+    #[serde(default)]
+    pub hypothesis: Option<String>,
 }
 
 /// `summary.impact`: the traffic outcome.

@@ -150,6 +150,7 @@ pub fn simulation<R: Recorder>(
             generator,
             decision,
             alarms: Vec::new(),
+            alarm_hypotheses: Vec::new(),
             best_name: String::new(),
             best: 0,
         })

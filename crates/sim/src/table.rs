@@ -134,6 +134,11 @@ impl Column {
         )
     }
 
+    /// Booleans, possibly missing.
+    pub fn bool_opt(name: &str, values: impl IntoIterator<Item = Option<bool>>) -> Self {
+        Self::new(name, true, Cells::Bool(values.into_iter().collect()))
+    }
+
     /// Text that is never missing.
     pub fn text(name: &str, values: impl IntoIterator<Item = String>) -> Self {
         Self::new(

@@ -76,6 +76,7 @@ pub fn run_campaign(
         cases: spec.cases().len(),
         axes: spec.axes.iter().map(|(k, _)| k.clone()).collect(),
         group_by: spec.group_by.clone(),
+        detector: spec.scenario(0, false)?.detector.kind.name().to_string(),
     };
     let sp = dir.join("spec.json");
     std::fs::write(
@@ -332,7 +333,15 @@ fn run_job(
                     r.first_causal_alarm_s = d.first_causal_alarm_s;
                     r.causal_delay_s = d.first_causal_alarm_s.zip(a.effective).map(|(x, e)| x - e);
                     r.false_alarms = d.alarms_before_effective;
+                    r.earliest_visible_s = d.earliest_visible_s;
+                    r.nominal_transport_s = d.nominal_transport_s;
+                    r.alarms_before_bound = d.alarms_before_bound;
+                    r.causal_detected =
+                        d.first_causal_alarm_s.is_some() && d.alarms_before_bound == 0;
+                    r.hypothesis = d.hypothesis.clone();
+                    r.hypothesis_correct = a.hypothesis_correct;
                 }
+                r.attacked_max_r_pre_bound = a.max_pre_bound;
                 r.twin_alarms = tw.det.as_ref().map_or(0, |d| d.alarms.len());
                 r.twin_samples = tw.samples;
                 r.twin_samples_alarmed = tw.samples_alarmed;

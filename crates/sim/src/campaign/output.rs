@@ -68,6 +68,20 @@ pub fn cases_table(sf: &SpecFile, records: &[CaseRecord]) -> Table {
         f("max_queue_veh", |r| r.max_queue_veh),
         f("twin_max_queue_veh", |r| r.twin_max_queue_veh),
         f("conservation_error", |r| r.conservation_error),
+        f("earliest_visible_s", |r| r.earliest_visible_s),
+        f("nominal_transport_s", |r| r.nominal_transport_s),
+        f("attacked_max_r_pre_bound", |r| r.attacked_max_r_pre_bound),
+        n("alarms_before_bound", |r| r.alarms_before_bound),
+        Column::bool("causal_detected", recs.iter().map(|r| r.causal_detected)),
+        Column::text_opt("hypothesis", recs.iter().map(|r| r.hypothesis.clone())),
+        Column::bool_opt(
+            "hypothesis_correct",
+            recs.iter().map(|r| r.hypothesis_correct),
+        ),
+        Column::bool_opt("op_detected", recs.iter().map(|r| r.op_detected)),
+        f("op_delay_s", |r| r.op_delay_s),
+        f("op_delay_after_bound_s", |r| r.op_delay_after_bound_s),
+        Column::bool_opt("op_twin_alarm", recs.iter().map(|r| r.op_twin_alarm)),
         Column::float("wall_s", recs.iter().map(|r| r.wall_s), Some(6)),
     ]);
     Table { columns: cols }

@@ -19,10 +19,18 @@ pub(crate) fn fin(x: f64) -> Option<f64> {
 
 /// The largest `r(t_k)` with `t_k = k dt >= t0` (`None` when there is none or it is not finite).
 fn max_from(r: &[f64], dt: f64, t0: f64) -> Option<f64> {
+    max_between(r, dt, t0, f64::INFINITY)
+}
+
+/// The largest `r(t_k)` with `t0 <= t_k < t1`.
+fn max_between(r: &[f64], dt: f64, t0: f64, t1: f64) -> Option<f64> {
     let m = r
         .iter()
         .enumerate()
-        .filter(|(i, _)| time_reached(*i as f64 * dt, t0))
+        .filter(|(i, _)| {
+            let t = *i as f64 * dt;
+            time_reached(t, t0) && !time_reached(t, t1)
+        })
         .map(|(_, &x)| x)
         .fold(f64::NEG_INFINITY, f64::max);
     fin(m)
@@ -41,6 +49,10 @@ pub(crate) struct RunOut {
     pub(crate) max_causal: Option<f64>,
     pub(crate) samples: u64,
     pub(crate) samples_alarmed: u64,
+    /// max r over [warm-up, causal bound)
+    pub(crate) max_pre_bound: Option<f64>,
+    /// whether the hypothesis at the first causal alarm names the applied law
+    pub(crate) hypothesis_correct: Option<bool>,
     /// `r` per loop step (kept for twins: their attacked runs' windows are known later)
     r: Vec<f64>,
     dt: f64,
@@ -58,6 +70,10 @@ impl RunOut {
 /// (for a twin) its per-sample false alarms.
 pub(crate) fn finish_run(sim: Simulation<ResidualRecorder>, scenario: &Scenario) -> RunOut {
     let dt = sim.dt();
+    let alarms = sim
+        .detection
+        .as_ref()
+        .map(|d| (d.alarms.clone(), d.alarm_hypotheses.clone()));
     let (s, rec, _) = sim.finish();
     let r = rec.r;
     let warm = scenario.decision.warmup_s;
@@ -75,7 +91,18 @@ pub(crate) fn finish_run(sim: Simulation<ResidualRecorder>, scenario: &Scenario)
     } else {
         (0, 0)
     };
+    let bound = det.as_ref().and_then(|d| d.earliest_visible_s);
+    let hypothesis_correct = det
+        .as_ref()
+        .and_then(|d| d.first_causal_alarm_s)
+        .zip(alarms)
+        .and_then(|(tc, (times, hyps))| {
+            let i = times.iter().position(|t| t.to_bits() == tc.to_bits())?;
+            hyps.get(i).map(|h| h.1)
+        });
     RunOut {
+        max_pre_bound: bound.and_then(|tv| max_between(&r, dt, warm, tv)),
+        hypothesis_correct,
         vh: s.impact.vehicle_hours_total,
         max_queue: s.impact.max_queue_veh,
         cons: s.conservation.relative_error,
@@ -131,8 +158,7 @@ pub(crate) fn base_record(
         extra_vehicle_hours: None,
         max_queue_veh: None,
         twin_max_queue_veh: None,
-        conservation_error: None,
-        wall_s: 0.0,
+        ..CaseRecord::default()
     }
 }
 

@@ -48,7 +48,26 @@ pub fn group_stats(group: Vec<(String, String)>, records: &[&CaseRecord]) -> Gro
     let extra: Vec<f64> = ok.iter().filter_map(|r| r.extra_vehicle_hours).collect();
     let queue: Vec<f64> = ok.iter().filter_map(|r| r.max_queue_veh).collect();
     let (_, auc) = roc_of(records, false);
+    let (_, auc_causal) = roc_of(records, true);
+    let mut transport: Vec<f64> = eff.iter().filter_map(|r| r.nominal_transport_s).collect();
+    transport.sort_by(f64::total_cmp);
+    transport.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs().max(1.0));
+    let bounds: Vec<f64> = eff
+        .iter()
+        .filter_map(|r| Some(r.earliest_visible_s? - r.effective_s?))
+        .collect();
+    let causal: Vec<&CaseRecord> = eff.iter().copied().filter(|r| r.causal_detected).collect();
+    let isolated = causal
+        .iter()
+        .filter(|r| r.hypothesis_correct == Some(true))
+        .count() as u64;
     GroupStats {
+        auc_causal,
+        transport_time_s: transport,
+        causal_bound_s: Distribution::of(&bounds),
+        causal_detection: Some(Rate::wilson(causal.len() as u64, eff.len() as u64)),
+        isolation: Some(Rate::wilson(isolated, causal.len() as u64)),
+        operating_point: None,
         name: group_name(&group),
         group,
         cases: records.len(),
@@ -171,6 +190,8 @@ pub fn statistics(sf: &SpecFile, records: &[CaseRecord], timings: Timings) -> Ca
     let (_, auc_c) = roc_of(&all, true);
     let (_, auc_w) = roc_kind(&all, RocKind::Window);
     CampaignReport {
+        calibration: None,
+        detector: sf.detector.clone(),
         name: sf.name.clone(),
         base: sf.base.clone(),
         seed: sf.seed,

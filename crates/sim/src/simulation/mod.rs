@@ -72,6 +72,10 @@ pub(crate) struct Detection {
     pub(crate) generator: Box<dyn ResidualGenerator>,
     pub(crate) decision: Decision,
     pub(crate) alarms: Vec<f64>,
+    /// at each alarm: the generator's most likely component, and whether it names the law the
+    /// meter applied then ("previous" resolved to the command before the supervisor's last
+    /// switch)
+    pub(crate) alarm_hypotheses: Vec<(String, bool)>,
     /// `component_name(best)` of the last step
     pub(crate) best_name: String,
     pub(crate) best: usize,
@@ -212,12 +216,20 @@ impl<R: Recorder> Simulation<R> {
                     .map_err(SimError::Detect)?;
                 let (r, best) = (res.r, res.best);
                 let o = d.decision.update(t, r);
-                if o.alarm {
-                    d.alarms.push(t);
-                }
                 if best != d.best || d.best_name.is_empty() {
                     d.best = best;
                     d.best_name = d.generator.component_name(best);
+                }
+                if o.alarm {
+                    d.alarms.push(t);
+                    let previous = self.supervisor.switches().last().map_or(sigma, |s| s.from);
+                    let named = if d.best_name == "previous" {
+                        Some(previous)
+                    } else {
+                        d.best_name.parse::<u32>().ok()
+                    };
+                    d.alarm_hypotheses
+                        .push((d.best_name.clone(), named == Some(sigma_applied)));
                 }
                 Some((r, o.stat, o.decision))
             }
@@ -293,9 +305,14 @@ impl<R: Recorder> Simulation<R> {
         Ok(())
     }
 
-    /// The summary of the run so far and its recorder.
+    /// The summary of the run so far (causal bound: the transport estimate) and its recorder.
     pub fn finish(self) -> (Summary, R, Scenario) {
-        let summary = summary::summary(&self);
+        self.finish_with_bound(None)
+    }
+
+    /// [`Simulation::finish`] with the causal bound measured against a nominal twin.
+    pub fn finish_with_bound(self, measured_bound: Option<f64>) -> (Summary, R, Scenario) {
+        let summary = summary::summary(&self, measured_bound);
         let scenario = Arc::unwrap_or_clone(self.scenario);
         (summary, self.recorder, scenario)
     }

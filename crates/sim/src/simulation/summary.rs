@@ -7,15 +7,22 @@
 
 use rampguard_control::AttackKind;
 use rampguard_model::{mode_index, time_reached};
+use std::collections::BTreeMap;
+
 use rampguard_schema::{
-    AttackSummary, Conservation, DetectionSummary, Impact, ModeSummary, NumericsSummary, Summary,
-    SwitchSummary, UncertaintySummary,
+    AttackSummary, Conservation, DetectionSummary, Impact, ModeSummary, NumericsSummary,
+    SensorSummary, Summary, SwitchSummary, UncertaintySummary,
 };
+
+use crate::uncertainty::stream;
 
 use super::{Recorder, Simulation};
 
-/// The summary of `sim` as it stands.
-pub fn summary<R: Recorder>(sim: &Simulation<R>) -> Summary {
+/// The summary of `sim` as it stands. `measured_bound`: the causal bound measured against the
+/// nominal twin (the first time a sensor's noise-free reading departed from the twin's), when
+/// the caller ran one; otherwise the bound is the transport estimate `t_e + x_s/v*` of the sensor
+/// nearest the inlet (`L/v*` for the outlet).
+pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<f64>) -> Summary {
     let sc = &sim.scenario;
     let plant = &sim.plant;
     let b = *plant.balance();
@@ -59,11 +66,25 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>) -> Summary {
     }
     let at = &sc.attack;
     let effective_s = sim.channel.effective_time();
-    // the earliest time the outlet sensor can see an inlet change: effective + L / v*
-    let earliest_visible_s = effective_s.map(|te| {
+    // x_s / v* of the scheduled mode at the effective time, for the sensor nearest the inlet
+    let x_s = sim
+        .sensors
+        .layout()
+        .channels()
+        .iter()
+        .map(|c| c.position_m)
+        .fold(sc.segment.length, f64::min);
+    let nominal_transport_s = effective_s.map(|te| {
         let m = sim.schedule.mode_at_any(te);
-        te + sc.segment.length / sim.consts[mode_index(m)].v_star
+        x_s / sim.consts[mode_index(m)].v_star
     });
+    let (earliest_visible_s, causal_bound) = match (measured_bound, effective_s) {
+        (Some(b), Some(_)) => (Some(b), "measured"),
+        _ => (
+            effective_s.zip(nominal_transport_s).map(|(te, tt)| te + tt),
+            "transport",
+        ),
+    };
     let detection = sim.detection.as_ref().map(|d| {
         let s = d.decision.settings();
         let warm = s.warmup_s;
@@ -75,7 +96,22 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>) -> Summary {
             ),
             None => (None, after_warm.len()),
         };
+        let first_causal_alarm_s = earliest_visible_s
+            .and_then(|tv| after_warm.iter().copied().find(|&t| time_reached(t, tv)));
+        let alarms_before_bound = earliest_visible_s.map_or(0, |tv| {
+            after_warm.iter().filter(|&&t| !time_reached(t, tv)).count()
+        });
+        let hypothesis = first_causal_alarm_s.and_then(|tc| {
+            let i = d.alarms.iter().position(|&t| t.to_bits() == tc.to_bits())?;
+            d.alarm_hypotheses.get(i).map(|h| h.0.clone())
+        });
         DetectionSummary {
+            detector: sc.detector.kind.name().to_string(),
+            causal_bound: causal_bound.to_string(),
+            nominal_transport_s,
+            causal_delay_s: first_causal_alarm_s.zip(effective_s).map(|(a, e)| a - e),
+            alarms_before_bound,
+            hypothesis,
             rule: s.rule.name().to_string(),
             threshold: s.active_threshold(),
             warmup_s: warm,
@@ -83,8 +119,7 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>) -> Summary {
             delay_s: first_alarm_s.zip(effective_s).map(|(a, e)| a - e),
             detected: first_alarm_s.is_some(),
             alarms_before_effective: before,
-            first_causal_alarm_s: earliest_visible_s
-                .and_then(|tv| after_warm.iter().copied().find(|&t| time_reached(t, tv))),
+            first_causal_alarm_s,
             alarms: after_warm,
             earliest_visible_s,
         }
@@ -142,5 +177,131 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>) -> Summary {
             .collect(),
         fallback_steps: plant.fallback_steps(),
         warnings,
+        sensors: sensor_summaries(sim),
+        units: units(),
+        version: format!("rampguard {}", env!("CARGO_PKG_VERSION")),
     }
+}
+
+/// The sensors in effect, their noise level and stream, and their columns.
+fn sensor_summaries<R: Recorder>(sim: &Simulation<R>) -> Vec<SensorSummary> {
+    let sc = &sim.scenario;
+    let u = &sc.uncertainty;
+    let layout = sim.sensors.layout();
+    let n = layout.cells();
+    sc.sensor_list()
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let channels: Vec<_> = layout.channels().iter().filter(|c| c.sensor == k).collect();
+            let only_meter = channels.iter().all(|c| c.is_outlet_flow(n));
+            SensorSummary {
+                position_m: s.position_m,
+                measures: s.measures.clone(),
+                noise_level: s.noise_level.unwrap_or(u.noise.level),
+                stream: (!only_meter).then_some(stream::SENSOR_BASE + k as u64),
+                columns: channels.iter().map(|c| c.column()).collect(),
+            }
+        })
+        .collect()
+}
+
+/// The unit of every numeric field of `summary.json`, by path (`[]` for every element).
+pub fn units() -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    let mut put = |unit: &str, paths: &[&str]| {
+        for p in paths {
+            m.insert((*p).to_string(), unit.to_string());
+        }
+    };
+    put(
+        "m",
+        &[
+            "numerics.dx",
+            "modes[].length",
+            "sensors[].position_m",
+            "impact.min_spacing_last_cell_m",
+        ],
+    );
+    put(
+        "s",
+        &[
+            "numerics.dt",
+            "modes[].tau",
+            "attack.onset_s",
+            "attack.effective_s",
+            "detection.warmup_s",
+            "detection.first_alarm_s",
+            "detection.delay_s",
+            "detection.alarms[]",
+            "detection.earliest_visible_s",
+            "detection.first_causal_alarm_s",
+            "detection.nominal_transport_s",
+            "detection.causal_delay_s",
+            "supervisor_switches[].t",
+        ],
+    );
+    put(
+        "m/s",
+        &[
+            "modes[].v_f",
+            "modes[].v_star",
+            "modes[].p_star",
+            "modes[].lambda1",
+            "modes[].lambda2",
+            "modes[].equilibrium_gap",
+            "uncertainty.draws.v_f_offsets[]",
+        ],
+    );
+    put("veh/m", &["modes[].rho_star"]);
+    put("veh/s", &["modes[].q_star"]);
+    put(
+        "veh",
+        &[
+            "conservation.vehicles_start",
+            "conservation.vehicles_end",
+            "conservation.inflow",
+            "conservation.demanded",
+            "conservation.outflow",
+            "conservation.queue_start",
+            "conservation.queue_end",
+            "conservation.source",
+            "impact.max_queue_veh",
+            "impact.vehicles_out",
+        ],
+    );
+    put(
+        "veh h",
+        &[
+            "impact.vehicle_hours_road",
+            "impact.vehicle_hours_queue",
+            "impact.vehicle_hours_total",
+        ],
+    );
+    put(
+        "rad",
+        &[
+            "uncertainty.draws.mainline_phase",
+            "uncertainty.draws.forcing_phase",
+        ],
+    );
+    put(
+        "1",
+        &[
+            "numerics.cfl",
+            "modes[].gamma",
+            "modes[].h",
+            "modes[].l",
+            "modes[].c",
+            "modes[].k",
+            "modes[].k_crit",
+            "conservation.relative_error",
+            "sensors[].noise_level",
+        ],
+    );
+    put(
+        "as the residual (backstepping: veh/s; nonlinear: log-likelihood ratio)",
+        &["detection.threshold"],
+    );
+    m
 }

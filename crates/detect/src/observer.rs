@@ -18,7 +18,7 @@
 //! step.
 
 use rampguard_model::limiters::minmod;
-use rampguard_model::{ModeConstants, Order};
+use rampguard_model::{Grid, ModeConstants, Order};
 
 use crate::{BacksteppingGains, DetectError, GainKind};
 
@@ -43,8 +43,8 @@ pub struct ModeObserver {
     mode: u32,
     c: ModeConstants,
     gains: BacksteppingGains,
-    n: usize,
-    dx: f64,
+    /// the observer's grid: `n = max(round(L/dx), MIN_CELLS)` cells of `L/n`
+    grid: Grid,
     dt: f64,
     order: Order,
     beta: Vec<f64>,
@@ -66,6 +66,15 @@ pub struct ModeObserver {
 impl ModeObserver {
     /// Largest Courant number `max(v*, v* h) dt/dx` accepted.
     pub const MAX_CFL: f64 = 1.0;
+
+    /// Fewest cells of an observer grid (the boundary closures use two cells at each end).
+    pub const MIN_CELLS: usize = 4;
+
+    /// The observer grid of a segment of length `length` with a width close to `dx`:
+    /// `n = max(round(length/dx), MIN_CELLS)` cells of `length/n` ([`Grid::with_dx_at_least`]).
+    pub fn grid_for(length: f64, dx: f64) -> Grid {
+        Grid::with_dx_at_least(length, dx, Self::MIN_CELLS)
+    }
 
     /// An observer of mode `mode` (constants `c` at the nominal `v_f`) on a grid of width close to
     /// `dx` dividing `L`, with the plant's fixed step `dt`, discretized at `order`; starts at
@@ -93,8 +102,8 @@ impl ModeObserver {
                 rule: "must be finite and > 0",
             });
         }
-        let n = ((c.length / dx).round() as usize).max(4);
-        let dx = c.length / n as f64;
+        let grid = Self::grid_for(c.length, dx);
+        let (n, dx) = (grid.n, grid.dx);
         let speed = c.v_star.max(c.v_star * c.h);
         let cfl = speed * dt / dx;
         if cfl > Self::MAX_CFL {
@@ -105,7 +114,7 @@ impl ModeObserver {
                 dt_max: Self::MAX_CFL * dx / speed,
             });
         }
-        let x: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) * dx).collect();
+        let x = grid.centres();
         let gains = BacksteppingGains::new(kind, &c, lambda, &x);
         let beta: Vec<f64> = x.iter().map(|&x| c.beta(x)).collect();
         let scaled = |v: &[f64]| v.iter().map(|k| dt * k).collect::<Vec<f64>>();
@@ -114,8 +123,7 @@ impl ModeObserver {
             mode,
             c,
             gains,
-            n,
-            dx,
+            grid,
             dt,
             order,
             beta,
@@ -147,9 +155,9 @@ impl ModeObserver {
         sample_dt: f64,
         order: Order,
     ) -> Result<Self, DetectError> {
-        let n = ((c.length / dx).round() as usize).max(4);
+        let grid = Self::grid_for(c.length, dx);
         let speed = c.v_star.max(c.v_star * c.h);
-        let cfl = speed * sample_dt / (c.length / n as f64);
+        let cfl = speed * sample_dt / grid.dx;
         let m = if cfl.is_finite() && cfl > Self::MAX_CFL {
             (cfl / Self::MAX_CFL).ceil() as usize
         } else {
@@ -177,13 +185,17 @@ impl ModeObserver {
     pub fn gains(&self) -> &BacksteppingGains {
         &self.gains
     }
+    /// Its grid.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
     /// Cells.
     pub fn cells(&self) -> usize {
-        self.n
+        self.grid.n
     }
     /// Cell width [m].
     pub fn dx(&self) -> f64 {
-        self.dx
+        self.grid.dx
     }
     /// The estimate `What` at the centres.
     pub fn w(&self) -> &[f64] {
@@ -195,7 +207,7 @@ impl ModeObserver {
     }
     /// Sets the estimates (e.g. to start from a known state); lengths must match.
     pub fn set_state(&mut self, w: &[f64], v: &[f64]) -> Result<(), DetectError> {
-        if w.len() != self.n || v.len() != self.n {
+        if w.len() != self.grid.n || v.len() != self.grid.n {
             return Err(DetectError::Setting {
                 field: "observer state length",
                 value: w.len().min(v.len()) as f64,
@@ -286,7 +298,7 @@ impl ModeObserver {
         let dt = self.dt;
         rhs(self, false, zeta0, u_in);
         {
-            let n = self.n;
+            let n = self.grid.n;
             let (w, v, dw, dv) = (&self.w[..n], &self.v[..n], &self.dw[..n], &self.dv[..n]);
             let (w1, v1) = (&mut self.w1[..n], &mut self.v1[..n]);
             for i in 0..n {
@@ -299,7 +311,7 @@ impl ModeObserver {
         // a boolean AND (not a floating-point sum) keeps the loop vectorizable
         let mut ok = true;
         {
-            let n = self.n;
+            let n = self.grid.n;
             let (w1, v1, dw, dv) = (&self.w1[..n], &self.v1[..n], &self.dw[..n], &self.dv[..n]);
             let (w, v) = (&mut self.w[..n], &mut self.v[..n]);
             for i in 0..n {
@@ -328,14 +340,14 @@ impl ModeObserver {
 /// V_{n-1}`, one-sided slope in the first cell). The boundary cells are handled outside the loops,
 /// which run over equal-length slices without branches (they vectorize).
 fn rhs(o: &mut ModeObserver, stage: bool, zeta: f64, u_in: f64) {
-    let n = o.n;
+    let n = o.grid.n;
     let (w, v) = if stage {
         (&o.w1[..n], &o.v1[..n])
     } else {
         (&o.w[..n], &o.v[..n])
     };
-    let a = o.c.v_star / o.dx;
-    let b = o.c.v_star * o.c.h / o.dx;
+    let a = o.c.v_star / o.grid.dx;
+    let b = o.c.v_star * o.c.h / o.grid.dx;
     let w_b = -o.c.h * ModeObserver::v_inlet(v) + u_in;
     let v_b = o.c.l * ModeObserver::w_outlet(Order::Second, w) + o.gains.k3 * zeta;
     let (k1, k2, beta) = (&o.gains.k1[..n], &o.gains.k2[..n], &o.beta[..n]);
@@ -387,9 +399,9 @@ fn rhs(o: &mut ModeObserver, stage: bool, zeta: f64, u_in: f64) {
 /// `V_i += (v* h dt/dx) (V_{i+1} - V_i) + dt (beta_i W_i + k2_i zeta)` with
 /// `V_n = l What_{n-1} + k3 zeta` (all from the old state).
 fn upwind_euler(o: &mut ModeObserver, zeta: f64, u_in: f64) {
-    let n = o.n;
-    let a = o.dt * o.c.v_star / o.dx;
-    let b = o.dt * o.c.v_star * o.c.h / o.dx;
+    let n = o.grid.n;
+    let a = o.dt * o.c.v_star / o.grid.dx;
+    let b = o.dt * o.c.v_star * o.c.h / o.grid.dx;
     // the old state in w, v; the new one into w1, v1, then swapped
     let (w_old, v_old) = (&o.w[..n], &o.v[..n]);
     let w_b = -o.c.h * v_old[0] + u_in;

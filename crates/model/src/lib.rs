@@ -5,6 +5,7 @@
 //!
 //! - [`mode`]: segment, traffic modes, fundamental diagrams, derived linearization constants.
 //! - [`plant`]: the nonlinear ARZ plant, conservative finite volume on `(rho, rho w)`.
+//! - [`grid`]: the uniform grid shared by the plant, the sensors and the observers.
 //! - [`riemann`]: the exact Riemann solver of the homogeneous ARZ system (reference solutions).
 //! - [`linear`]: the `(W, V)` change of variables and the linear hyperbolic plant.
 //! - [`stability`]: closed-loop characteristic equation, rightmost roots, critical ramp gains.
@@ -14,6 +15,7 @@
 //! - [`field`]: validation problems ([`FieldError`]) shared by every crate's settings.
 
 pub mod field;
+pub mod grid;
 pub mod limiters;
 pub mod linear;
 pub mod mode;
@@ -24,9 +26,10 @@ pub mod sensor;
 pub mod stability;
 
 pub use field::{Checks, FieldError};
+pub use grid::Grid;
 pub use linear::{LinearError, LinearOrder, LinearPlant, Linearization};
 pub use mode::{FundamentalDiagram, ModeConstants, Segment, TrafficMode};
-pub use plant::{ArzPlant, Forcing, Grid, MassBalance, Order, StepError, StepReport, StepSettings};
+pub use plant::{ArzPlant, Forcing, MassBalance, Order, StepError, StepReport, StepSettings};
 pub use sensor::{Quantity, SensorLayout, SensorSettings};
 pub use stability::{
     FeedbackSign, GainSearch, ModeStability, Root, RootSearch, RootSummary, StabilityError,

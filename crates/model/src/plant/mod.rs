@@ -1,0 +1,303 @@
+//! The nonlinear ARZ plant: conservative finite volume on `U = (rho, m)`, `m = rho w`,
+//! `w = v + p(rho)`.
+//!
+//! ```text
+//!   rho_t + (rho v)_x = s_rho
+//!   m_t   + (m v)_x   = (rho v_f - m)/tau + s_m          [= rho (V(rho) - v)/tau + s_m]
+//! ```
+//! `V(rho) = v_f - p(rho)`, so the relaxation source is linear in `U`. The forcing
+//! `(eta_q, eta_v)` of the paper's eqs. (flux)-(velocity) enters as
+//! `s_rho = (eta_q - rho eta_v)/v` and `s_m = s_rho (w + gamma p) + rho eta_v`.
+//!
+//! Fluxes are HLL with wave-speed bounds `S_L = min(lambda1_L, lambda1_M)`,
+//! `S_R = max(v_R, lambda1_L)` where `lambda1 = v - gamma p` and `M` is the middle state of the
+//! exact Riemann solution (`w_M = w_L`, `v_M = v_R`). `S_R = v_R` is the exact contact speed, so a
+//! contact is upwinded exactly (no downstream numerical precursor at the speed of the fastest
+//! wave, as Rusanov would give). First order is explicit Euler on cell averages; second order is
+//! MUSCL (monotonized-central limiter on `(rho, v)`, minmod in the boundary cells) with
+//! SSP-RK2 (Heun).
+//!
+//! Boundaries (congested regime `lambda1 < 0 < lambda2`, one condition enters at each end):
+//! - `x = 0`: the demand `q_in >= 0` plus the ramp queue; `v_b` is the first cell's speed
+//!   (carried out along `lambda1`), the admitted mass flux `f = min(q_in + Q/dt, rho_cap v_b)`,
+//!   `rho_b = f / v_b`. What the cap refuses stays in the queue `Q`; nothing is lost.
+//! - `x = L`: `rho(L) = rho_out` (the mode's `rho^alpha`), `w` carried out from the last cell,
+//!   `v(L) = w_N - p(rho_out)`; the measurement is `y = q(L) = rho_out v(L)`.
+//!
+//! One fixed `dt` per run. Every stage checks `max |S| dt/dx <= cfl`, positivity and finiteness;
+//! a step whose state outruns the CFL limit (an emptying road: `|lambda| -> v_f`) is redone as
+//! equal substeps ([`StepSettings::max_substeps`]), so `dt` can follow the traffic's usual wave
+//! speeds instead of the worst case.
+//!
+//! The module is split along the scheme's jobs: [`settings`](StepSettings) and errors,
+//! `pressure` (the pressure laws), `flux` (HLL), `reconstruction` (MUSCL slopes and traces),
+//! `boundaries` (inlet branches, outlet), `source` (relaxation, forcing), `stage` (one
+//! evaluation of `L(U)`), `update` (the Euler and RK updates, admissibility), `step` (the step
+//! driver, substeps, the queue's account) and `readings` (outlet flux and sensor readings).
+
+mod balance;
+mod boundaries;
+mod error;
+mod flux;
+mod pressure;
+mod readings;
+mod reconstruction;
+mod settings;
+mod source;
+mod stage;
+mod step;
+mod update;
+
+pub use crate::grid::Grid;
+pub use balance::{MassBalance, StepReport};
+pub use error::StepError;
+pub use settings::{Order, StepSettings};
+pub use source::Forcing;
+
+use crate::{FundamentalDiagram, Segment};
+use stage::Scratch;
+
+/// The nonlinear multimodal ARZ plant on `[0, L]`.
+#[derive(Debug, Clone)]
+pub struct ArzPlant {
+    grid: Grid,
+    tau: f64,
+    fd: FundamentalDiagram,
+    rho_out: f64,
+    settings: StepSettings,
+    dt: f64,
+    t: f64,
+    rho: Vec<f64>,
+    m: Vec<f64>,
+    rho1: Vec<f64>,
+    m1: Vec<f64>,
+    d_rho: Vec<f64>,
+    d_m: Vec<f64>,
+    x: Vec<f64>,
+    queue: f64,
+    balance: MassBalance,
+    fallback_steps: u64,
+    substepped_steps: u64,
+    substeps: u64,
+    /// the largest wave speed of the last stage evaluated [m/s]: a step it says would outrun
+    /// `dt` goes straight to substeps (no wasted full-step attempt)
+    last_speed: f64,
+    scratch: Scratch,
+}
+
+impl ArzPlant {
+    /// A plant at the uniform state `(rho_out, V(rho_out))` of diagram `fd`, with fixed step `dt`.
+    pub fn new(
+        segment: &Segment,
+        fd: FundamentalDiagram,
+        rho_out: f64,
+        grid: Grid,
+        settings: StepSettings,
+        dt: f64,
+    ) -> Result<Self, StepError> {
+        let checks: [(&'static str, f64, bool, &'static str); 6] = [
+            (
+                "dt",
+                dt,
+                dt > 0.0 && dt.is_finite(),
+                "must be finite and > 0",
+            ),
+            (
+                "dx",
+                grid.dx,
+                grid.dx > 0.0 && grid.dx.is_finite(),
+                "must be finite and > 0",
+            ),
+            (
+                "cfl",
+                settings.cfl,
+                settings.cfl > 0.0 && settings.cfl <= 1.0,
+                "must be in (0, 1]",
+            ),
+            (
+                "rho_cap_fraction",
+                settings.rho_cap_fraction,
+                settings.rho_cap_fraction > 0.0 && settings.rho_cap_fraction <= 1.0,
+                "must be in (0, 1]",
+            ),
+            (
+                "rho_out",
+                rho_out,
+                rho_out > 0.0 && rho_out < fd.rho_max,
+                "must be in (0, rho_m)",
+            ),
+            ("tau", segment.tau, segment.tau > 0.0, "must be > 0"),
+        ];
+        for (field, value, ok, rule) in checks {
+            if !ok {
+                return Err(StepError::Setting { field, value, rule });
+            }
+        }
+        if grid.n < 4 {
+            return Err(StepError::Setting {
+                field: "n",
+                value: grid.n as f64,
+                rule: "at least 4 cells",
+            });
+        }
+        let n = grid.n;
+        let x = grid.centres();
+        let v0 = fd.eq_speed(rho_out);
+        let mut plant = Self {
+            grid,
+            tau: segment.tau,
+            fd,
+            rho_out,
+            settings,
+            dt,
+            t: 0.0,
+            rho: vec![rho_out; n],
+            m: vec![0.0; n],
+            rho1: vec![0.0; n],
+            m1: vec![0.0; n],
+            d_rho: vec![0.0; n],
+            d_m: vec![0.0; n],
+            x,
+            queue: 0.0,
+            balance: MassBalance::default(),
+            fallback_steps: 0,
+            substepped_steps: 0,
+            substeps: 0,
+            last_speed: 0.0,
+            scratch: Scratch::new(n),
+        };
+        plant.set_primitive(&vec![rho_out; n], &vec![v0; n])?;
+        Ok(plant)
+    }
+
+    /// Sets the state from cell-average density and velocity; resets the accounting.
+    pub fn set_primitive(&mut self, rho: &[f64], v: &[f64]) -> Result<(), StepError> {
+        let n = self.grid.n;
+        if rho.len() != n || v.len() != n {
+            return Err(StepError::Setting {
+                field: "profile length",
+                value: rho.len().min(v.len()) as f64,
+                rule: "must equal the number of cells",
+            });
+        }
+        for i in 0..n {
+            if !(rho[i] > 0.0 && rho[i] <= self.fd.rho_max) {
+                return Err(StepError::BadDensity {
+                    t: self.t,
+                    cell: i,
+                    value: rho[i],
+                });
+            }
+            if !v[i].is_finite() {
+                return Err(StepError::NonFinite {
+                    t: self.t,
+                    cell: i,
+                    value: v[i],
+                });
+            }
+            self.rho[i] = rho[i];
+            self.m[i] = rho[i] * (v[i] + self.fd.pressure(rho[i]));
+        }
+        self.reset_balance();
+        Ok(())
+    }
+
+    /// Sets the state from cell-average flux `q` and velocity `v` (`rho = q/v`).
+    pub fn set_flux_velocity(&mut self, q: &[f64], v: &[f64]) -> Result<(), StepError> {
+        let rho: Vec<f64> = q.iter().zip(v).map(|(q, v)| q / v).collect();
+        self.set_primitive(&rho, v)
+    }
+
+    /// Sets the ramp queue [veh] and resets the accounting.
+    pub fn set_queue(&mut self, queue: f64) {
+        self.queue = queue.max(0.0);
+        self.reset_balance();
+    }
+
+    fn reset_balance(&mut self) {
+        self.balance = MassBalance {
+            vehicles_start: self.vehicles(),
+            queue_start: self.queue,
+            ..MassBalance::default()
+        };
+    }
+
+    /// Changes the traffic mode: `rho` and `v` stay continuous, `m = rho (v + p_new(rho))`.
+    pub fn set_diagram(&mut self, fd: FundamentalDiagram, rho_out: f64) {
+        for i in 0..self.grid.n {
+            let r = self.rho[i];
+            let v = self.m[i] / r - self.fd.pressure(r);
+            self.m[i] = r * (v + fd.pressure(r));
+        }
+        self.fd = fd;
+        self.rho_out = rho_out;
+    }
+
+    /// The current diagram.
+    pub fn diagram(&self) -> FundamentalDiagram {
+        self.fd
+    }
+    /// The grid.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+    /// The fixed step [s].
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// Current time [s].
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+    /// Cell-average densities [veh/m].
+    pub fn rho(&self) -> &[f64] {
+        &self.rho
+    }
+    /// Cell-average `m = rho w` [veh/s].
+    pub fn momentum(&self) -> &[f64] {
+        &self.m
+    }
+    /// Cell velocities `v = m/rho - p(rho)` [m/s].
+    pub fn velocity(&self) -> Vec<f64> {
+        self.rho
+            .iter()
+            .zip(&self.m)
+            .map(|(&r, &m)| m / r - self.fd.pressure(r))
+            .collect()
+    }
+    /// Cell-centre positions [m].
+    pub fn centres(&self) -> &[f64] {
+        &self.x
+    }
+    /// Vehicles on the road `sum rho_i dx`.
+    pub fn vehicles(&self) -> f64 {
+        self.rho.iter().sum::<f64>() * self.grid.dx
+    }
+    /// Vehicles on the road by the running account, `start + admitted - outflow + source`: O(1)
+    /// per call (for per-step integrals), equal to [`ArzPlant::vehicles`] up to the balance's
+    /// rounding (the conservation tests compare the two).
+    pub fn vehicles_accounted(&self) -> f64 {
+        let b = &self.balance;
+        b.vehicles_start + b.admitted - b.outflow + b.source
+    }
+    /// Vehicles waiting in the ramp queue.
+    pub fn queue(&self) -> f64 {
+        self.queue
+    }
+    /// Second-order steps redone at first order to keep positivity (0 on smooth runs).
+    pub fn fallback_steps(&self) -> u64 {
+        self.fallback_steps
+    }
+    /// Steps redone as substeps because the state outran the CFL limit of `dt`.
+    pub fn substepped_steps(&self) -> u64 {
+        self.substepped_steps
+    }
+    /// Substeps taken in all by the substepped steps.
+    pub fn substeps(&self) -> u64 {
+        self.substeps
+    }
+    /// The accounting since the last reset.
+    pub fn balance(&self) -> &MassBalance {
+        &self.balance
+    }
+}

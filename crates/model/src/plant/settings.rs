@@ -1,0 +1,62 @@
+//! The scheme's settings: order, CFL number, inlet cap, substep limit.
+
+/// Spatial order of the scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Order {
+    /// Piecewise constant, explicit Euler.
+    First,
+    /// MUSCL (monotonized-central limiter) on `(rho, v)`, SSP-RK2.
+    Second,
+}
+
+impl Order {
+    /// `1` or `2`.
+    pub fn as_u8(self) -> u8 {
+        match self {
+            Order::First => 1,
+            Order::Second => 2,
+        }
+    }
+    /// From `1` or `2`.
+    pub fn from_u8(order: u8) -> Option<Self> {
+        match order {
+            1 => Some(Order::First),
+            2 => Some(Order::Second),
+            _ => None,
+        }
+    }
+}
+
+/// Settings of the time step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepSettings {
+    /// Scheme order. Default: second.
+    pub order: Order,
+    /// CFL number checked at every stage: `max |S| dt/dx <= cfl`. Default 0.9.
+    pub cfl: f64,
+    /// The inlet density cap as a fraction of `rho_m`. Default 0.98.
+    pub rho_cap_fraction: f64,
+    /// Most substeps one step may be split into when the state outruns the CFL limit of `dt`
+    /// (an emptying road, where `|lambda| -> v_f`): the step is redone as `m` equal substeps,
+    /// `m = ceil(max|S| dt / (cfl dx))`, the demand interpolated over them. `1` makes a CFL
+    /// violation an error. Default 32.
+    pub max_substeps: u32,
+}
+
+impl Default for StepSettings {
+    fn default() -> Self {
+        Self {
+            order: Order::Second,
+            cfl: 0.9,
+            rho_cap_fraction: 0.98,
+            max_substeps: 32,
+        }
+    }
+}
+
+impl StepSettings {
+    /// The fixed step `dt = cfl dx / (margin * max_speed)`.
+    pub fn dt_for(&self, dx: f64, max_speed: f64, margin: f64) -> f64 {
+        self.cfl * dx / (margin * max_speed)
+    }
+}

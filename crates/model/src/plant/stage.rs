@@ -1,0 +1,181 @@
+//! One evaluation of the semi-discrete operator `dU/dt = L(U)`:
+//!
+//! ```text
+//!   L(U)_i = -(F_{i+1/2} - F_{i-1/2}) / dx + S(U_i)
+//! ```
+//! with the interior fluxes of [`super::flux`] (on cell averages, or on the MUSCL traces of
+//! [`super::reconstruction`]), the boundary fluxes of [`super::boundaries`] and the sources of
+//! [`super::source`]. It also checks the CFL condition `max |S| dt/dx <= cfl` of every interface.
+
+use super::ArzPlant;
+use super::boundaries::{characteristic_inlet, outlet_flux};
+use super::error::StepError;
+use super::flux::first_order_fluxes;
+use super::pressure::Pressure;
+use super::reconstruction::{limited_slopes, muscl_fluxes};
+use super::source::{Forcing, add_forcing, relaxation};
+use super::update::{lane_max, lane_sum};
+use crate::limiters::fmax;
+
+/// Per-stage scratch (structure of arrays).
+#[derive(Debug, Clone, Default)]
+pub(super) struct Scratch {
+    v: Vec<f64>,
+    /// limited slopes (second order)
+    s_rho: Vec<f64>,
+    s_v: Vec<f64>,
+    /// per-interface max |S|
+    speed: Vec<f64>,
+    f_rho: Vec<f64>,
+    f_m: Vec<f64>,
+    eta_q: Vec<f64>,
+    eta_v: Vec<f64>,
+}
+
+impl Scratch {
+    /// Scratch for `n` cells.
+    pub(super) fn new(n: usize) -> Self {
+        Self {
+            v: vec![0.0; n],
+            s_rho: vec![0.0; n],
+            s_v: vec![0.0; n],
+            speed: vec![0.0; n],
+            f_rho: vec![0.0; n + 1],
+            f_m: vec![0.0; n + 1],
+            eta_q: vec![0.0; n],
+            eta_v: vec![0.0; n],
+        }
+    }
+}
+
+/// Result of one stage evaluation of `L(U)`.
+#[derive(Clone, Copy)]
+pub(super) struct StageFluxes {
+    pub inflow: f64,
+    pub outflow: f64,
+    pub source: f64,
+    pub capped: bool,
+    /// Every interface satisfied `|S| dt/dx <= cfl`.
+    pub cfl_ok: bool,
+    /// The largest wave speed of the stage [m/s].
+    pub max_speed: f64,
+}
+
+/// Evaluates `dU/dt = L(U)` of the state (`use_stage`: the RK stage arrays) into `d_rho`, `d_m`.
+///
+/// The hot loops run over equal-length slices with select-based min/max and no floating-point
+/// reductions, so that they vectorize; the CFL condition is a boolean AND of `|S| <= limit` per
+/// interface (the interface speeds are kept for the error message).
+#[inline(always)]
+pub(super) fn stage<P: Pressure, const MUSCL: bool>(
+    plant: &mut ArzPlant,
+    pr: P,
+    use_stage: bool,
+    q_total: f64,
+    t: f64,
+    forcing: Option<&dyn Forcing>,
+) -> Result<StageFluxes, StepError> {
+    let n = plant.grid.n;
+    let dx = plant.grid.dx;
+    let inv_dx = 1.0 / dx;
+    let inv_tau = 1.0 / plant.tau;
+    let v_f = plant.fd.v_f;
+    let limit = plant.settings.cfl * dx / plant.dt;
+    let (rho, m) = if use_stage {
+        (&plant.rho1[..n], &plant.m1[..n])
+    } else {
+        (&plant.rho[..n], &plant.m[..n])
+    };
+    let sc = &mut plant.scratch;
+    // primitive velocity: the one division per cell
+    for ((v, &r), &mm) in sc.v[..n].iter_mut().zip(rho).zip(m) {
+        *v = mm / r - pr.p(r);
+    }
+    let v = &sc.v[..n];
+    // interior interfaces i+1/2, i = 0..n-2 -> flux index i+1
+    let (ok, v_in, rho_end, v_end);
+    if MUSCL {
+        limited_slopes(rho, &mut sc.s_rho[..n]);
+        limited_slopes(v, &mut sc.s_v[..n]);
+        ok = muscl_fluxes(
+            pr,
+            rho,
+            v,
+            &sc.s_rho[..n],
+            &sc.s_v[..n],
+            &mut sc.f_rho[1..n],
+            &mut sc.f_m[1..n],
+            &mut sc.speed[..n - 1],
+            limit,
+        );
+        v_in = v[0] - 0.5 * sc.s_v[0];
+        rho_end = rho[n - 1] + 0.5 * sc.s_rho[n - 1];
+        v_end = v[n - 1] + 0.5 * sc.s_v[n - 1];
+    } else {
+        ok = first_order_fluxes(
+            pr,
+            rho,
+            v,
+            &mut sc.f_rho[1..n],
+            &mut sc.f_m[1..n],
+            &mut sc.speed[..n - 1],
+            limit,
+        );
+        v_in = v[0];
+        rho_end = rho[n - 1];
+        v_end = v[n - 1];
+    }
+    let rho_cap = plant.settings.rho_cap_fraction * plant.fd.rho_max;
+    let inlet = characteristic_inlet(pr, v_f, rho_cap, rho[0], v[0], v_in, q_total);
+    sc.f_rho[0] = inlet.f_rho;
+    sc.f_m[0] = inlet.f_m;
+    let s_in = inlet.speed;
+    let (f_out, fm_out, s_out) = outlet_flux(pr, rho_end, v_end, plant.rho_out);
+    sc.f_rho[n] = f_out;
+    sc.f_m[n] = fm_out;
+    let ok = ok && s_in <= limit && s_out <= limit;
+    let max_speed = if ok {
+        fmax(lane_max(&sc.speed[..n - 1]), fmax(s_in, s_out))
+    } else {
+        // slow path, only to report the violation
+        sc.speed[..n - 1].iter().fold(
+            fmax(s_in, s_out),
+            |a, &b| if b > a || b.is_nan() { b } else { a },
+        )
+    };
+
+    // flux divergence with the relaxation source
+    {
+        let (fl, frr) = (&sc.f_rho[..n], &sc.f_rho[1..n + 1]);
+        let (ml, mr) = (&sc.f_m[..n], &sc.f_m[1..n + 1]);
+        let d_rho = &mut plant.d_rho[..n];
+        let d_m = &mut plant.d_m[..n];
+        for i in 0..n {
+            d_rho[i] = -(frr[i] - fl[i]) * inv_dx;
+            d_m[i] = -(mr[i] - ml[i]) * inv_dx + relaxation(rho[i], m[i], v_f, inv_tau);
+        }
+    }
+    let mut source = 0.0;
+    if let Some(f) = forcing {
+        f.eval(t, &plant.x, &mut sc.eta_q, &mut sc.eta_v);
+        add_forcing(
+            pr,
+            rho,
+            &sc.v[..n],
+            &mut sc.eta_q[..n],
+            &sc.eta_v[..n],
+            &mut plant.d_rho[..n],
+            &mut plant.d_m[..n],
+        );
+        source = lane_sum(&sc.eta_q[..n]) * dx;
+    }
+    plant.last_speed = max_speed;
+    Ok(StageFluxes {
+        inflow: inlet.f_rho,
+        outflow: f_out,
+        source,
+        capped: q_total > inlet.supply,
+        cfl_ok: ok,
+        max_speed,
+    })
+}

@@ -1,0 +1,365 @@
+//! The step driver: one step of `dt` (Euler, or SSP-RK2 with its first-order fallback), the
+//! substeps of a step whose state outruns the CFL limit, the ramp queue's account and the
+//! rejected-state checks.
+
+use super::ArzPlant;
+use super::balance::StepReport;
+use super::error::StepError;
+use super::pressure::{Pressure, PressureLaw};
+use super::settings::Order;
+use super::source::Forcing;
+use super::stage::{StageFluxes, stage};
+use super::update::{VELOCITY_TOLERANCE, axpy_checked, rk_average, rk_predict};
+
+impl ArzPlant {
+    /// Advances one fixed step `dt` with inlet demand `demand` [veh/s] (clipped at 0) held over
+    /// the step (the meter's zero-order hold), and the optional in-domain forcing.
+    pub fn step(
+        &mut self,
+        demand: f64,
+        forcing: Option<&dyn Forcing>,
+    ) -> Result<StepReport, StepError> {
+        self.step_ramp(demand, demand, forcing)
+    }
+
+    /// Advances one step with a demand that varies linearly from `d0` at `t` to `d1` at `t + dt`
+    /// (each clipped at 0): the second-order boundary data for smooth inflows. The first RK stage
+    /// sees `d0`, the second `d1` (first order uses `d0`); the demanded vehicles are
+    /// `(d0 + d1) dt / 2` (`d0 dt` in first order).
+    pub fn step_ramp(
+        &mut self,
+        d0: f64,
+        d1: f64,
+        forcing: Option<&dyn Forcing>,
+    ) -> Result<StepReport, StepError> {
+        for d in [d0, d1] {
+            if !d.is_finite() {
+                return Err(StepError::NonFinite {
+                    t: self.t,
+                    cell: 0,
+                    value: d,
+                });
+            }
+        }
+        if self.settings.max_substeps > 1
+            && self.last_speed * self.dt > self.settings.cfl * self.grid.dx
+        {
+            return self.subcycle(d0, d1, forcing, self.last_speed);
+        }
+        match self.try_step(d0, d1, forcing) {
+            Err(StepError::CflViolated { speed, .. }) if self.settings.max_substeps > 1 => {
+                self.subcycle(d0, d1, forcing, speed)
+            }
+            other => other,
+        }
+    }
+
+    /// Substeps that cover `span` at wave speed `speed` within the CFL number (at least 2, with a
+    /// 5 % margin for the speed to grow within the step).
+    fn substeps_for(&self, speed: f64, span: f64) -> f64 {
+        (1.05 * speed * span / (self.settings.cfl * self.grid.dx))
+            .ceil()
+            .max(2.0)
+    }
+
+    /// Redoes a step whose state outran the CFL limit of `dt` as `m` equal substeps (the demand
+    /// interpolated linearly over the step, the queue carried between them); a substep that
+    /// still violates the limit splits what remains again. More than
+    /// [`super::StepSettings::max_substeps`] substeps in all is a [`StepError::CflViolated`].
+    fn subcycle(
+        &mut self,
+        d0: f64,
+        d1: f64,
+        forcing: Option<&dyn Forcing>,
+        speed: f64,
+    ) -> Result<StepReport, StepError> {
+        let dt = self.dt;
+        let t0 = self.t;
+        let max = f64::from(self.settings.max_substeps);
+        let too_many = |plant: &Self, speed: f64| StepError::CflViolated {
+            t: t0,
+            dt,
+            dt_max: plant.settings.cfl * plant.grid.dx / speed,
+            speed,
+        };
+        let mut remaining = dt;
+        let mut m = self.substeps_for(speed, remaining);
+        let mut used = 0.0;
+        if m > max {
+            return Err(too_many(self, speed));
+        }
+        let mut total = StepReport::default();
+        let result = 'outer: loop {
+            let h = remaining / m;
+            let start = dt - remaining;
+            let mut j = 0.0;
+            while j < m {
+                let (a, b) = (start + j * h, start + (j + 1.0) * h);
+                self.dt = h;
+                match self.try_step(d0 + (d1 - d0) * a / dt, d0 + (d1 - d0) * b / dt, forcing) {
+                    Ok(r) => {
+                        total.admitted += r.admitted;
+                        total.outflow += r.outflow;
+                        total.capped |= r.capped;
+                        total.fallback |= r.fallback;
+                        j += 1.0;
+                    }
+                    Err(StepError::CflViolated { speed, .. }) => {
+                        // faster still: split what remains more finely
+                        used += j;
+                        remaining -= j * h;
+                        m = self.substeps_for(speed, remaining).max(2.0 * (m - j));
+                        if used + m > max {
+                            break 'outer Err(too_many(self, speed));
+                        }
+                        continue 'outer;
+                    }
+                    Err(e) => break 'outer Err(e),
+                }
+            }
+            self.substeps += (used + m) as u64;
+            break Ok(total);
+        };
+        self.dt = dt;
+        if result.is_ok() {
+            self.t = t0 + dt;
+            self.substepped_steps += 1;
+        }
+        result
+    }
+
+    /// One step of `dt`; a CFL violation leaves the state untouched. The ramp queue's account:
+    /// `Q += q_in dt - f dt` (the demand that arrived minus what the inlet admitted).
+    fn try_step(
+        &mut self,
+        d0: f64,
+        d1: f64,
+        forcing: Option<&dyn Forcing>,
+    ) -> Result<StepReport, StepError> {
+        let (a0, a1) = (d0.max(0.0), d1.max(0.0));
+        let waiting = self.queue / self.dt;
+        let q_total = [a0 + waiting, a1 + waiting];
+        let report = match PressureLaw::of(&self.fd) {
+            PressureLaw::Linear(pr) => self.advance(pr, q_total, forcing)?,
+            PressureLaw::Power(pr) => self.advance(pr, q_total, forcing)?,
+        };
+        let dt = self.dt;
+        let arrived = match self.settings.order {
+            Order::First => a0 * dt,
+            Order::Second => 0.5 * (a0 + a1) * dt,
+        };
+        self.queue += arrived - report.admitted;
+        self.balance.demanded += arrived;
+        self.balance.admitted += report.admitted;
+        self.balance.outflow += report.outflow;
+        self.t += dt;
+        Ok(report)
+    }
+
+    fn advance<P: Pressure>(
+        &mut self,
+        pr: P,
+        q_total: [f64; 2],
+        forcing: Option<&dyn Forcing>,
+    ) -> Result<StepReport, StepError> {
+        let dt = self.dt;
+        let t0 = self.t;
+        match self.settings.order {
+            Order::First => {
+                let s = stage::<P, false>(self, pr, false, q_total[0], t0, forcing)?;
+                self.check_cfl(&s)?;
+                self.euler_update(pr, s, dt)
+            }
+            Order::Second => {
+                match self.second_order_step(pr, q_total, forcing)? {
+                    Some(report) => Ok(report),
+                    None => {
+                        // positivity would be lost (MUSCL + RK2 keeps it only for CFL <= 1/2):
+                        // redo this step at first order, which keeps it for CFL <= 1
+                        self.fallback_steps += 1;
+                        let s = stage::<P, false>(self, pr, false, q_total[0], t0, forcing)?;
+                        self.check_cfl(&s)?;
+                        let mut report = self.euler_update(pr, s, dt)?;
+                        report.fallback = true;
+                        Ok(report)
+                    }
+                }
+            }
+        }
+    }
+
+    fn euler_update<P: Pressure>(
+        &mut self,
+        pr: P,
+        s: StageFluxes,
+        dt: f64,
+    ) -> Result<StepReport, StepError> {
+        let n = self.grid.n;
+        let ok = axpy_checked(
+            pr,
+            &mut self.rho[..n],
+            &mut self.m[..n],
+            &self.d_rho[..n],
+            &self.d_m[..n],
+            dt,
+        );
+        self.check_state(ok, false)?;
+        self.balance.source += dt * s.source;
+        Ok(StepReport {
+            admitted: dt * s.inflow,
+            outflow: dt * s.outflow,
+            capped: s.capped,
+            fallback: false,
+        })
+    }
+
+    /// SSP-RK2 on MUSCL fluxes; `None` when a stage or the result loses positivity, nears vacuum
+    /// (`rho < 1e-3 rho_m`) or has a reconstructed face state beyond the CFL limit (the state is
+    /// left untouched then, and the step is redone at first order).
+    fn second_order_step<P: Pressure>(
+        &mut self,
+        pr: P,
+        q_total: [f64; 2],
+        forcing: Option<&dyn Forcing>,
+    ) -> Result<Option<StepReport>, StepError> {
+        let dt = self.dt;
+        let t0 = self.t;
+        let n = self.grid.n;
+        // near-vacuum (rho < 1e-3 rho_m) makes v = m/rho - p meaningless in the reconstruction:
+        // such a step is redone at first order too
+        let floor = 1e-3 * self.fd.rho_max;
+        let s1 = stage::<P, true>(self, pr, false, q_total[0], t0, forcing)?;
+        if !s1.cfl_ok {
+            // the reconstruction made a face state faster than the CFL allows (a sharp jam / free
+            // flow front): substeps at second order when allowed, else the first-order step
+            // decides whether the violation is real
+            return self.reconstruction_too_fast(&s1);
+        }
+        let ok = rk_predict(
+            pr,
+            &self.rho[..n],
+            &self.m[..n],
+            &self.d_rho[..n],
+            &self.d_m[..n],
+            &mut self.rho1[..n],
+            &mut self.m1[..n],
+            dt,
+            floor,
+        );
+        if !ok {
+            return self.stage_rejected();
+        }
+        let s2 = stage::<P, true>(self, pr, true, q_total[1], t0 + dt, forcing)?;
+        if !s2.cfl_ok {
+            return self.reconstruction_too_fast(&s2);
+        }
+        let ok = rk_average(
+            pr,
+            &self.rho[..n],
+            &self.m[..n],
+            &self.d_rho[..n],
+            &self.d_m[..n],
+            &mut self.rho1[..n],
+            &mut self.m1[..n],
+            dt,
+            floor,
+        );
+        if !ok {
+            return self.stage_rejected();
+        }
+        std::mem::swap(&mut self.rho, &mut self.rho1);
+        std::mem::swap(&mut self.m, &mut self.m1);
+        self.balance.source += 0.5 * dt * (s1.source + s2.source);
+        Ok(Some(StepReport {
+            admitted: 0.5 * dt * (s1.inflow + s2.inflow),
+            outflow: 0.5 * dt * (s1.outflow + s2.outflow),
+            capped: s1.capped || s2.capped,
+            fallback: false,
+        }))
+    }
+
+    /// A second-order stage outran the CFL limit: with substeps allowed, the step is redone as
+    /// substeps (a [`StepError::CflViolated`], the state untouched); without, at first order.
+    fn reconstruction_too_fast(&self, s: &StageFluxes) -> Result<Option<StepReport>, StepError> {
+        if self.settings.max_substeps > 1 {
+            self.check_cfl(s).map(|_| None)
+        } else {
+            Ok(None)
+        }
+    }
+
+    fn check_cfl(&self, s: &StageFluxes) -> Result<(), StepError> {
+        if s.cfl_ok {
+            return Ok(());
+        }
+        Err(StepError::CflViolated {
+            t: self.t,
+            dt: self.dt,
+            dt_max: self.settings.cfl * self.grid.dx / s.max_speed,
+            speed: s.max_speed,
+        })
+    }
+
+    /// A second-order stage left the admissible set: non-finite values are errors, a lost
+    /// positivity (or `v < 0`) falls back to first order (`Ok(None)`).
+    fn stage_rejected(&self) -> Result<Option<StepReport>, StepError> {
+        if self.stage_finite() {
+            Ok(None)
+        } else {
+            self.check_state(false, true).map(|_| None)
+        }
+    }
+
+    /// True when every stage value is finite (used to tell a lost positivity from a breakdown).
+    fn stage_finite(&self) -> bool {
+        self.rho1.iter().chain(&self.m1).all(|x| x.is_finite())
+    }
+
+    /// `ok` from the fused loop; on failure, scan for the first bad cell.
+    fn check_state(&self, ok: bool, stage: bool) -> Result<(), StepError> {
+        if ok {
+            return Ok(());
+        }
+        let (rho, m) = if stage {
+            (&self.rho1, &self.m1)
+        } else {
+            (&self.rho, &self.m)
+        };
+        for i in 0..self.grid.n {
+            if !rho[i].is_finite() {
+                return Err(StepError::NonFinite {
+                    t: self.t,
+                    cell: i,
+                    value: rho[i],
+                });
+            }
+            if !m[i].is_finite() {
+                return Err(StepError::NonFinite {
+                    t: self.t,
+                    cell: i,
+                    value: m[i],
+                });
+            }
+            if rho[i] <= 0.0 {
+                return Err(StepError::BadDensity {
+                    t: self.t,
+                    cell: i,
+                    value: rho[i],
+                });
+            }
+            let v = m[i] / rho[i] - self.fd.pressure(rho[i]);
+            if v < -VELOCITY_TOLERANCE {
+                return Err(StepError::NegativeVelocity {
+                    t: self.t,
+                    cell: i,
+                    value: v,
+                });
+            }
+        }
+        Err(StepError::NonFinite {
+            t: self.t,
+            cell: 0,
+            value: f64::NAN,
+        })
+    }
+}

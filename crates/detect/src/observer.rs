@@ -17,6 +17,7 @@
 //! `Vhat(0) = Vhat_0` (the upwind face values). It costs about a quarter of the second-order
 //! step.
 
+use rampguard_model::dispatch::{self, Isa, Kernel};
 use rampguard_model::limiters::minmod;
 use rampguard_model::{Grid, ModeConstants, Order};
 
@@ -61,6 +62,24 @@ pub struct ModeObserver {
     /// internal steps of `dt` per sample (see [`ModeObserver::sampled`])
     substeps: usize,
     pending: Option<ObserverInput>,
+    /// the instruction set the step kernels run on
+    isa: Isa,
+}
+
+/// One internal step ([`ModeObserver::advance`]) as a kernel, compiled per instruction set.
+struct InternalStep<'a> {
+    observer: &'a mut ModeObserver,
+    y0: f64,
+    y1: f64,
+    u_in: f64,
+}
+
+impl Kernel for InternalStep<'_> {
+    type Output = Result<(), DetectError>;
+    #[inline(always)]
+    fn run(self) -> Self::Output {
+        self.observer.advance(self.y0, self.y1, self.u_in)
+    }
 }
 
 impl ModeObserver {
@@ -138,6 +157,7 @@ impl ModeObserver {
             dv: vec![0.0; n],
             substeps: 1,
             pending: None,
+            isa: Isa::detected(),
         })
     }
 
@@ -219,6 +239,25 @@ impl ModeObserver {
         Ok(())
     }
 
+    /// The instruction set the step kernels run on (default: [`Isa::detected`]).
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// Runs the step kernels on `isa` (bit-identical results either way, see
+    /// [`rampguard_model::dispatch`]); an instruction set this CPU lacks is refused.
+    pub fn set_isa(&mut self, isa: Isa) -> Result<(), DetectError> {
+        if !isa.is_available() {
+            return Err(DetectError::Setting {
+                field: "isa",
+                value: f64::NAN,
+                rule: "this CPU lacks the instruction set (AVX2 and FMA)",
+            });
+        }
+        self.isa = isa;
+        Ok(())
+    }
+
     /// The scheme's order.
     pub fn order(&self) -> Order {
         self.order
@@ -273,7 +312,15 @@ impl ModeObserver {
                 } else {
                     prev.y_meas + dy * ((j + 1) as f64 / m as f64)
                 };
-                self.advance(y0, y1, u_in)?;
+                dispatch::run_on(
+                    self.isa,
+                    InternalStep {
+                        observer: self,
+                        y0,
+                        y1,
+                        u_in,
+                    },
+                )?;
             }
         }
         self.pending = Some(*input);
@@ -288,6 +335,7 @@ impl ModeObserver {
     }
 
     /// One internal step of `dt` from `y_meas = y0` to `y1` with the inflow `u_in` held.
+    #[inline(always)]
     fn advance(&mut self, y0: f64, y1: f64, u_in: f64) -> Result<(), DetectError> {
         let zeta0 = self.zeta(y0);
         if self.order == Order::First {
@@ -339,6 +387,7 @@ impl ModeObserver {
 /// in the last cell); `V`: face `i-1/2` from the right, `V_i - s_i/2` (ghost `V_n = 2 V_b -
 /// V_{n-1}`, one-sided slope in the first cell). The boundary cells are handled outside the loops,
 /// which run over equal-length slices without branches (they vectorize).
+#[inline(always)]
 fn rhs(o: &mut ModeObserver, stage: bool, zeta: f64, u_in: f64) {
     let n = o.grid.n;
     let (w, v) = if stage {
@@ -398,6 +447,7 @@ fn rhs(o: &mut ModeObserver, stage: bool, zeta: f64, u_in: f64) {
 /// `W_i += -(v* dt/dx) (W_i - W_{i-1}) + dt k1_i zeta` with `W_{-1} = -h Vhat_0 + u_in`, and
 /// `V_i += (v* h dt/dx) (V_{i+1} - V_i) + dt (beta_i W_i + k2_i zeta)` with
 /// `V_n = l What_{n-1} + k3 zeta` (all from the old state).
+#[inline(always)]
 fn upwind_euler(o: &mut ModeObserver, zeta: f64, u_in: f64) {
     let n = o.grid.n;
     let a = o.dt * o.c.v_star / o.grid.dx;

@@ -1,7 +1,10 @@
 //! Throughput of one full plant step (all RK stages) on `samples::paper_modes()` mode 2,
-//! reported by criterion as cell-updates per second (`Throughput::Elements(n)`).
+//! reported by criterion as cell-updates per second (`Throughput::Elements(n)`): `plant_step` on
+//! the kernels' best instruction set for this CPU, `plant_step_baseline` on the x86-64 baseline
+//! path (SSE2) that a CPU without AVX2 takes.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use rampguard_model::dispatch::Isa;
 use rampguard_model::samples::{paper_modes, paper_segment};
 use rampguard_model::{ArzPlant, Grid, Order, StepSettings};
 use std::hint::black_box;
@@ -33,15 +36,21 @@ fn plant(order: Order, n: usize) -> ArzPlant {
 }
 
 fn bench_step(c: &mut Criterion) {
-    let mut g = c.benchmark_group("plant_step");
+    bench_group(c, "plant_step", Isa::detected(), &[400, 1000]);
+    bench_group(c, "plant_step_baseline", Isa::Baseline, &[400]);
+}
+
+fn bench_group(c: &mut Criterion, name: &str, isa: Isa, sizes: &[usize]) {
+    let mut g = c.benchmark_group(name);
     for order in [Order::First, Order::Second] {
-        for n in [400usize, 1000] {
+        for &n in sizes {
             g.throughput(Throughput::Elements(n as u64));
             g.bench_with_input(
                 BenchmarkId::new(format!("order{}", order.as_u8()), n),
                 &n,
                 |b, &n| {
                     let mut p = plant(order, n);
+                    p.set_isa(isa).expect("instruction set");
                     b.iter(|| {
                         let r = p.step(black_box(0.84), None).expect("step");
                         black_box(r.outflow)

@@ -1,12 +1,20 @@
 //! Runs 2000 plant steps at n = 1000 for instruction counts: `valgrind --tool=callgrind
-//! target/release/examples/step_loop [1|2]` (the order). Counts are reproducible under load.
+//! target/release/examples/step_loop [1|2] [baseline|avx2]` (the order; the kernels'
+//! instruction set, default: the best this CPU has). Counts are reproducible under load.
+use rampguard_model::dispatch::Isa;
 use rampguard_model::samples::{paper_modes, paper_segment};
 use rampguard_model::{ArzPlant, Grid, Order, StepSettings};
 fn main() {
-    let order = if std::env::args().nth(1).as_deref() == Some("1") {
+    let args: Vec<String> = std::env::args().collect();
+    let order = if args.get(1).map(String::as_str) == Some("1") {
         Order::First
     } else {
         Order::Second
+    };
+    let isa = match args.get(2).map(String::as_str) {
+        Some("baseline") => Isa::Baseline,
+        Some("avx2") => Isa::Avx2Fma,
+        _ => Isa::detected(),
     };
     let seg = paper_segment();
     let m = &paper_modes()[1];
@@ -24,6 +32,7 @@ fn main() {
         s.dt_for(grid.dx, 35.0, 1.0),
     )
     .unwrap();
+    p.set_isa(isa).unwrap();
     let mut acc = 0.0;
     for i in 0..2000 {
         acc += p
@@ -31,5 +40,5 @@ fn main() {
             .unwrap()
             .outflow;
     }
-    println!("{acc}");
+    println!("{acc} ({})", p.isa().name());
 }

@@ -9,11 +9,13 @@
 //! - [`riemann`]: the exact Riemann solver of the homogeneous ARZ system (reference solutions).
 //! - [`linear`]: the `(W, V)` change of variables and the linear hyperbolic plant.
 //! - [`stability`]: closed-loop characteristic equation, rightmost roots, critical ramp gains.
+//! - [`dispatch`]: run-time choice of the kernels' instruction set (baseline or AVX2).
 //! - [`limiters`]: slope limiters shared by the schemes.
 //! - [`samples`]: the canonical problems (the paper's modes).
 //! - [`sensor`]: sensors along the road ([`SensorLayout`], [`ArzPlant::measure`]).
 //! - [`field`]: validation problems ([`FieldError`]) shared by every crate's settings.
 
+pub mod dispatch;
 pub mod field;
 pub mod grid;
 pub mod limiters;

@@ -54,6 +54,7 @@ pub use error::StepError;
 pub use settings::{Order, StepSettings};
 pub use source::Forcing;
 
+use crate::dispatch::Isa;
 use crate::{FundamentalDiagram, Segment};
 use stage::Scratch;
 
@@ -83,6 +84,8 @@ pub struct ArzPlant {
     /// `dt` goes straight to substeps (no wasted full-step attempt)
     last_speed: f64,
     scratch: Scratch,
+    /// the instruction set the step kernels run on
+    isa: Isa,
 }
 
 impl ArzPlant {
@@ -165,6 +168,7 @@ impl ArzPlant {
             substeps: 0,
             last_speed: 0.0,
             scratch: Scratch::new(n),
+            isa: Isa::detected(),
         };
         plant.set_primitive(&vec![rho_out; n], &vec![v0; n])?;
         Ok(plant)
@@ -231,6 +235,25 @@ impl ArzPlant {
         }
         self.fd = fd;
         self.rho_out = rho_out;
+    }
+
+    /// The instruction set the step kernels run on (default: [`Isa::detected`]).
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// Runs the step kernels on `isa` (both give bit-identical results; see
+    /// [`crate::dispatch`]); an instruction set this CPU lacks is a [`StepError::Setting`].
+    pub fn set_isa(&mut self, isa: Isa) -> Result<(), StepError> {
+        if !isa.is_available() {
+            return Err(StepError::Setting {
+                field: "isa",
+                value: f64::NAN,
+                rule: "this CPU lacks the instruction set (AVX2 and FMA)",
+            });
+        }
+        self.isa = isa;
+        Ok(())
     }
 
     /// The current diagram.

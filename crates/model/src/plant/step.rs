@@ -10,6 +10,23 @@ use super::settings::Order;
 use super::source::Forcing;
 use super::stage::{StageFluxes, stage};
 use super::update::{VELOCITY_TOLERANCE, axpy_checked, rk_average, rk_predict};
+use crate::dispatch::{self, Kernel};
+
+/// One step's arithmetic ([`ArzPlant::advance`]) as a kernel, compiled per instruction set.
+struct Advance<'a, P> {
+    plant: &'a mut ArzPlant,
+    pr: P,
+    q_total: [f64; 2],
+    forcing: Option<&'a dyn Forcing>,
+}
+
+impl<P: Pressure> Kernel for Advance<'_, P> {
+    type Output = Result<StepReport, StepError>;
+    #[inline(always)]
+    fn run(self) -> Self::Output {
+        self.plant.advance(self.pr, self.q_total, self.forcing)
+    }
+}
 
 impl ArzPlant {
     /// Advances one fixed step `dt` with inlet demand `demand` [veh/s] (clipped at 0) held over
@@ -139,9 +156,26 @@ impl ArzPlant {
         let (a0, a1) = (d0.max(0.0), d1.max(0.0));
         let waiting = self.queue / self.dt;
         let q_total = [a0 + waiting, a1 + waiting];
+        let isa = self.isa;
         let report = match PressureLaw::of(&self.fd) {
-            PressureLaw::Linear(pr) => self.advance(pr, q_total, forcing)?,
-            PressureLaw::Power(pr) => self.advance(pr, q_total, forcing)?,
+            PressureLaw::Linear(pr) => dispatch::run_on(
+                isa,
+                Advance {
+                    plant: self,
+                    pr,
+                    q_total,
+                    forcing,
+                },
+            )?,
+            PressureLaw::Power(pr) => dispatch::run_on(
+                isa,
+                Advance {
+                    plant: self,
+                    pr,
+                    q_total,
+                    forcing,
+                },
+            )?,
         };
         let dt = self.dt;
         let arrived = match self.settings.order {
@@ -156,6 +190,7 @@ impl ArzPlant {
         Ok(report)
     }
 
+    #[inline(always)]
     fn advance<P: Pressure>(
         &mut self,
         pr: P,
@@ -188,6 +223,7 @@ impl ArzPlant {
         }
     }
 
+    #[inline(always)]
     fn euler_update<P: Pressure>(
         &mut self,
         pr: P,
@@ -216,6 +252,7 @@ impl ArzPlant {
     /// SSP-RK2 on MUSCL fluxes; `None` when a stage or the result loses positivity, nears vacuum
     /// (`rho < 1e-3 rho_m`) or has a reconstructed face state beyond the CFL limit (the state is
     /// left untouched then, and the step is redone at first order).
+    #[inline(always)]
     fn second_order_step<P: Pressure>(
         &mut self,
         pr: P,
@@ -280,6 +317,7 @@ impl ArzPlant {
 
     /// A second-order stage outran the CFL limit: with substeps allowed, the step is redone as
     /// substeps (a [`StepError::CflViolated`], the state untouched); without, at first order.
+    #[cold]
     fn reconstruction_too_fast(&self, s: &StageFluxes) -> Result<Option<StepReport>, StepError> {
         if self.settings.max_substeps > 1 {
             self.check_cfl(s).map(|_| None)
@@ -288,6 +326,7 @@ impl ArzPlant {
         }
     }
 
+    #[inline(always)]
     fn check_cfl(&self, s: &StageFluxes) -> Result<(), StepError> {
         if s.cfl_ok {
             return Ok(());
@@ -302,6 +341,7 @@ impl ArzPlant {
 
     /// A second-order stage left the admissible set: non-finite values are errors, a lost
     /// positivity (or `v < 0`) falls back to first order (`Ok(None)`).
+    #[cold]
     fn stage_rejected(&self) -> Result<Option<StepReport>, StepError> {
         if self.stage_finite() {
             Ok(None)
@@ -315,11 +355,23 @@ impl ArzPlant {
         self.rho1.iter().chain(&self.m1).all(|x| x.is_finite())
     }
 
+    #[cold]
+    fn check_state_failed(&self, stage: bool) -> Result<(), StepError> {
+        self.scan_state(stage)
+    }
+
     /// `ok` from the fused loop; on failure, scan for the first bad cell.
+    #[inline(always)]
     fn check_state(&self, ok: bool, stage: bool) -> Result<(), StepError> {
         if ok {
-            return Ok(());
+            Ok(())
+        } else {
+            self.check_state_failed(stage)
         }
+    }
+
+    /// The first bad cell of the state (or the stage state).
+    fn scan_state(&self, stage: bool) -> Result<(), StepError> {
         let (rho, m) = if stage {
             (&self.rho1, &self.m1)
         } else {

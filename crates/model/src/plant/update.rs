@@ -13,6 +13,7 @@ use crate::limiters::fmax;
 
 /// `sum x_i` in a fixed order with four interleaved partial sums (one vector register, unlike
 /// one serial chain of additions, and the same on every machine).
+#[inline(always)]
 pub(super) fn lane_sum(x: &[f64]) -> f64 {
     let mut acc = [0.0f64; 4];
     let chunks = x.chunks_exact(4);
@@ -30,6 +31,7 @@ pub(super) fn lane_sum(x: &[f64]) -> f64 {
 
 /// `max x_i` of non-negative speeds with four interleaved lanes (vectorizable). Called only when
 /// every speed passed the CFL test, so none is NaN.
+#[inline(always)]
 pub(super) fn lane_max(x: &[f64]) -> f64 {
     let mut acc = [0.0f64; 4];
     let chunks = x.chunks_exact(4);

@@ -27,7 +27,7 @@ pub enum StepError {
         /// The value.
         value: f64,
     },
-    /// Density left `(0, rho_m]`.
+    /// Density fell below 0 (vacuum, `rho = 0`, is valid).
     #[error("density out of range at t = {t} s in cell {cell}: rho = {value} veh/m")]
     BadDensity {
         /// Time [s].

@@ -33,7 +33,8 @@
 //! `pressure` (the pressure laws), `flux` (HLL), `reconstruction` (MUSCL slopes and traces),
 //! `boundaries` (inlet branches, outlet), `source` (relaxation, forcing), `stage` (one
 //! evaluation of `L(U)`), `update` (the Euler and RK updates, admissibility), `step` (the step
-//! driver, substeps, the queue's account) and `readings` (outlet flux and sensor readings).
+//! driver, substeps, the queue's account), `readings` (outlet flux and sensor readings) and
+//! `vacuum` (an empty cell is a valid state: its velocity).
 
 mod balance;
 mod boundaries;
@@ -47,6 +48,7 @@ mod source;
 mod stage;
 mod step;
 mod update;
+mod vacuum;
 
 pub use crate::grid::Grid;
 pub use balance::{MassBalance, StepReport};
@@ -78,6 +80,7 @@ pub struct ArzPlant {
     queue: f64,
     balance: MassBalance,
     fallback_steps: u64,
+    source_limited_steps: u64,
     substepped_steps: u64,
     substeps: u64,
     /// the largest wave speed of the last stage evaluated [m/s]: a step it says would outrun
@@ -86,6 +89,8 @@ pub struct ArzPlant {
     scratch: Scratch,
     /// the instruction set the step kernels run on
     isa: Isa,
+    /// cells whose forcing the a-posteriori source limiter drops for one retried step
+    source_off: Vec<bool>,
 }
 
 impl ArzPlant {
@@ -164,11 +169,13 @@ impl ArzPlant {
             queue: 0.0,
             balance: MassBalance::default(),
             fallback_steps: 0,
+            source_limited_steps: 0,
             substepped_steps: 0,
             substeps: 0,
             last_speed: 0.0,
             scratch: Scratch::new(n),
             isa: Isa::detected(),
+            source_off: vec![false; n],
         };
         plant.set_primitive(&vec![rho_out; n], &vec![v0; n])?;
         Ok(plant)
@@ -185,7 +192,7 @@ impl ArzPlant {
             });
         }
         for i in 0..n {
-            if !(rho[i] > 0.0 && rho[i] <= self.fd.rho_max) {
+            if !(rho[i] >= 0.0 && rho[i] <= self.fd.rho_max) {
                 return Err(StepError::BadDensity {
                     t: self.t,
                     cell: i,
@@ -228,9 +235,14 @@ impl ArzPlant {
 
     /// Changes the traffic mode: `rho` and `v` stay continuous, `m = rho (v + p_new(rho))`.
     pub fn set_diagram(&mut self, fd: FundamentalDiagram, rho_out: f64) {
+        let rho_vac = self.rho_vac();
         for i in 0..self.grid.n {
             let r = self.rho[i];
-            let v = self.m[i] / r - self.fd.pressure(r);
+            let v = if r > rho_vac {
+                self.m[i] / r - self.fd.pressure(r)
+            } else {
+                self.fd.v_f
+            };
             self.m[i] = r * (v + fd.pressure(r));
         }
         self.fd = fd;
@@ -280,13 +292,25 @@ impl ArzPlant {
     pub fn momentum(&self) -> &[f64] {
         &self.m
     }
-    /// Cell velocities `v = m/rho - p(rho)` [m/s].
+    /// Cell velocities `v = m/rho - p(rho)` [m/s] (`v_f` in a vacuum cell, `rho <= 1e-12 rho_m`).
     pub fn velocity(&self) -> Vec<f64> {
+        let rho_vac = self.rho_vac();
         self.rho
             .iter()
             .zip(&self.m)
-            .map(|(&r, &m)| m / r - self.fd.pressure(r))
+            .map(|(&r, &m)| {
+                if r > rho_vac {
+                    m / r - self.fd.pressure(r)
+                } else {
+                    self.fd.v_f
+                }
+            })
             .collect()
+    }
+
+    /// The vacuum density `rho_vac = 1e-12 rho_m` [veh/m]: a cell at or below it is empty.
+    pub fn rho_vac(&self) -> f64 {
+        vacuum::VACUUM_FRACTION * self.fd.rho_max
     }
     /// Cell-centre positions [m].
     pub fn centres(&self) -> &[f64] {
@@ -310,6 +334,11 @@ impl ArzPlant {
     /// Second-order steps redone at first order to keep positivity (0 on smooth runs).
     pub fn fallback_steps(&self) -> u64 {
         self.fallback_steps
+    }
+    /// First-order steps redone without the forcing in the cells it would have emptied or
+    /// reversed (the a-posteriori source limiter; 0 on ordinary runs).
+    pub fn source_limited_steps(&self) -> u64 {
+        self.source_limited_steps
     }
     /// Steps redone as substeps because the state outran the CFL limit of `dt`.
     pub fn substepped_steps(&self) -> u64 {

@@ -7,6 +7,7 @@ use super::flux::hll;
 use super::pressure::{Pressure, PressureLaw};
 use super::reconstruction::slope_at;
 use super::settings::Order;
+use super::vacuum::velocity;
 use crate::limiters::{mc, minmod};
 use crate::sensor::{Quantity, SensorLayout};
 
@@ -26,7 +27,8 @@ impl ArzPlant {
     /// the `gamma = 1` path).
     fn outflow_with<P: Pressure>(&self, pr: P) -> f64 {
         let n = self.grid.n;
-        let vel = |i: usize| self.m[i] / self.rho[i] - pr.p(self.rho[i]);
+        let (rho_vac, v_f) = (self.rho_vac(), self.fd.v_f);
+        let vel = |i: usize| velocity(pr, self.rho[i], self.m[i], rho_vac, v_f);
         let (rho_end, v_end) = match self.settings.order {
             Order::First => (self.rho[n - 1], vel(n - 1)),
             Order::Second => {
@@ -56,7 +58,8 @@ impl ArzPlant {
     fn measure_with<P: Pressure>(&self, pr: P, layout: &SensorLayout, out: &mut [f64]) {
         let n = self.grid.n;
         debug_assert_eq!(layout.cells(), n, "layout resolved on another grid");
-        let vel = |i: usize| self.m[i] / self.rho[i] - pr.p(self.rho[i]);
+        let (rho_vac, v_f) = (self.rho_vac(), self.fd.v_f);
+        let vel = |i: usize| velocity(pr, self.rho[i], self.m[i], rho_vac, v_f);
         let rho = |i: usize| self.rho[i];
         for (o, c) in out.iter_mut().zip(layout.channels()) {
             *o = match c.quantity {

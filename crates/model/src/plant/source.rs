@@ -8,6 +8,7 @@
 //! of `q = rho v` and `v`), rewritten for the conservative variables.
 
 use super::pressure::Pressure;
+use crate::limiters::fmax;
 
 /// In-domain uncertainty `(eta_q, eta_v)` of eqs. (flux)-(velocity), evaluated at cell centres.
 pub trait Forcing {
@@ -22,11 +23,50 @@ pub(super) fn relaxation(rho: f64, m: f64, v_f: f64, inv_tau: f64) -> f64 {
 }
 
 /// Adds the forcing sources `s_rho = (eta_q - rho eta_v)/v`, `s_m = s_rho (v + p + gamma p) +
-/// rho eta_v` to `d_rho`, `d_m`, and leaves `s_rho` in `eta_q` (spent) for the vehicle total.
+/// rho eta_v` to `d_rho`, `d_m` (which hold `D`, the flux divergence and relaxation), and leaves
+/// `s_rho` in `eta_q` (spent) for the vehicle total. `off[i]` (the a-posteriori limiter of the
+/// step driver) drops the forcing in cell `i`.
+///
+/// Positivity: `eta_q` does not vanish as `rho -> 0`, so the forcing would take vehicles out
+/// of an empty cell. With `U* = U + dt D` (the Euler step without the forcing), the density
+/// source is limited so that an Euler step of `dt` removes at most half of `rho*`, and then the
+/// vehicles are removed at the cell's `w* = m*/rho*`:
+/// ```text
+///   s_rho = (eta_q - rho eta_v)/v,  s_m = s_rho (v + p + gamma p) + rho eta_v   if s_rho > -rho*/(2 dt)
+///   s_rho = -rho*/(2 dt),           s_m = -m*/(2 dt)                            otherwise
+/// ```
+/// so the limited step gives `U*/2`: `rho >= 0` and `w = w*`, hence `v = w* - p(rho*/2) >= v*`
+/// (SSP-RK2 is a convex combination of such Euler steps). The vehicle total counts the `s_rho`
+/// applied, so conservation is exact. The limiter acts only in a cell the forcing would more than
+/// half empty in one step; `v` is floored at `1e-9` m/s in the division (a stopped cell).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(super) fn add_forcing<P: Pressure>(
     pr: P,
+    dt: f64,
+    off: Option<&[bool]>,
     rho: &[f64],
+    m: &[f64],
+    v: &[f64],
+    eta_q: &mut [f64],
+    eta_v: &[f64],
+    d_rho: &mut [f64],
+    d_m: &mut [f64],
+) {
+    match off {
+        None => forcing_loop::<P, false>(pr, dt, &[], rho, m, v, eta_q, eta_v, d_rho, d_m),
+        Some(off) => forcing_loop::<P, true>(pr, dt, off, rho, m, v, eta_q, eta_v, d_rho, d_m),
+    }
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn forcing_loop<P: Pressure, const MASKED: bool>(
+    pr: P,
+    dt: f64,
+    off: &[bool],
+    rho: &[f64],
+    m: &[f64],
     v: &[f64],
     eta_q: &mut [f64],
     eta_v: &[f64],
@@ -35,14 +75,26 @@ pub(super) fn add_forcing<P: Pressure>(
 ) {
     let n = rho.len();
     let g = pr.gamma();
-    let (vv, eq, ev) = (&v[..n], &mut eta_q[..n], &eta_v[..n]);
+    let half_inv_dt = 0.5 / dt;
+    let (m, vv, eq, ev) = (&m[..n], &v[..n], &mut eta_q[..n], &eta_v[..n]);
     let (d_rho, d_m) = (&mut d_rho[..n], &mut d_m[..n]);
     for i in 0..n {
         let r = rho[i];
         let vi = vv[i];
         let p = pr.p(r);
-        let s_rho = (eq[i] - r * ev[i]) / vi;
-        let s_m = s_rho * (vi + p + g * p) + r * ev[i];
+        let raw = (eq[i] - r * ev[i]) / fmax(vi, 1e-9);
+        let limit = -(r + dt * d_rho[i]) * half_inv_dt;
+        let keep = raw > limit;
+        let mut s_rho = if keep { raw } else { limit };
+        let mut s_m = if keep {
+            raw * (vi + p + g * p) + r * ev[i]
+        } else {
+            -(m[i] + dt * d_m[i]) * half_inv_dt
+        };
+        if MASKED && off[i] {
+            s_rho = 0.0;
+            s_m = 0.0;
+        }
         d_rho[i] += s_rho;
         d_m[i] += s_m;
         // eta_q[i] is spent: keep s_rho for the total

@@ -15,6 +15,7 @@ use super::pressure::Pressure;
 use super::reconstruction::{limited_slopes, muscl_fluxes};
 use super::source::{Forcing, add_forcing, relaxation};
 use super::update::{lane_max, lane_sum};
+use super::vacuum::{VACUUM_FRACTION, velocity};
 use crate::limiters::fmax;
 
 /// Per-stage scratch (structure of arrays).
@@ -61,7 +62,8 @@ pub(super) struct StageFluxes {
     pub max_speed: f64,
 }
 
-/// Evaluates `dU/dt = L(U)` of the state (`use_stage`: the RK stage arrays) into `d_rho`, `d_m`.
+/// Evaluates `dU/dt = L(U)` of the state (`use_stage`: the RK stage arrays) into `d_rho`, `d_m`
+/// (`source_off`: without the forcing in the cells `ArzPlant::source_off` marks).
 ///
 /// The hot loops run over equal-length slices with select-based min/max and no floating-point
 /// reductions, so that they vectorize; the CFL condition is a boolean AND of `|S| <= limit` per
@@ -74,6 +76,7 @@ pub(super) fn stage<P: Pressure, const MUSCL: bool>(
     q_total: f64,
     t: f64,
     forcing: Option<&dyn Forcing>,
+    source_off: bool,
 ) -> Result<StageFluxes, StepError> {
     let n = plant.grid.n;
     let dx = plant.grid.dx;
@@ -86,10 +89,11 @@ pub(super) fn stage<P: Pressure, const MUSCL: bool>(
     } else {
         (&plant.rho[..n], &plant.m[..n])
     };
+    let rho_vac = VACUUM_FRACTION * plant.fd.rho_max;
     let sc = &mut plant.scratch;
-    // primitive velocity: the one division per cell
+    // primitive velocity: the one division per cell (v_f in a vacuum cell)
     for ((v, &r), &mm) in sc.v[..n].iter_mut().zip(rho).zip(m) {
-        *v = mm / r - pr.p(r);
+        *v = velocity(pr, r, mm, rho_vac, v_f);
     }
     let v = &sc.v[..n];
     // interior interfaces i+1/2, i = 0..n-2 -> flux index i+1
@@ -158,9 +162,17 @@ pub(super) fn stage<P: Pressure, const MUSCL: bool>(
     let mut source = 0.0;
     if let Some(f) = forcing {
         f.eval(t, &plant.x, &mut sc.eta_q, &mut sc.eta_v);
+        let off = if source_off {
+            Some(&plant.source_off[..n])
+        } else {
+            None
+        };
         add_forcing(
             pr,
+            plant.dt,
+            off,
             rho,
+            m,
             &sc.v[..n],
             &mut sc.eta_q[..n],
             &sc.eta_v[..n],

@@ -9,7 +9,9 @@ use super::pressure::{Pressure, PressureLaw};
 use super::settings::Order;
 use super::source::Forcing;
 use super::stage::{StageFluxes, stage};
-use super::update::{VELOCITY_TOLERANCE, axpy_checked, rk_average, rk_predict};
+use super::update::{
+    VELOCITY_TOLERANCE, admissible_or_vacuum, euler_checked, rk_average, rk_predict,
+};
 use crate::dispatch::{self, Kernel};
 
 /// One step's arithmetic ([`ArzPlant::advance`]) as a kernel, compiled per instruction set.
@@ -197,14 +199,8 @@ impl ArzPlant {
         q_total: [f64; 2],
         forcing: Option<&dyn Forcing>,
     ) -> Result<StepReport, StepError> {
-        let dt = self.dt;
-        let t0 = self.t;
         match self.settings.order {
-            Order::First => {
-                let s = stage::<P, false>(self, pr, false, q_total[0], t0, forcing)?;
-                self.check_cfl(&s)?;
-                self.euler_update(pr, s, dt)
-            }
+            Order::First => self.first_order_step(pr, q_total[0], forcing),
             Order::Second => {
                 match self.second_order_step(pr, q_total, forcing)? {
                     Some(report) => Ok(report),
@@ -212,9 +208,7 @@ impl ArzPlant {
                         // positivity would be lost (MUSCL + RK2 keeps it only for CFL <= 1/2):
                         // redo this step at first order, which keeps it for CFL <= 1
                         self.fallback_steps += 1;
-                        let s = stage::<P, false>(self, pr, false, q_total[0], t0, forcing)?;
-                        self.check_cfl(&s)?;
-                        let mut report = self.euler_update(pr, s, dt)?;
+                        let mut report = self.first_order_step(pr, q_total[0], forcing)?;
                         report.fallback = true;
                         Ok(report)
                     }
@@ -223,30 +217,79 @@ impl ArzPlant {
         }
     }
 
+    /// One explicit Euler step on first-order fluxes into the stage arrays, swapped in when
+    /// every cell is admissible (vacuum included). A step that the forcing alone would make
+    /// inadmissible (it removes vehicles or speed a nearly empty cell does not have) is redone
+    /// once without the forcing in the offending cells (an a-posteriori source limiter; the
+    /// fluxes are the same, the flux update alone keeps `rho >= 0` and `v >= 0` under the CFL
+    /// condition); the source total counts what was applied, so vehicles stay conserved.
     #[inline(always)]
-    fn euler_update<P: Pressure>(
+    fn first_order_step<P: Pressure>(
         &mut self,
         pr: P,
-        s: StageFluxes,
-        dt: f64,
+        q_total: f64,
+        forcing: Option<&dyn Forcing>,
     ) -> Result<StepReport, StepError> {
+        let (dt, t0) = (self.dt, self.t);
+        let s = stage::<P, false>(self, pr, false, q_total, t0, forcing, false)?;
+        self.check_cfl(&s)?;
+        if self.euler_into_stage(pr, dt) {
+            return Ok(self.accept_euler(s, dt));
+        }
+        if forcing.is_some() && self.stage_finite() && self.mark_source_off(pr) {
+            let s = stage::<P, false>(self, pr, false, q_total, t0, forcing, true)?;
+            self.source_off.fill(false);
+            if self.euler_into_stage(pr, dt) {
+                self.source_limited_steps += 1;
+                return Ok(self.accept_euler(s, dt));
+            }
+        }
+        Err(self.state_error(true))
+    }
+
+    /// `U^(1) = U + dt L(U)` into the stage arrays; true when every cell is admissible.
+    #[inline(always)]
+    fn euler_into_stage<P: Pressure>(&mut self, pr: P, dt: f64) -> bool {
         let n = self.grid.n;
-        let ok = axpy_checked(
+        let rho_vac = self.rho_vac();
+        euler_checked(
             pr,
-            &mut self.rho[..n],
-            &mut self.m[..n],
+            rho_vac,
+            &self.rho[..n],
+            &self.m[..n],
             &self.d_rho[..n],
             &self.d_m[..n],
+            &mut self.rho1[..n],
+            &mut self.m1[..n],
             dt,
-        );
-        self.check_state(ok, false)?;
+        )
+    }
+
+    /// Takes the stage arrays as the new state and books the stage's boundary fluxes.
+    #[inline(always)]
+    fn accept_euler(&mut self, s: StageFluxes, dt: f64) -> StepReport {
+        std::mem::swap(&mut self.rho, &mut self.rho1);
+        std::mem::swap(&mut self.m, &mut self.m1);
         self.balance.source += dt * s.source;
-        Ok(StepReport {
+        StepReport {
             admitted: dt * s.inflow,
             outflow: dt * s.outflow,
             capped: s.capped,
             fallback: false,
-        })
+        }
+    }
+
+    /// Marks the cells whose Euler update is inadmissible; true when there is one.
+    #[cold]
+    fn mark_source_off<P: Pressure>(&mut self, pr: P) -> bool {
+        let rho_vac = self.rho_vac();
+        let mut any = false;
+        for i in 0..self.grid.n {
+            let bad = !admissible_or_vacuum(pr, self.rho1[i], self.m1[i], rho_vac);
+            self.source_off[i] = bad;
+            any |= bad;
+        }
+        any
     }
 
     /// SSP-RK2 on MUSCL fluxes; `None` when a stage or the result loses positivity, nears vacuum
@@ -265,7 +308,7 @@ impl ArzPlant {
         // near-vacuum (rho < 1e-3 rho_m) makes v = m/rho - p meaningless in the reconstruction:
         // such a step is redone at first order too
         let floor = 1e-3 * self.fd.rho_max;
-        let s1 = stage::<P, true>(self, pr, false, q_total[0], t0, forcing)?;
+        let s1 = stage::<P, true>(self, pr, false, q_total[0], t0, forcing, false)?;
         if !s1.cfl_ok {
             // the reconstruction made a face state faster than the CFL allows (a sharp jam / free
             // flow front): substeps at second order when allowed, else the first-order step
@@ -286,7 +329,7 @@ impl ArzPlant {
         if !ok {
             return self.stage_rejected();
         }
-        let s2 = stage::<P, true>(self, pr, true, q_total[1], t0 + dt, forcing)?;
+        let s2 = stage::<P, true>(self, pr, true, q_total[1], t0 + dt, forcing, false)?;
         if !s2.cfl_ok {
             return self.reconstruction_too_fast(&s2);
         }
@@ -346,7 +389,7 @@ impl ArzPlant {
         if self.stage_finite() {
             Ok(None)
         } else {
-            self.check_state(false, true).map(|_| None)
+            Err(self.state_error(true))
         }
     }
 
@@ -355,63 +398,51 @@ impl ArzPlant {
         self.rho1.iter().chain(&self.m1).all(|x| x.is_finite())
     }
 
+    /// The first bad cell of the state (`stage`: the stage arrays) as an error: a non-finite
+    /// value, `rho < 0`, or `v < 0` outside vacuum.
     #[cold]
-    fn check_state_failed(&self, stage: bool) -> Result<(), StepError> {
-        self.scan_state(stage)
-    }
-
-    /// `ok` from the fused loop; on failure, scan for the first bad cell.
-    #[inline(always)]
-    fn check_state(&self, ok: bool, stage: bool) -> Result<(), StepError> {
-        if ok {
-            Ok(())
-        } else {
-            self.check_state_failed(stage)
-        }
-    }
-
-    /// The first bad cell of the state (or the stage state).
-    fn scan_state(&self, stage: bool) -> Result<(), StepError> {
+    fn state_error(&self, stage: bool) -> StepError {
         let (rho, m) = if stage {
             (&self.rho1, &self.m1)
         } else {
             (&self.rho, &self.m)
         };
+        let rho_vac = self.rho_vac();
         for i in 0..self.grid.n {
             if !rho[i].is_finite() {
-                return Err(StepError::NonFinite {
+                return StepError::NonFinite {
                     t: self.t,
                     cell: i,
                     value: rho[i],
-                });
+                };
             }
             if !m[i].is_finite() {
-                return Err(StepError::NonFinite {
+                return StepError::NonFinite {
                     t: self.t,
                     cell: i,
                     value: m[i],
-                });
+                };
             }
-            if rho[i] <= 0.0 {
-                return Err(StepError::BadDensity {
+            if rho[i] < 0.0 {
+                return StepError::BadDensity {
                     t: self.t,
                     cell: i,
                     value: rho[i],
-                });
+                };
             }
             let v = m[i] / rho[i] - self.fd.pressure(rho[i]);
-            if v < -VELOCITY_TOLERANCE {
-                return Err(StepError::NegativeVelocity {
+            if rho[i] > rho_vac && v < -VELOCITY_TOLERANCE {
+                return StepError::NegativeVelocity {
                     t: self.t,
                     cell: i,
                     value: v,
-                });
+                };
             }
         }
-        Err(StepError::NonFinite {
+        StepError::NonFinite {
             t: self.t,
             cell: 0,
             value: f64::NAN,
-        })
+        }
     }
 }

@@ -51,34 +51,49 @@ pub(super) fn lane_max(x: &[f64]) -> f64 {
 /// Velocities down to `-VELOCITY_TOLERANCE` [m/s] count as `v >= 0` (rounding near vacuum).
 pub(super) const VELOCITY_TOLERANCE: f64 = 1e-9;
 
-/// The state `(rho, m)` is admissible: `rho > floor`, `m` finite and `v = m/rho - p(rho) >= 0`
-/// (tested as `m >= rho p(rho)`, no division; a boolean expression, so loops vectorize).
+/// The state `(rho, m)` is admissible for an RK2 stage: `rho > floor`, `m` finite and
+/// `v = m/rho - p(rho) >= 0` (tested as `m >= rho p(rho)`, no division; a boolean expression,
+/// so loops vectorize). A stage that is not falls back to first order.
 #[inline(always)]
 pub(super) fn admissible<P: Pressure>(pr: P, r: f64, mm: f64, floor: f64) -> bool {
     (r > floor) & (mm.abs() < f64::INFINITY) & (mm >= r * (pr.p(r) - VELOCITY_TOLERANCE))
 }
 
-/// `rho += dt d_rho`, `m += dt d_m`; true when every `rho > 0`, every `m` is finite and every
-/// `v = m/rho - p(rho) >= 0` (tested as `m >= rho p(rho)`, no division), with boolean ANDs so
-/// the loop vectorizes.
+/// The state `(rho, m)` is admissible for a first-order update, where vacuum is valid:
+/// `rho >= 0`, `m` finite, and `v >= 0` (as `m >= rho p(rho)`) unless the cell is vacuum
+/// (`rho <= rho_vac`, where `v` is not taken from `m`, see [`super::vacuum`]).
 #[inline(always)]
-pub(super) fn axpy_checked<P: Pressure>(
+pub(super) fn admissible_or_vacuum<P: Pressure>(pr: P, r: f64, mm: f64, rho_vac: f64) -> bool {
+    (r >= 0.0)
+        & (mm.abs() < f64::INFINITY)
+        & ((mm >= r * (pr.p(r) - VELOCITY_TOLERANCE)) | (r <= rho_vac))
+}
+
+/// The Euler step `U^(1) = U + dt L(U)` into `(r1, m1)`; true when every cell is
+/// [`admissible_or_vacuum`], with boolean ANDs so the loop vectorizes.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn euler_checked<P: Pressure>(
     pr: P,
-    rho: &mut [f64],
-    m: &mut [f64],
-    d_rho: &[f64],
-    d_m: &[f64],
+    rho_vac: f64,
+    r0: &[f64],
+    m0: &[f64],
+    dr: &[f64],
+    dm: &[f64],
+    r1: &mut [f64],
+    m1: &mut [f64],
     dt: f64,
 ) -> bool {
-    let n = rho.len();
-    let (m, d_rho, d_m) = (&mut m[..n], &d_rho[..n], &d_m[..n]);
+    let n = r0.len();
+    let (m0, dr, dm) = (&m0[..n], &dr[..n], &dm[..n]);
+    let (r1, m1) = (&mut r1[..n], &mut m1[..n]);
     let mut ok = true;
     for i in 0..n {
-        let r = rho[i] + dt * d_rho[i];
-        let mm = m[i] + dt * d_m[i];
-        rho[i] = r;
-        m[i] = mm;
-        ok &= admissible(pr, r, mm, 0.0);
+        let r = r0[i] + dt * dr[i];
+        let mm = m0[i] + dt * dm[i];
+        r1[i] = r;
+        m1[i] = mm;
+        ok &= admissible_or_vacuum(pr, r, mm, rho_vac);
     }
     ok
 }

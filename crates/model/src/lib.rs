@@ -31,7 +31,9 @@ pub use field::{Checks, FieldError};
 pub use grid::Grid;
 pub use linear::{LinearError, LinearOrder, LinearPlant, Linearization};
 pub use mode::{FundamentalDiagram, ModeConstants, Segment, TrafficMode};
-pub use plant::{ArzPlant, Forcing, MassBalance, Order, StepError, StepReport, StepSettings};
+pub use plant::{
+    ArzPlant, Forcing, InletKind, MassBalance, Order, StepError, StepReport, StepSettings,
+};
 pub use sensor::{Quantity, SensorLayout, SensorSettings};
 pub use stability::{
     FeedbackSign, GainSearch, ModeStability, Root, RootSearch, RootSummary, StabilityError,

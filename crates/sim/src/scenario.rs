@@ -566,6 +566,8 @@ pub struct NumericsConfig {
     /// Most plant substeps per loop step when the traffic outruns the CFL limit of `dt` (an
     /// emptying road), in `[1, 1024]`; 1 makes that a numerical breakdown (default 32).
     pub max_substeps: u32,
+    /// Inlet boundary condition: `characteristic` (default) or `lebacque` (demand-supply).
+    pub inlet: rampguard_model::InletKind,
 }
 
 impl Default for NumericsConfig {
@@ -580,6 +582,7 @@ impl Default for NumericsConfig {
             rho_cap_fraction: 0.98,
             plant: PlantKind::Arz,
             max_substeps: 32,
+            inlet: rampguard_model::InletKind::Characteristic,
         }
     }
 }

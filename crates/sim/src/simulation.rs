@@ -645,6 +645,7 @@ impl Simulation {
             cfl: n.cfl,
             rho_cap_fraction: n.rho_cap_fraction,
             max_substeps: n.max_substeps,
+            inlet: n.inlet,
         };
 
         // Plant at the initial mode, perturbed about its equilibrium.

@@ -8,7 +8,9 @@
 //!   equilibrium state `rho_b V(rho_b) = f`, `f = min(q_total, q_c)` (above capacity the road
 //!   takes its capacity at the critical state). What the road refuses stays in the queue
 //!   (the step driver's account: `Q += q_in dt - f dt`); nothing is lost. `F_m = f w_b`,
-//!   `w_b = v_b + p(rho_b)`.
+//!   `w_b = v_b + p(rho_b)`. This is [`super::InletKind::Characteristic`]; the demand-supply
+//!   inlet [`demand_supply_inlet`] ([`super::InletKind::Lebacque`]) admits
+//!   `min(q_total, Sigma(v_0))` at `w = v_f` instead.
 //! - `x = L`, the outlet: `rho(L) = rho_out` (the mode's `rho^alpha`), `w` carried out from the
 //!   last cell, `v(L) = w_N - p(rho_out)`; the measurement is `y = q(L) = rho_out v(L)`, taken as
 //!   the exact Godunov flux of the last cell's trace against that ghost state.
@@ -70,6 +72,52 @@ pub(super) fn characteristic_inlet<P: Pressure>(
     InletFlux {
         f_rho: f_in,
         f_m: f_in * w_b,
+        speed: fmax((v_b - g * pr.p(rho_b)).abs(), v_b),
+        supply,
+    }
+}
+
+/// The demand-supply inlet of Lebacque, Mammar & Haj-Salem (2007), "Generic second order traffic
+/// flow modelling" (Transportation and Traffic Theory 2007) and "The Aw-Rascle and Zhang's
+/// model: vacuum problems, existence and regularity of the solutions of the Riemann problem"
+/// (Transp. Res. B 41), with the upstream invariant `w_in = v_f` (the equilibrium's `w`):
+///
+/// ```text
+///   v_0 = the first cell's trace at x = 0,   p(rho_M) = max(w_in - v_0, 0)   (w_M = w_in, v_M = v_0)
+///   Sigma = q_c          if rho_M <= rho_c   (the supply of the downstream state at the upstream w)
+///         = rho_M v_0    otherwise
+///   f = min(q_total, Sigma),   F_rho(0) = f,   F_m(0) = f w_in
+/// ```
+/// `rho -> rho (w_in - p(rho))` is the equilibrium diagram for `w_in = v_f`, so its critical
+/// density and capacity are `rho_c`, `q_c`. This is the Godunov flux of the Riemann problem
+/// between an upstream state of invariant `w_in` with demand `q_total` and the first cell. The
+/// interface state (for the CFL speed) is the free-flow state of flux `f` when the demand
+/// limits, else `M` (or the critical state when `rho_M <= rho_c`). No density cap is needed:
+/// `rho_M <= rho_m`, with equality only at `v_0 = 0`, where `Sigma = 0`.
+#[inline(always)]
+pub(super) fn demand_supply_inlet<P: Pressure>(
+    pr: P,
+    v_f: f64,
+    v_0: f64,
+    q_total: f64,
+) -> InletFlux {
+    let g = pr.gamma();
+    let (rho_c, q_c) = pr.critical(v_f);
+    let rho_mid = pr.density_of_pressure(fmax(v_f - v_0, 0.0));
+    let congested = rho_mid > rho_c;
+    let supply = if congested { rho_mid * v_0 } else { q_c };
+    let f = fmin(q_total, supply);
+    let (rho_b, v_b) = if q_total < supply {
+        let r = pr.free_flow_density(v_f, f).unwrap_or(rho_c);
+        (r, v_f - pr.p(r))
+    } else if congested {
+        (rho_mid, v_0)
+    } else {
+        (rho_c, v_f - pr.p(rho_c))
+    };
+    InletFlux {
+        f_rho: f,
+        f_m: f * v_f,
         speed: fmax((v_b - g * pr.p(rho_b)).abs(), v_b),
         supply,
     }

@@ -53,7 +53,7 @@ mod vacuum;
 pub use crate::grid::Grid;
 pub use balance::{MassBalance, StepReport};
 pub use error::StepError;
-pub use settings::{Order, StepSettings};
+pub use settings::{InletKind, Order, StepSettings};
 pub use source::Forcing;
 
 use crate::dispatch::Isa;

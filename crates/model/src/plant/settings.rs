@@ -27,6 +27,23 @@ impl Order {
     }
 }
 
+/// The inlet boundary condition (see [`crate::plant`]'s boundaries).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum InletKind {
+    /// The branch follows the first cell's 1-characteristic: congested, `v_b` is carried out of
+    /// the road and `w_b = v_b + p(rho_b)` floats; free flow, the demand enters at its free-flow
+    /// equilibrium (`w = v_f`). Hysteretic: which branch acts depends on the history. Default.
+    #[default]
+    Characteristic,
+    /// Demand-supply (Lebacque, Mammar & Haj-Salem 2007) with `w_in = v_f`: the admitted flux is
+    /// `min(demand + queue/dt, supply of the first cell at w = v_f)`, a function of the demand
+    /// and the first cell's state only.
+    Lebacque,
+}
+
 /// Settings of the time step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepSettings {
@@ -41,6 +58,8 @@ pub struct StepSettings {
     /// `m = ceil(max|S| dt / (cfl dx))`, the demand interpolated over them. `1` makes a CFL
     /// violation an error. Default 32.
     pub max_substeps: u32,
+    /// The inlet boundary condition. Default: [`InletKind::Characteristic`].
+    pub inlet: InletKind,
 }
 
 impl Default for StepSettings {
@@ -50,6 +69,7 @@ impl Default for StepSettings {
             cfl: 0.9,
             rho_cap_fraction: 0.98,
             max_substeps: 32,
+            inlet: InletKind::Characteristic,
         }
     }
 }

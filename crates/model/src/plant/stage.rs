@@ -8,11 +8,12 @@
 //! [`super::source`]. It also checks the CFL condition `max |S| dt/dx <= cfl` of every interface.
 
 use super::ArzPlant;
-use super::boundaries::{characteristic_inlet, outlet_flux};
+use super::boundaries::{characteristic_inlet, demand_supply_inlet, outlet_flux};
 use super::error::StepError;
 use super::flux::first_order_fluxes;
 use super::pressure::Pressure;
 use super::reconstruction::{limited_slopes, muscl_fluxes};
+use super::settings::InletKind;
 use super::source::{Forcing, add_forcing, relaxation};
 use super::update::{lane_max, lane_sum};
 use super::vacuum::{VACUUM_FRACTION, velocity};
@@ -130,7 +131,12 @@ pub(super) fn stage<P: Pressure, const MUSCL: bool>(
         v_end = v[n - 1];
     }
     let rho_cap = plant.settings.rho_cap_fraction * plant.fd.rho_max;
-    let inlet = characteristic_inlet(pr, v_f, rho_cap, rho[0], v[0], v_in, q_total);
+    let inlet = match plant.settings.inlet {
+        InletKind::Characteristic => {
+            characteristic_inlet(pr, v_f, rho_cap, rho[0], v[0], v_in, q_total)
+        }
+        InletKind::Lebacque => demand_supply_inlet(pr, v_f, v_in, q_total),
+    };
     sc.f_rho[0] = inlet.f_rho;
     sc.f_m[0] = inlet.f_m;
     let s_in = inlet.speed;

@@ -17,8 +17,9 @@
 //! `Vhat(0) = Vhat_0` (the upwind face values). It costs about a quarter of the second-order
 //! step.
 
+use rampguard_model::dispatch::{self, Isa, Kernel};
 use rampguard_model::limiters::minmod;
-use rampguard_model::{ModeConstants, Order};
+use rampguard_model::{Grid, ModeConstants, Order};
 
 use crate::{BacksteppingGains, DetectError, GainKind};
 
@@ -43,8 +44,8 @@ pub struct ModeObserver {
     mode: u32,
     c: ModeConstants,
     gains: BacksteppingGains,
-    n: usize,
-    dx: f64,
+    /// the observer's grid: `n = max(round(L/dx), MIN_CELLS)` cells of `L/n`
+    grid: Grid,
     dt: f64,
     order: Order,
     beta: Vec<f64>,
@@ -61,11 +62,38 @@ pub struct ModeObserver {
     /// internal steps of `dt` per sample (see [`ModeObserver::sampled`])
     substeps: usize,
     pending: Option<ObserverInput>,
+    /// the instruction set the step kernels run on
+    isa: Isa,
+}
+
+/// One internal step ([`ModeObserver::advance`]) as a kernel, compiled per instruction set.
+struct InternalStep<'a> {
+    observer: &'a mut ModeObserver,
+    y0: f64,
+    y1: f64,
+    u_in: f64,
+}
+
+impl Kernel for InternalStep<'_> {
+    type Output = Result<(), DetectError>;
+    #[inline(always)]
+    fn run(self) -> Self::Output {
+        self.observer.advance(self.y0, self.y1, self.u_in)
+    }
 }
 
 impl ModeObserver {
     /// Largest Courant number `max(v*, v* h) dt/dx` accepted.
     pub const MAX_CFL: f64 = 1.0;
+
+    /// Fewest cells of an observer grid (the boundary closures use two cells at each end).
+    pub const MIN_CELLS: usize = 4;
+
+    /// The observer grid of a segment of length `length` with a width close to `dx`:
+    /// `n = max(round(length/dx), MIN_CELLS)` cells of `length/n` ([`Grid::with_dx_at_least`]).
+    pub fn grid_for(length: f64, dx: f64) -> Grid {
+        Grid::with_dx_at_least(length, dx, Self::MIN_CELLS)
+    }
 
     /// An observer of mode `mode` (constants `c` at the nominal `v_f`) on a grid of width close to
     /// `dx` dividing `L`, with the plant's fixed step `dt`, discretized at `order`; starts at
@@ -93,8 +121,8 @@ impl ModeObserver {
                 rule: "must be finite and > 0",
             });
         }
-        let n = ((c.length / dx).round() as usize).max(4);
-        let dx = c.length / n as f64;
+        let grid = Self::grid_for(c.length, dx);
+        let (n, dx) = (grid.n, grid.dx);
         let speed = c.v_star.max(c.v_star * c.h);
         let cfl = speed * dt / dx;
         if cfl > Self::MAX_CFL {
@@ -105,7 +133,7 @@ impl ModeObserver {
                 dt_max: Self::MAX_CFL * dx / speed,
             });
         }
-        let x: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) * dx).collect();
+        let x = grid.centres();
         let gains = BacksteppingGains::new(kind, &c, lambda, &x);
         let beta: Vec<f64> = x.iter().map(|&x| c.beta(x)).collect();
         let scaled = |v: &[f64]| v.iter().map(|k| dt * k).collect::<Vec<f64>>();
@@ -114,8 +142,7 @@ impl ModeObserver {
             mode,
             c,
             gains,
-            n,
-            dx,
+            grid,
             dt,
             order,
             beta,
@@ -130,6 +157,7 @@ impl ModeObserver {
             dv: vec![0.0; n],
             substeps: 1,
             pending: None,
+            isa: Isa::detected(),
         })
     }
 
@@ -147,9 +175,9 @@ impl ModeObserver {
         sample_dt: f64,
         order: Order,
     ) -> Result<Self, DetectError> {
-        let n = ((c.length / dx).round() as usize).max(4);
+        let grid = Self::grid_for(c.length, dx);
         let speed = c.v_star.max(c.v_star * c.h);
-        let cfl = speed * sample_dt / (c.length / n as f64);
+        let cfl = speed * sample_dt / grid.dx;
         let m = if cfl.is_finite() && cfl > Self::MAX_CFL {
             (cfl / Self::MAX_CFL).ceil() as usize
         } else {
@@ -177,13 +205,17 @@ impl ModeObserver {
     pub fn gains(&self) -> &BacksteppingGains {
         &self.gains
     }
+    /// Its grid.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
     /// Cells.
     pub fn cells(&self) -> usize {
-        self.n
+        self.grid.n
     }
     /// Cell width [m].
     pub fn dx(&self) -> f64 {
-        self.dx
+        self.grid.dx
     }
     /// The estimate `What` at the centres.
     pub fn w(&self) -> &[f64] {
@@ -195,7 +227,7 @@ impl ModeObserver {
     }
     /// Sets the estimates (e.g. to start from a known state); lengths must match.
     pub fn set_state(&mut self, w: &[f64], v: &[f64]) -> Result<(), DetectError> {
-        if w.len() != self.n || v.len() != self.n {
+        if w.len() != self.grid.n || v.len() != self.grid.n {
             return Err(DetectError::Setting {
                 field: "observer state length",
                 value: w.len().min(v.len()) as f64,
@@ -204,6 +236,25 @@ impl ModeObserver {
         }
         self.w.copy_from_slice(w);
         self.v.copy_from_slice(v);
+        Ok(())
+    }
+
+    /// The instruction set the step kernels run on (default: [`Isa::detected`]).
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// Runs the step kernels on `isa` (bit-identical results either way, see
+    /// [`rampguard_model::dispatch`]); an instruction set this CPU lacks is refused.
+    pub fn set_isa(&mut self, isa: Isa) -> Result<(), DetectError> {
+        if !isa.is_available() {
+            return Err(DetectError::Setting {
+                field: "isa",
+                value: f64::NAN,
+                rule: "this CPU lacks the instruction set (AVX2 and FMA)",
+            });
+        }
+        self.isa = isa;
         Ok(())
     }
 
@@ -261,7 +312,15 @@ impl ModeObserver {
                 } else {
                     prev.y_meas + dy * ((j + 1) as f64 / m as f64)
                 };
-                self.advance(y0, y1, u_in)?;
+                dispatch::run_on(
+                    self.isa,
+                    InternalStep {
+                        observer: self,
+                        y0,
+                        y1,
+                        u_in,
+                    },
+                )?;
             }
         }
         self.pending = Some(*input);
@@ -276,6 +335,7 @@ impl ModeObserver {
     }
 
     /// One internal step of `dt` from `y_meas = y0` to `y1` with the inflow `u_in` held.
+    #[inline(always)]
     fn advance(&mut self, y0: f64, y1: f64, u_in: f64) -> Result<(), DetectError> {
         let zeta0 = self.zeta(y0);
         if self.order == Order::First {
@@ -286,7 +346,7 @@ impl ModeObserver {
         let dt = self.dt;
         rhs(self, false, zeta0, u_in);
         {
-            let n = self.n;
+            let n = self.grid.n;
             let (w, v, dw, dv) = (&self.w[..n], &self.v[..n], &self.dw[..n], &self.dv[..n]);
             let (w1, v1) = (&mut self.w1[..n], &mut self.v1[..n]);
             for i in 0..n {
@@ -299,7 +359,7 @@ impl ModeObserver {
         // a boolean AND (not a floating-point sum) keeps the loop vectorizable
         let mut ok = true;
         {
-            let n = self.n;
+            let n = self.grid.n;
             let (w1, v1, dw, dv) = (&self.w1[..n], &self.v1[..n], &self.dw[..n], &self.dv[..n]);
             let (w, v) = (&mut self.w[..n], &mut self.v[..n]);
             for i in 0..n {
@@ -327,15 +387,16 @@ impl ModeObserver {
 /// in the last cell); `V`: face `i-1/2` from the right, `V_i - s_i/2` (ghost `V_n = 2 V_b -
 /// V_{n-1}`, one-sided slope in the first cell). The boundary cells are handled outside the loops,
 /// which run over equal-length slices without branches (they vectorize).
+#[inline(always)]
 fn rhs(o: &mut ModeObserver, stage: bool, zeta: f64, u_in: f64) {
-    let n = o.n;
+    let n = o.grid.n;
     let (w, v) = if stage {
         (&o.w1[..n], &o.v1[..n])
     } else {
         (&o.w[..n], &o.v[..n])
     };
-    let a = o.c.v_star / o.dx;
-    let b = o.c.v_star * o.c.h / o.dx;
+    let a = o.c.v_star / o.grid.dx;
+    let b = o.c.v_star * o.c.h / o.grid.dx;
     let w_b = -o.c.h * ModeObserver::v_inlet(v) + u_in;
     let v_b = o.c.l * ModeObserver::w_outlet(Order::Second, w) + o.gains.k3 * zeta;
     let (k1, k2, beta) = (&o.gains.k1[..n], &o.gains.k2[..n], &o.beta[..n]);
@@ -386,10 +447,11 @@ fn rhs(o: &mut ModeObserver, stage: bool, zeta: f64, u_in: f64) {
 /// `W_i += -(v* dt/dx) (W_i - W_{i-1}) + dt k1_i zeta` with `W_{-1} = -h Vhat_0 + u_in`, and
 /// `V_i += (v* h dt/dx) (V_{i+1} - V_i) + dt (beta_i W_i + k2_i zeta)` with
 /// `V_n = l What_{n-1} + k3 zeta` (all from the old state).
+#[inline(always)]
 fn upwind_euler(o: &mut ModeObserver, zeta: f64, u_in: f64) {
-    let n = o.n;
-    let a = o.dt * o.c.v_star / o.dx;
-    let b = o.dt * o.c.v_star * o.c.h / o.dx;
+    let n = o.grid.n;
+    let a = o.dt * o.c.v_star / o.grid.dx;
+    let b = o.dt * o.c.v_star * o.c.h / o.grid.dx;
     // the old state in w, v; the new one into w1, v1, then swapped
     let (w_old, v_old) = (&o.w[..n], &o.v[..n]);
     let w_b = -o.c.h * v_old[0] + u_in;

@@ -5,15 +5,19 @@
 //!
 //! - [`mode`]: segment, traffic modes, fundamental diagrams, derived linearization constants.
 //! - [`plant`]: the nonlinear ARZ plant, conservative finite volume on `(rho, rho w)`.
+//! - [`grid`]: the uniform grid shared by the plant, the sensors and the observers.
 //! - [`riemann`]: the exact Riemann solver of the homogeneous ARZ system (reference solutions).
 //! - [`linear`]: the `(W, V)` change of variables and the linear hyperbolic plant.
 //! - [`stability`]: closed-loop characteristic equation, rightmost roots, critical ramp gains.
+//! - [`dispatch`]: run-time choice of the kernels' instruction set (baseline or AVX2).
 //! - [`limiters`]: slope limiters shared by the schemes.
 //! - [`samples`]: the canonical problems (the paper's modes).
 //! - [`sensor`]: sensors along the road ([`SensorLayout`], [`ArzPlant::measure`]).
 //! - [`field`]: validation problems ([`FieldError`]) shared by every crate's settings.
 
+pub mod dispatch;
 pub mod field;
+pub mod grid;
 pub mod limiters;
 pub mod linear;
 pub mod mode;
@@ -26,10 +30,13 @@ pub mod stability;
 pub mod time;
 
 pub use field::{Checks, FieldError};
+pub use grid::Grid;
 pub use linear::{LinearError, LinearOrder, LinearPlant, Linearization};
 pub use mode::mode_index;
 pub use mode::{FundamentalDiagram, ModeConstants, Segment, TrafficMode};
-pub use plant::{ArzPlant, Forcing, Grid, MassBalance, Order, StepError, StepReport, StepSettings};
+pub use plant::{
+    ArzPlant, Forcing, InletKind, MassBalance, Order, StepError, StepReport, StepSettings,
+};
 pub use sensor::{Quantity, SensorLayout, SensorSettings};
 pub use sign::FeedbackSign;
 pub use stability::{GainSearch, ModeStability, Root, RootSearch, RootSummary, StabilityError};

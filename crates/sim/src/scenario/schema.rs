@@ -118,6 +118,8 @@ pub struct NumericsSettings {
     /// Most plant substeps per loop step when the traffic outruns the CFL limit of `dt` (an
     /// emptying road), in `[1, 1024]`; 1 makes that a numerical breakdown (default 32).
     pub max_substeps: u32,
+    /// Inlet boundary condition: `characteristic` (default) or `lebacque` (demand-supply).
+    pub inlet: rampguard_model::InletKind,
 }
 
 impl Default for NumericsSettings {
@@ -132,6 +134,7 @@ impl Default for NumericsSettings {
             rho_cap_fraction: 0.98,
             plant: PlantKind::Arz,
             max_substeps: 32,
+            inlet: rampguard_model::InletKind::Characteristic,
         }
     }
 }
@@ -153,6 +156,7 @@ impl NumericsSettings {
             cfl: self.cfl,
             rho_cap_fraction: self.rho_cap_fraction,
             max_substeps: self.max_substeps,
+            inlet: self.inlet,
         }
     }
 

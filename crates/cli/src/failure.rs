@@ -65,3 +65,29 @@ impl From<CampaignError> for Failure {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rampguard_model::StepError;
+
+    #[test]
+    fn breakdown_is_exit_1_bad_input_exit_2() {
+        let f: Failure = SimError::Step(StepError::NonFinite {
+            t: 3.0,
+            cell: 7,
+            value: f64::NAN,
+        })
+        .into();
+        assert_eq!(f.code, 1);
+        assert!(f.lines[0].contains("numerical breakdown") && f.lines[0].contains("cell 7"));
+        let f: Failure = SimError::Invalid(vec![rampguard_sim::FieldError::new(
+            "numerics.dx",
+            "0.0",
+            "must be finite and > 0",
+        )])
+        .into();
+        assert_eq!(f.code, 2);
+        assert!(f.lines.iter().any(|l| l.contains("numerics.dx = 0.0")));
+    }
+}

@@ -186,9 +186,12 @@ fn bad_input_exits_2_naming_the_field() {
 }
 
 #[test]
-fn numerical_breakdown_exits_1() {
-    // The paper's positive-feedback sign with a large gain diverges until the CFL check fails.
-    let dir = tmp_dir("breakdown");
+fn a_diverging_loop_is_traffic_not_a_breakdown() {
+    // The paper's positive-feedback sign with a large gain diverges: the road fills to the
+    // cap and empties to vacuum in turns. Vacuum is a valid ARZ state, so the run completes
+    // (exit 0) and conserves vehicles; exit 1 is kept for a numerical breakdown, which no valid
+    // scenario reaches (the mapping is unit-tested in src/failure.rs).
+    let dir = tmp_dir("diverging");
     let out = rampguard(&[
         "simulate",
         "nominal",
@@ -203,8 +206,16 @@ fn numerical_breakdown_exits_1() {
         "--set",
         "control.gains=[9.0, 9.0, 9.0]",
     ]);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("numerical breakdown"));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let err = summary["conservation"]["relative_error"].as_f64().unwrap();
+    assert!(err <= 1e-10, "balance {err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

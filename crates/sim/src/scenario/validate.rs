@@ -127,7 +127,18 @@ impl Scenario {
                     let finite = [k.v_star, k.p_star, k.h, k.l, k.c, k.lambda1]
                         .iter()
                         .all(|x| x.is_finite());
-                    if finite {
+                    let cap = capacity(k.v_f, self.segment.rho_max, self.segment.gamma);
+                    if finite && k.q_star > cap {
+                        p.err(
+                            join(&prefix, "v_f"),
+                            num(mode.v_f),
+                            format!(
+                                "gives a capacity of {} veh/s, below the mode's q* = rho* v* = {} veh/s",
+                                num(cap),
+                                num(k.q_star)
+                            ),
+                        );
+                    } else if finite {
                         constants[i] = Some(k);
                     } else {
                         p.err(

@@ -167,9 +167,14 @@ fn bad_input_exits_2_naming_the_field() {
     let out = rampguard(&["simulate", "no-such-preset"]);
     assert_eq!(out.status.code(), Some(2));
 
+    // the schema offers one plant, the nonlinear ARZ one
     let out = rampguard(&["simulate", "nominal", "--set", "numerics.plant=linear"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("numerics.plant"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("numerics.plant") && err.contains("arz"),
+        "{err}"
+    );
 
     let out = rampguard(&[
         "simulate",

@@ -3,7 +3,7 @@
 //! and first order (upwind, Euler).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use rampguard_detect::{BankSettings, DetectorBank, GainKind, ObserverInput};
+use rampguard_detect::{DetectorBank, GainKind, ObserverInput, ObserverSettings};
 use rampguard_model::samples::{paper_modes, paper_segment};
 use std::hint::black_box;
 
@@ -24,7 +24,7 @@ fn bench_bank(c: &mut Criterion) {
         g.throughput(Throughput::Elements(3 * n));
         let id = format!("order{}/dx", order.as_u8());
         g.bench_with_input(BenchmarkId::new(id, dx), &dx, |b, &dx| {
-            let settings = BankSettings {
+            let settings = ObserverSettings {
                 gains: GainKind::Derived,
                 lambda: 0.0,
                 dx,

@@ -4,20 +4,7 @@
 use rampguard_model::ModeConstants;
 
 use crate::generator::{MonitorSample, ResidualGenerator, Residuals};
-use crate::{DetectError, GainKind, ModeObserver, ObserverInput};
-
-/// Settings of the detector bank.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BankSettings {
-    /// Gains of every observer. Default: derived.
-    pub gains: GainKind,
-    /// Target boundary coefficient `lambda` (0: finite-time convergence). Default 0.
-    pub lambda: f64,
-    /// Observer grid width [m].
-    pub dx: f64,
-    /// The observers' scheme order. Default: second.
-    pub order: rampguard_model::Order,
-}
+use crate::{DetectError, ModeObserver, ObserverInput, ObserverSettings};
 
 /// One sample of the bank.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,7 +34,7 @@ impl DetectorBank {
     /// number it exceeds takes internal steps ([`ModeObserver::sampled`]).
     pub fn new(
         modes: &[(u32, ModeConstants)],
-        settings: BankSettings,
+        settings: ObserverSettings,
         dt: f64,
     ) -> Result<Self, DetectError> {
         if modes.is_empty() {
@@ -59,17 +46,7 @@ impl DetectorBank {
         }
         let observers = modes
             .iter()
-            .map(|(id, c)| {
-                ModeObserver::sampled(
-                    *id,
-                    *c,
-                    settings.gains,
-                    settings.lambda,
-                    settings.dx,
-                    dt,
-                    settings.order,
-                )
-            })
+            .map(|(id, c)| ModeObserver::sampled(*id, *c, &settings, dt))
             .collect::<Result<Vec<_>, _>>()?;
         let m = observers.len();
         Ok(Self {

@@ -16,14 +16,14 @@ pub mod generator;
 pub mod observer;
 pub mod settings;
 
-pub use bank::{BankSample, BankSettings, DetectorBank};
+pub use bank::{BankSample, DetectorBank};
 pub use calibrate::{
     Calibration, FalseAlarmRates, Rate, RateBasis, ResidualSeries, calibrate, false_alarm_rates,
 };
 pub use decision::{Decision, DecisionOutput, DecisionSettings, RuleKind};
 pub use gains::{BacksteppingGains, GainKind, Kernels, kernel_residuals};
 pub use generator::{MonitorSample, ResidualGenerator, Residuals};
-pub use observer::{ModeObserver, ObserverInput};
+pub use observer::{ModeObserver, ObserverInput, ObserverSettings};
 pub use settings::{DetectorKind, DetectorSettings};
 
 /// Failures of the detection layer (outcomes such as alarms or misses are data, not errors).

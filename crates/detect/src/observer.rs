@@ -23,6 +23,20 @@ use rampguard_model::{Grid, ModeConstants, Order};
 
 use crate::{BacksteppingGains, DetectError, GainKind};
 
+/// Settings of one observer (and of every observer of a bank): the gains, the target boundary
+/// coefficient, the grid and the scheme order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObserverSettings {
+    /// Gains of every observer. Default: derived.
+    pub gains: GainKind,
+    /// Target boundary coefficient `lambda` (0: finite-time convergence). Default 0.
+    pub lambda: f64,
+    /// Observer grid width [m].
+    pub dx: f64,
+    /// The observers' scheme order. Default: second.
+    pub order: rampguard_model::Order,
+}
+
 /// What the supervisor has at one instant, and all an observer is fed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObserverInput {
@@ -101,12 +115,24 @@ impl ModeObserver {
     pub fn new(
         mode: u32,
         c: ModeConstants,
-        kind: GainKind,
-        lambda: f64,
-        dx: f64,
+        settings: &ObserverSettings,
         dt: f64,
-        order: Order,
     ) -> Result<Self, DetectError> {
+        let ObserverSettings {
+            gains: kind,
+            lambda,
+            dx,
+            order,
+        } = *settings;
+        if !(c.h > 0.0 && c.h.is_finite()) {
+            return Err(DetectError::Setting {
+                field: "modes[].rho_star",
+                value: c.h,
+                rule: "gives h = (gamma p* - v*)/v* <= 0: the mode is not congested, and the \
+                       backstepping observer's V would travel downstream (use a congested \
+                       rho_star or another detector)",
+            });
+        }
         if !(dx > 0.0 && dx.is_finite()) {
             return Err(DetectError::Setting {
                 field: "detector.dx",
@@ -169,13 +195,10 @@ impl ModeObserver {
     pub fn sampled(
         mode: u32,
         c: ModeConstants,
-        kind: GainKind,
-        lambda: f64,
-        dx: f64,
+        settings: &ObserverSettings,
         sample_dt: f64,
-        order: Order,
     ) -> Result<Self, DetectError> {
-        let grid = Self::grid_for(c.length, dx);
+        let grid = Self::grid_for(c.length, settings.dx);
         let speed = c.v_star.max(c.v_star * c.h);
         let cfl = speed * sample_dt / grid.dx;
         let m = if cfl.is_finite() && cfl > Self::MAX_CFL {
@@ -183,7 +206,7 @@ impl ModeObserver {
         } else {
             1
         };
-        let mut o = Self::new(mode, c, kind, lambda, dx, sample_dt / m as f64, order)?;
+        let mut o = Self::new(mode, c, settings, sample_dt / m as f64)?;
         o.substeps = m;
         Ok(o)
     }

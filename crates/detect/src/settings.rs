@@ -6,7 +6,7 @@
 //!
 //! The observers' grid and order default to the plant's (`numerics.dx`, but at least
 //! [`DEFAULT_MIN_OBSERVER_DX`], and `numerics.order`): these settings keep `Option`s that the run
-//! builder resolves into a [`crate::BankSettings`].
+//! builder resolves into a [`crate::ObserverSettings`].
 
 use rampguard_model::field::{Checks, FieldError};
 use serde::{Deserialize, Serialize};

@@ -1,7 +1,7 @@
 //! The observers' kernels on the baseline (SSE2) and the AVX2 + FMA paths give bit-identical
 //! estimates and outputs for the same inputs (see `rampguard_model::dispatch`).
 
-use rampguard_detect::{GainKind, ModeObserver, ObserverInput};
+use rampguard_detect::{GainKind, ModeObserver, ObserverInput, ObserverSettings};
 use rampguard_model::Order;
 use rampguard_model::dispatch::Isa;
 use rampguard_model::samples::{paper_modes, paper_segment};
@@ -11,7 +11,18 @@ fn observer_kernel_paths_are_bit_identical() {
     let seg = paper_segment();
     let c = paper_modes()[2].constants(&seg, 0.0).unwrap();
     for order in [Order::First, Order::Second] {
-        let mut base = ModeObserver::new(3, c, GainKind::Derived, 0.0, 7.0, 0.2, order).unwrap();
+        let mut base = ModeObserver::new(
+            3,
+            c,
+            &ObserverSettings {
+                gains: GainKind::Derived,
+                lambda: 0.0,
+                dx: 7.0,
+                order,
+            },
+            0.2,
+        )
+        .unwrap();
         if !Isa::Avx2Fma.is_available() {
             assert!(base.set_isa(Isa::Avx2Fma).is_err());
             assert_eq!(base.isa(), Isa::Baseline);

@@ -2,7 +2,7 @@
 //! residuals, reading the outlet flow from its channel of the monitor's readings.
 
 use rampguard_detect::{
-    BankSettings, DetectorBank, GainKind, MonitorSample, ObserverInput, ResidualGenerator,
+    DetectorBank, GainKind, MonitorSample, ObserverInput, ObserverSettings, ResidualGenerator,
 };
 use rampguard_model::Order;
 use rampguard_model::samples::{paper_modes, paper_segment};
@@ -13,7 +13,7 @@ fn bank() -> DetectorBank {
         .iter()
         .map(|m| (m.id, m.constants(&seg, 0.0).unwrap()))
         .collect();
-    let s = BankSettings {
+    let s = ObserverSettings {
         gains: GainKind::Derived,
         lambda: 0.0,
         dx: 10.0,

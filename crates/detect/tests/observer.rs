@@ -2,7 +2,8 @@
 //! matched error system (L/v* + L/(v* h)), the linear plant as the truth.
 
 use rampguard_detect::{
-    BankSettings, DetectorBank, GainKind, Kernels, ModeObserver, ObserverInput, kernel_residuals,
+    DetectorBank, GainKind, Kernels, ModeObserver, ObserverInput, ObserverSettings,
+    kernel_residuals,
 };
 use rampguard_model::Order;
 use rampguard_model::samples::{paper_modes, paper_segment};
@@ -24,7 +25,7 @@ fn paper_bank(gains: GainKind, dx: f64, order: Order, dt: f64) -> DetectorBank {
         .enumerate()
         .map(|(i, c)| (i as u32 + 1, *c))
         .collect();
-    let settings = BankSettings {
+    let settings = ObserverSettings {
         gains,
         lambda: 0.0,
         dx,
@@ -279,17 +280,29 @@ fn bank_reports_min_abs_zeta_and_its_mode() {
 #[test]
 fn observer_refuses_a_step_beyond_its_cfl_limit() {
     let c = consts()[2]; // v* h = 16 m/s
-    let err = ModeObserver::new(
-        3,
-        c,
-        GainKind::Derived,
-        0.0,
-        1.0,
-        0.1,
-        rampguard_model::Order::Second,
-    )
-    .unwrap_err();
+    let err = ModeObserver::new(3, c, &settings(1.0, Order::Second), 0.1).unwrap_err();
     assert!(err.to_string().contains("Courant"), "{err}");
+}
+
+#[test]
+fn observer_refuses_a_mode_that_is_not_congested() {
+    // rho* = 0.01: free flow, h = (gamma p* - v*)/v* < 0 (V would travel downstream)
+    let seg = paper_segment();
+    let mut m = paper_modes()[2].clone();
+    m.rho_star = 0.01;
+    let c = m.constants(&seg, 0.0).unwrap();
+    assert!(c.h < 0.0);
+    let err = ModeObserver::new(3, c, &settings(10.0, Order::First), 0.1).unwrap_err();
+    assert!(err.to_string().contains("not congested"), "{err}");
+}
+
+fn settings(dx: f64, order: Order) -> ObserverSettings {
+    ObserverSettings {
+        gains: GainKind::Derived,
+        lambda: 0.0,
+        dx,
+        order,
+    }
 }
 
 /// A sample period beyond the CFL limit: `sampled` takes m internal steps with y interpolated
@@ -299,9 +312,9 @@ fn sampled_observer_equals_internal_steps_fed_interpolated_samples() {
     for order in [Order::First, Order::Second] {
         let c = consts()[2]; // v* h = 16 m/s: at dx 10 m, 1.5 s is Courant 2.4 -> 3 steps
         let (dx, big) = (10.0, 1.5);
-        let mut s = ModeObserver::sampled(3, c, GainKind::Derived, 0.0, dx, big, order).unwrap();
+        let mut s = ModeObserver::sampled(3, c, &settings(dx, order), big).unwrap();
         assert_eq!(s.substeps(), 3);
-        let mut f = ModeObserver::new(3, c, GainKind::Derived, 0.0, dx, big / 3.0, order).unwrap();
+        let mut f = ModeObserver::new(3, c, &settings(dx, order), big / 3.0).unwrap();
         let y = |t: f64| c.q_star * (1.0 + 0.05 * (t / 40.0).sin());
         let input = |t: f64, y: f64| ObserverInput {
             y_meas: y,

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use rampguard_control::{Channel, RampMeter, Supervisor};
 use rampguard_design::DesignInputs;
-use rampguard_detect::{BankSettings, Decision, DetectorBank, DetectorKind, ResidualGenerator};
+use rampguard_detect::{Decision, DetectorBank, DetectorKind, ObserverSettings, ResidualGenerator};
 use rampguard_model::{ArzPlant, Grid, ModeConstants, ModelError, SensorLayout, mode_index};
 
 use crate::clock::Clock;
@@ -55,7 +55,7 @@ pub fn generator(
                 .enumerate()
                 .map(|(i, c)| (i as u32 + 1, *c))
                 .collect();
-            let settings = BankSettings {
+            let settings = ObserverSettings {
                 gains: d.gains,
                 lambda: d.lambda,
                 dx: scenario.detector_dx(),

@@ -178,7 +178,7 @@ fn round_trip_default_and_optional_keys() {
             "attack.record_end_s=200.0",
             "uncertainty.noise.kind=gaussian",
             "decision.rule=moving-average",
-            "numerics.plant=linear",
+            "numerics.inlet=lebacque",
         ],
     );
     assert_eq!(

@@ -74,15 +74,16 @@ impl InitialSettings {
     }
 }
 
-/// Which plant model the run integrates.
+/// Which plant model the run integrates: the nonlinear ARZ finite-volume plant, the only one the
+/// loop runs (the linearized `(W, V)` plant of `rampguard_model::linear` is a test truth for
+/// the detectors and the stability analysis, not a simulator of the closed loop with queue,
+/// cap and sensors, so the schema does not offer it).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PlantKind {
     /// The nonlinear ARZ finite-volume plant (default).
     #[default]
     Arz,
-    /// The linearized `(W, V)` transport model.
-    Linear,
 }
 
 /// Longest run accepted [s] (a day).

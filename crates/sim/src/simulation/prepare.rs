@@ -3,11 +3,10 @@
 //! function, [`rampguard_model::stability::critical_gain`]), then the gains against them. The
 //! result serves every seed of the scenario.
 
-use rampguard_model::FieldError;
 use rampguard_model::stability;
 
 use crate::Scenario;
-use crate::scenario::{PlantKind, Warning};
+use crate::scenario::Warning;
 use crate::simulation::SimError;
 
 /// A validated scenario: the stability check (critical gains) done once, reusable for every
@@ -60,19 +59,9 @@ pub fn prepare(scenario: &Scenario) -> Result<Prepared, SimError> {
 /// scenario shape): gains `>= k_crit` at the worst `v_f` are refused unless
 /// `control.allow_unstable`.
 pub fn prepare_with(scenario: &Scenario, k_crit: &[Option<f64>]) -> Result<Prepared, SimError> {
-    let mut result = scenario.validate_with(Some(k_crit));
-    if scenario.numerics.plant == PlantKind::Linear {
-        let e = FieldError::new(
-            "numerics.plant",
-            "\"linear\"",
-            "is not supported by the simulator yet: use \"arz\"",
-        );
-        match &mut result {
-            Ok(_) => result = Err(vec![e]),
-            Err(errors) => errors.push(e),
-        }
-    }
-    let warnings = result.map_err(SimError::Invalid)?;
+    let warnings = scenario
+        .validate_with(Some(k_crit))
+        .map_err(SimError::Invalid)?;
     Ok(Prepared {
         k_crit: k_crit.to_vec(),
         warnings,

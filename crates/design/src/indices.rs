@@ -332,7 +332,8 @@ impl ErrorSystem {
     }
 }
 
-/// Measured indices of the matched detector `j`.
+/// Measured indices of the matched detector `j`. A number that could not be measured (non-finite)
+/// is `null` in `design.json` and NaN when read back ([`crate::nullable`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Indices {
     /// Detector (= plant mode) id.
@@ -340,21 +341,29 @@ pub struct Indices {
     /// Cells of the grid.
     pub cells: usize,
     /// `L/v* + L/(v* h)` [s]: finite settling time of the continuous matched error (lambda = 0).
+    #[serde(with = "crate::nullable")]
     pub settling_time_s: f64,
     /// Largest real part of the eigenvalues of `A` [1/s] (a grid property: the continuous
     /// matched system with lambda = 0 is nilpotent).
+    #[serde(with = "crate::nullable")]
     pub discrete_abscissa: f64,
     /// `sup_w ||C (i w - A)^{-1} B_eta||` [s] (space in `x/L`).
+    #[serde(with = "crate::nullable")]
     pub robustness_gain: f64,
     /// Frequency of the peak [rad/s].
+    #[serde(with = "crate::nullable")]
     pub robustness_peak_omega: f64,
     /// `min |G_delta(i w)|` over `2 pi/600 <= w <= 2 pi v*/L` [-].
+    #[serde(with = "crate::nullable")]
     pub sensitivity_index: f64,
     /// Frequency of that minimum [rad/s].
+    #[serde(with = "crate::nullable")]
     pub sensitivity_omega: f64,
     /// `G_delta(0)` [-].
+    #[serde(with = "crate::nullable")]
     pub dc_attack_gain: f64,
     /// The continuous prediction `c/(1 + h lambda)` (`= c` for lambda = 0).
+    #[serde(with = "crate::nullable")]
     pub dc_attack_gain_expected: f64,
 }
 

@@ -10,6 +10,7 @@
 //! 4. a report ([`DesignReport`], `design.json`, `design.md`).
 
 pub mod indices;
+pub mod nullable;
 #[cfg(feature = "sdp")]
 pub mod sdp;
 pub mod theorem;
@@ -139,9 +140,11 @@ impl DesignInputs {
 /// A complex number for the JSON.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ComplexValue {
-    /// Real part.
+    /// Real part (`null` in the JSON when not finite).
+    #[serde(with = "nullable")]
     pub re: f64,
-    /// Imaginary part.
+    /// Imaginary part (`null` in the JSON when not finite).
+    #[serde(with = "nullable")]
     pub im: f64,
 }
 
@@ -168,7 +171,9 @@ pub struct ModeEntry {
     pub k_crit_positive_vf_high: Option<f64>,
     /// Rightmost root of the characteristic function at `k` with the chosen sign [1/s].
     pub rightmost_eigenvalue: ComplexValue,
-    /// Spectral abscissa (incl. the neutral chain) at `k` [1/s].
+    /// Spectral abscissa (incl. the neutral chain) at `k` [1/s] (`null` in the JSON when not
+    /// finite).
+    #[serde(with = "nullable")]
     pub spectral_abscissa: f64,
     /// `spectral_abscissa < 0`.
     pub stable: bool,
@@ -227,10 +232,6 @@ Theorem 1 as implemented (rampguard-design):
 Measured indices (matched pair alpha = j): first-order upwind semi-discrete error system in SI units; B_eta = sqrt(n) I measures eta in L2 over x~ = x/L (gain in s); the sensitivity index is min |G_delta(i w)| over 2 pi/600 <= w <= 2 pi v*/L; the DC gain is compared with c/(1 + h lambda) (= c for lambda = 0).
 ";
 
-fn finite(x: f64) -> Option<f64> {
-    x.is_finite().then_some(x)
-}
-
 fn mode_entry(inp: &DesignInputs, mode: &TrafficMode, k: f64) -> Result<ModeEntry, DesignError> {
     use FeedbackSign::{Negative, Paper};
     let seg = &inp.segment;
@@ -261,8 +262,8 @@ fn mode_entry(inp: &DesignInputs, mode: &TrafficMode, k: f64) -> Result<ModeEntr
     let stable = sa < 0.0;
     if !stable {
         notes.push(format!(
-            "gain k = {k} is OUTSIDE the stable range with sign {:?} (spectral abscissa {sa:.4e} >= 0)",
-            inp.sign
+            "gain k = {k} is OUTSIDE the stable range with sign {} (spectral abscissa {sa:.4e} >= 0)",
+            inp.sign.name()
         ));
     }
     let kc = match inp.sign {
@@ -274,8 +275,8 @@ fn mode_entry(inp: &DesignInputs, mode: &TrafficMode, k: f64) -> Result<ModeEntr
             && k >= kc
         {
             notes.push(format!(
-                "gain k = {k} >= k_crit = {kc:.6} ({lab}, sign {:?}): outside the stable range",
-                inp.sign
+                "gain k = {k} >= k_crit = {kc:.6} ({lab}, sign {}): outside the stable range",
+                inp.sign.name()
             ));
         }
     }
@@ -535,28 +536,10 @@ impl DesignReport {
         }
     }
 
-    /// The JSON value of the report.
+    /// The JSON value of the report: the report itself (non-finite numbers as `null`, see
+    /// [`nullable`]; it deserializes back into a [`DesignReport`]) plus a `units` note.
     pub fn to_json(&self) -> serde_json::Value {
-        let ind: Vec<serde_json::Value> = self
-            .indices
-            .iter()
-            .map(|i| {
-                serde_json::json!({
-                    "j": i.j,
-                    "cells": i.cells,
-                    "settling_time_s": finite(i.settling_time_s),
-                    "discrete_abscissa": finite(i.discrete_abscissa),
-                    "robustness_gain": finite(i.robustness_gain),
-                    "robustness_peak_omega": finite(i.robustness_peak_omega),
-                    "sensitivity_index": finite(i.sensitivity_index),
-                    "sensitivity_omega": finite(i.sensitivity_omega),
-                    "dc_attack_gain": finite(i.dc_attack_gain),
-                    "dc_attack_gain_expected": finite(i.dc_attack_gain_expected),
-                })
-            })
-            .collect();
         let mut v = serde_json::to_value(self).unwrap_or(serde_json::Value::Null);
-        v["indices"] = serde_json::Value::Array(ind);
         v["units"] = serde_json::json!({
             "theorem": "space nondimensionalized x~ = x/L (L~ = 1, speeds in 1/s), time in s",
             "indices": "SI; robustness_gain in s with eta measured in L2 over x/L",
@@ -569,9 +552,9 @@ impl DesignReport {
         let f = |x: Option<f64>| x.map_or("null".to_string(), |v| format!("{v:.6}"));
         let mut s = String::from("# Design report\n\n");
         s.push_str(&format!(
-            "sign {:?}, gain kind {:?}, lambda = {}, detector dx = {} m, dv_f = {} m/s, sdp = {}\n\n",
-            self.inputs.sign,
-            self.inputs.kind,
+            "sign {}, gain kind {}, lambda = {}, detector dx = {} m, dv_f = {} m/s, sdp = {}\n\n",
+            self.inputs.sign.name(),
+            self.inputs.kind.name(),
             self.inputs.lambda,
             self.inputs.detector_dx,
             self.inputs.vf_half_width,

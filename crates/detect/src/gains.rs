@@ -33,6 +33,17 @@ pub enum GainKind {
     None,
 }
 
+impl GainKind {
+    /// `derived`, `paper` or `none`, as in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Derived => "derived",
+            Self::Paper => "paper",
+            Self::None => "none",
+        }
+    }
+}
+
 /// Backstepping kernels `R(x,z)`, `S(x,z)` of one gain kind for one mode.
 #[derive(Debug, Clone, Copy)]
 pub struct Kernels {

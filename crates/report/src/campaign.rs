@@ -1,252 +1,99 @@
-//! A campaign directory: `campaign.json` (+ optional `cases.csv`) -> ROC, delay histograms,
-//! false-alarm and detection rates per group, and `report.html`.
+//! A campaign directory: `campaign.json` (the typed [`CampaignReport`]) and, when present,
+//! `cases.csv` -> the ROC, delay histograms with the transport bound per group, false-alarm and
+//! detection rates per group, and `report.html` ([`render_campaign`]).
 //!
-//! Every field is optional: a plot whose data are missing is skipped and listed. A field of the
-//! wrong type is an error naming the file and the field.
+//! The page headlines the causal figures the campaign recorded per group (`causal_detection`,
+//! `isolation`, `causal_bound_s`, `auc_causal`, `operating_point`; a dash where a field is
+//! absent) and keeps the paper's reading (detection at or after the effective time) as a
+//! labelled comparison.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
 use plotters::prelude::*;
-use serde_json::Value;
+use rampguard_detect::Rate;
+use rampguard_schema::{CampaignReport, GroupStats};
 
-use crate::data::{At, TextTable, finite_range, read_json};
+use crate::data::{TextTable, finite_range};
+use crate::format::{DASH, fmt_num, opt, opt_dist, opt_rate, rate};
 use crate::html::{self, esc};
+use crate::output::{Output, PlotFormat, RenderedReport};
 use crate::plots::{Panel, Series};
-use crate::{Output, PlotFormat, RenderedReport, ReportError, fmt_num};
+use crate::{ReportError, read_json};
 
-/// `{value, lo, hi}` of a rate.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Rate {
-    /// Point estimate.
-    pub value: Option<f64>,
-    /// Lower end of the interval.
-    pub lo: Option<f64>,
-    /// Upper end of the interval.
-    pub hi: Option<f64>,
-}
-
-impl Rate {
-    fn read(parent: &At<'_>, key: &str) -> Result<Option<Self>, ReportError> {
-        let Some(o) = parent.obj(key)? else {
-            return Ok(None);
-        };
-        Ok(Some(Self {
-            value: o.num("value")?,
-            lo: o.num("lo")?,
-            hi: o.num("hi")?,
-        }))
-    }
-    fn text(r: Option<Self>) -> String {
-        match r {
-            None | Some(Self { value: None, .. }) => "\u{2014}".into(),
-            Some(Self {
-                value: Some(v),
-                lo,
-                hi,
-            }) => match (lo, hi) {
-                (Some(l), Some(h)) => format!("{} [{}, {}]", fmt_num(v), fmt_num(l), fmt_num(h)),
-                _ => fmt_num(v),
-            },
-        }
-    }
-}
-
-/// One group of `campaign.json`.
-#[derive(Debug, Clone, Default)]
-pub struct Group {
-    /// Name (`group N` if the file has none).
-    pub name: String,
-    /// Number of cases.
-    pub cases: Option<f64>,
-    /// Detection rate.
-    pub detection_rate: Option<Rate>,
-    /// False alarms per run.
-    pub per_run_far: Option<Rate>,
-    /// Delay quantiles min, p10, p50, p90, max [s].
-    pub delay_s: [Option<f64>; 5],
-    /// `misses` as found (a count, or a list of case ids).
-    pub misses: Option<Value>,
-    /// Physical bounds L/v* [s] (one per mode of the group, usually one).
-    pub transport_time_s: Vec<f64>,
-}
-
-/// One ROC point.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RocPoint {
-    /// Threshold J.
-    pub threshold: Option<f64>,
-    /// False-positive rate.
-    pub fpr: Option<f64>,
-    /// True-positive rate.
-    pub tpr: Option<f64>,
-    /// True-positive rate counting only causally possible detections.
-    pub tpr_causal: Option<f64>,
-}
-
-/// The parsed campaign.
-#[derive(Debug, Clone, Default)]
+/// What a campaign directory holds, as read.
+#[derive(Debug, Clone)]
 pub struct Campaign {
-    /// Groups in file order.
-    pub groups: Vec<Group>,
-    /// ROC points in file order.
-    pub roc: Vec<RocPoint>,
-    /// AUC.
-    pub auc: Option<f64>,
-    /// Causal AUC.
-    pub auc_causal: Option<f64>,
-    /// `timings` as (key, value) in a fixed order, then any other keys.
-    pub timings: Vec<(String, Value)>,
-    /// Top-level scalar fields (name, seed, ...), for the page.
-    pub scalars: Vec<(String, Value)>,
-    /// Detection delays [s] per group name from `cases.csv` (only cases with a delay).
+    /// `campaign.json`.
+    pub report: CampaignReport,
+    /// Detection delays [s] per group name from `cases.csv` (only cases with a delay), in the
+    /// order of `report.groups` (then any group `campaign.json` does not list).
     pub delays: Vec<(String, Vec<f64>)>,
-    /// Things the reader should know (missing files, unnamed groups).
+    /// Things the reader should know (missing files or columns).
     pub notes: Vec<String>,
 }
 
-const DELAY_KEYS: [&str; 5] = ["min", "p10", "p50", "p90", "max"];
-const TIMING_KEYS: [&str; 5] = [
-    "cases",
-    "simulations",
-    "wall_s",
-    "cases_per_second",
-    "threads",
-];
+impl Campaign {
+    /// The group of `campaign.json` named `name`.
+    pub fn group(&self, name: &str) -> Option<&GroupStats> {
+        self.report.groups.iter().find(|g| g.name == name)
+    }
+}
 
-/// Reads `dir/campaign.json` and, if present, `dir/cases.csv`.
+/// Reads `dir/campaign.json` as a [`CampaignReport`] and, if present, the `group` and `delay_s`
+/// columns of `dir/cases.csv`.
 pub fn read_campaign(dir: &Path) -> Result<Campaign, ReportError> {
-    let path = dir.join("campaign.json");
-    let raw = read_json(&path)?;
-    let root = At::root(&path, &raw);
-    root.require_object()?;
-    let mut c = Campaign::default();
-    for (i, g) in root.arr("groups")?.unwrap_or_default().iter().enumerate() {
-        g.require_object()?;
-        let name = match g.str("name")? {
-            Some(n) => n,
-            None => {
-                c.notes
-                    .push(format!("{}: groups[{i}] has no name", path.display()));
-                format!("group {}", i + 1)
-            }
-        };
-        let mut delay_s = [None; 5];
-        if let Some(d) = g.obj("delay_s")? {
-            for (slot, k) in delay_s.iter_mut().zip(DELAY_KEYS) {
-                *slot = d.num(k)?;
-            }
-        }
-        let transport_time_s = match g.get("transport_time_s") {
-            None => Vec::new(),
-            Some(t) if t.v.is_array() => {
-                let mut v = Vec::new();
-                for e in g.arr("transport_time_s")?.unwrap_or_default() {
-                    v.extend(e.as_num()?);
-                }
-                v
-            }
-            Some(t) => t.as_num()?.into_iter().collect(),
-        };
-        c.groups.push(Group {
-            name,
-            cases: g.num("cases")?,
-            // the campaign writes `detection` and `false_alarm_per_run`; older names accepted
-            detection_rate: match g.get("detection") {
-                Some(_) => Rate::read(g, "detection")?,
-                None => Rate::read(g, "detection_rate")?,
-            },
-            per_run_far: match g.get("false_alarm_per_run") {
-                Some(_) => Rate::read(g, "false_alarm_per_run")?,
-                None => Rate::read(g, "per_run_far")?,
-            },
-            delay_s,
-            misses: g.get("misses").map(|m| m.v.clone()),
-            transport_time_s,
-        });
-    }
-    for p in root.arr("roc")?.unwrap_or_default() {
-        p.require_object()?;
-        c.roc.push(RocPoint {
-            threshold: p.num("threshold")?,
-            fpr: p.num("fpr")?,
-            tpr: p.num("tpr")?,
-            tpr_causal: p.num("tpr_causal")?,
-        });
-    }
-    c.auc = root.num("auc")?;
-    c.auc_causal = root.num("auc_causal")?;
-    if let Some(t) = root.obj("timings")?
-        && let Some(m) = t.v.as_object()
-    {
-        for k in TIMING_KEYS {
-            if let Some(v) = m.get(k) {
-                c.timings.push((k.to_string(), v.clone()));
-            }
-        }
-        for (k, v) in m {
-            if !TIMING_KEYS.contains(&k.as_str()) {
-                c.timings.push((k.clone(), v.clone()));
-            }
-        }
-    }
-    if let Some(m) = raw.as_object() {
-        for (k, v) in m {
-            if matches!(v, Value::String(_) | Value::Number(_) | Value::Bool(_))
-                && !matches!(k.as_str(), "auc" | "auc_causal")
-            {
-                c.scalars.push((k.clone(), v.clone()));
-            }
-        }
-    }
+    let report: CampaignReport = read_json(&dir.join("campaign.json"))?;
+    let mut c = Campaign {
+        report,
+        delays: Vec::new(),
+        notes: Vec::new(),
+    };
     let cpath = dir.join("cases.csv");
-    if cpath.exists() {
-        let t = TextTable::read(&cpath)?;
-        match (t.strings("group"), t.numbers("delay_s")?) {
-            (Some(groups), Some(delays)) => {
-                for (g, d) in groups.into_iter().zip(delays) {
-                    let slot = match c.delays.iter().position(|(n, _)| *n == g) {
-                        Some(i) => i,
-                        None => {
-                            c.delays.push((g, Vec::new()));
-                            c.delays.len() - 1
-                        }
-                    };
-                    if let Some(d) = d {
-                        c.delays[slot].1.push(d);
-                    }
-                }
-                // Report order: the groups of campaign.json first.
-                let order = |n: &str| {
-                    c.groups
-                        .iter()
-                        .position(|g| g.name == n)
-                        .unwrap_or(usize::MAX)
-                };
-                let mut d = std::mem::take(&mut c.delays);
-                d.sort_by_key(|(n, _)| order(n));
-                c.delays = d;
-            }
-            (g, d) => {
-                let missing: Vec<&str> = [("group", g.is_none()), ("delay_s", d.is_none())]
-                    .into_iter()
-                    .filter(|(_, m)| *m)
-                    .map(|(n, _)| n)
-                    .collect();
-                c.notes.push(format!(
-                    "{}: no column {}; delay histograms skipped",
-                    cpath.display(),
-                    missing
-                        .iter()
-                        .map(|m| format!("`{m}`"))
-                        .collect::<Vec<_>>()
-                        .join(" or ")
-                ));
-            }
-        }
-    } else {
+    if !cpath.exists() {
         c.notes
             .push("cases.csv not found: delay histograms skipped".into());
+        return Ok(c);
+    }
+    let t = TextTable::read(&cpath)?;
+    match (t.strings("group"), t.numbers("delay_s")?) {
+        (Some(groups), Some(delays)) => {
+            for (g, d) in groups.into_iter().zip(delays) {
+                let slot = match c.delays.iter().position(|(n, _)| *n == g) {
+                    Some(i) => i,
+                    None => {
+                        c.delays.push((g, Vec::new()));
+                        c.delays.len() - 1
+                    }
+                };
+                if let Some(d) = d {
+                    c.delays[slot].1.push(d);
+                }
+            }
+            // Report order: the groups of campaign.json first.
+            let order = |n: &str| {
+                c.report
+                    .groups
+                    .iter()
+                    .position(|g| g.name == n)
+                    .unwrap_or(usize::MAX)
+            };
+            let mut d = std::mem::take(&mut c.delays);
+            d.sort_by_key(|(n, _)| order(n));
+            c.delays = d;
+        }
+        (g, d) => {
+            let missing: Vec<String> = [("group", g.is_none()), ("delay_s", d.is_none())]
+                .into_iter()
+                .filter(|(_, m)| *m)
+                .map(|(n, _)| format!("`{n}`"))
+                .collect();
+            c.notes.push(format!(
+                "{}: no column {}; delay histograms skipped",
+                cpath.display(),
+                missing.join(" or ")
+            ));
+        }
     }
     Ok(c)
 }
@@ -254,8 +101,8 @@ pub fn read_campaign(dir: &Path) -> Result<Campaign, ReportError> {
 /// Reads the campaign in `dir`, writes `dir/plots/{roc,delay_histogram,rates}.svg` and
 /// `dir/report.html`.
 ///
-/// Required: `campaign.json` (a JSON object). Everything else is optional; plots without data are
-/// skipped and listed in [`RenderedReport::skipped`].
+/// Required: `campaign.json` (a [`CampaignReport`]). `cases.csv` is optional; plots without
+/// data are skipped and listed in [`RenderedReport::skipped`].
 pub fn render_campaign(dir: &Path) -> Result<RenderedReport, ReportError> {
     crate::register_font();
     let c = read_campaign(dir)?;
@@ -263,68 +110,61 @@ pub fn render_campaign(dir: &Path) -> Result<RenderedReport, ReportError> {
     roc(&c, &mut out)?;
     delay_histogram(&c, &mut out)?;
     rates(&c, &mut out)?;
-    let html_path = dir.join("report.html");
     let page = page(&c, &out);
-    crate::write_file(&html_path, &page)?;
-    Ok(out.finish(html_path))
+    out.finish(dir.join("report.html"), &page)
 }
 
 const BLUE: RGBColor = RGBColor(30, 100, 230);
 const ORANGE: RGBColor = RGBColor(230, 110, 0);
+const GREEN: RGBColor = RGBColor(0, 140, 100);
 const GREY: RGBColor = RGBColor(140, 140, 140);
 const BOUND: RGBColor = RGBColor(200, 0, 90);
+const MEASURED: RGBColor = RGBColor(130, 60, 210);
 
-fn auc_label(name: &str, auc: Option<f64>, auc_name: &str) -> String {
+fn auc_label(name: &str, auc: Option<f64>) -> String {
     match auc {
-        Some(a) => format!("{name} ({auc_name} = {a:.3})"),
-        None => format!("{name} ({auc_name} not in campaign.json)"),
+        Some(a) => format!("{name} (AUC = {a:.3})"),
+        None => format!("{name} (AUC not in campaign.json)"),
     }
 }
 
 fn roc(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
-    let sorted = |f: fn(&RocPoint) -> Option<f64>| {
-        let mut v: Vec<(f64, f64)> = c.roc.iter().filter_map(|p| Some((p.fpr?, f(p)?))).collect();
+    let r = &c.report;
+    if r.roc.is_empty() {
+        out.skip("roc", "campaign.json has no ROC points");
+        return Ok(());
+    }
+    let sorted = |f: fn(&rampguard_schema::RocPoint) -> (f64, f64)| {
+        let mut v: Vec<(f64, f64)> = r
+            .roc
+            .iter()
+            .map(f)
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .collect();
         v.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
         v
     };
-    let main = sorted(|p| p.tpr);
-    let causal = sorted(|p| p.tpr_causal);
-    if main.is_empty() && causal.is_empty() {
-        out.skip(
-            "roc",
-            if c.roc.is_empty() {
-                "campaign.json has no `roc`"
-            } else {
-                "campaign.json `roc` has no point with both fpr and tpr"
-            },
-        );
-        return Ok(());
-    }
-    let mut series =
-        vec![Series::line("chance (diagonal)", vec![(0.0, 0.0), (1.0, 1.0)], GREY, 1).dashed()];
-    if !main.is_empty() {
-        series.push(Series::line(
-            auc_label("ROC", c.auc, "AUC"),
-            main.clone(),
-            BLUE,
-            3,
-        ));
-        series.push(Series::line("", main, BLUE, 1).points_only());
-    }
-    if !causal.is_empty() {
-        series.push(
-            Series::line(
-                auc_label("causal ROC", c.auc_causal, "AUC"),
-                causal,
-                ORANGE,
-                3,
-            )
-            .dashed(),
-        );
-    }
+    let main = sorted(|p| (p.fpr, p.tpr));
+    let causal = sorted(|p| (p.fpr, p.tpr_causal));
+    let window = sorted(|p| (p.fpr_window, p.tpr));
+    let series = vec![
+        Series::line("chance (diagonal)", vec![(0.0, 0.0), (1.0, 1.0)], GREY, 1).dashed(),
+        Series::line(auc_label("ROC", r.auc), main.clone(), BLUE, 3),
+        Series::line("", main, BLUE, 1).points_only(),
+        Series::line(auc_label("causal ROC", r.auc_causal), causal, ORANGE, 3).dashed(),
+        Series::line(
+            auc_label("window-matched ROC", r.auc_window),
+            window,
+            GREEN,
+            2,
+        ),
+    ];
     let panel = Panel {
         name: "roc".into(),
-        caption: "Receiver operating characteristic over the detection threshold J".into(),
+        caption: format!(
+            "Receiver operating characteristic over the detection threshold J ({})",
+            r.roc_rule
+        ),
         x_desc: "false-positive rate (runs without attack that alarm)".into(),
         y_desc: "true-positive rate (attacks detected)".into(),
         x_range: (-0.02, 1.02),
@@ -401,17 +241,23 @@ fn delay_histogram(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
             format!("group `{g}`: no case with a detection delay"),
         );
     }
-    let bound = |name: &str| -> Vec<f64> {
-        c.groups
-            .iter()
-            .find(|g| g.name == name)
+    // The bounds each group recorded: the transport references x_s/v* (L/v* for the outlet)
+    // and the median of the measured causal bound, both after the effective time.
+    let transport = |name: &str| -> Vec<f64> {
+        c.group(name)
             .map(|g| g.transport_time_s.clone())
             .unwrap_or_default()
+    };
+    let measured = |name: &str| -> Option<f64> {
+        c.group(name)
+            .and_then(|g| g.causal_bound_s.as_ref())
+            .map(|d| d.p50)
+            .filter(|v| v.is_finite())
     };
     let data = finite_range(with.iter().flat_map(|(_, d)| d.iter().copied()));
     let span = finite_range(
         with.iter()
-            .flat_map(|(n, d)| d.iter().copied().chain(bound(n))),
+            .flat_map(|(n, d)| d.iter().copied().chain(transport(n)).chain(measured(n))),
     );
     let (Some((dmin, _)), Some((smin, smax))) = (data, span) else {
         out.skip("delay_histogram", "no finite delay in cases.csv");
@@ -434,13 +280,24 @@ fn delay_histogram(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
         let yr = (0.0, (ymax * 1.12).ceil());
         let mut series =
             vec![Series::line(format!("cases per {} s bin", fmt_num(w)), pts, BLUE, 1).bars(w)];
-        for tt in bound(name) {
+        for tt in transport(name) {
             series.push(
                 Series::line(
-                    format!("physical bound L/v* = {tt:.1} s"),
+                    format!("transport bound L/v* = {tt:.1} s"),
                     vec![(tt, yr.0), (tt, yr.1)],
                     BOUND,
                     3,
+                )
+                .dashed(),
+            );
+        }
+        if let Some(tb) = measured(name) {
+            series.push(
+                Series::line(
+                    format!("measured causal bound, median = {tb:.1} s"),
+                    vec![(tb, yr.0), (tb, yr.1)],
+                    MEASURED,
+                    2,
                 )
                 .dashed(),
             );
@@ -450,7 +307,10 @@ fn delay_histogram(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
             .unwrap_or_default();
         panels.push(Panel {
             name: format!("delay_{name}"),
-            caption: format!("group {name}: {} detected cases{med}", d.len()),
+            caption: format!(
+                "group {name}: {} detected cases (paper's delays: first alarm at or after the effective time){med}",
+                d.len()
+            ),
             x_desc: "detection delay after the attack is effective [s]".into(),
             y_desc: "cases".into(),
             x_range: (lo - pad, hi + pad),
@@ -470,20 +330,21 @@ fn delay_histogram(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
     })
 }
 
+/// The rate `f` of each group at category `i + dx`, with its interval; `None` when no group
+/// has it.
 fn rate_series(
-    groups: &[Group],
-    f: fn(&Group) -> Option<Rate>,
+    groups: &[GroupStats],
+    f: fn(&GroupStats) -> Option<&Rate>,
+    dx: f64,
     label: &str,
     color: RGBColor,
 ) -> Option<Series> {
     let mut pts = Vec::new();
     let mut iv = Vec::new();
     for (i, g) in groups.iter().enumerate() {
-        if let Some(r) = f(g)
-            && let Some(v) = r.value
-        {
-            pts.push((i as f64, v));
-            iv.push((r.lo.unwrap_or(f64::NAN), r.hi.unwrap_or(f64::NAN)));
+        if let Some(r) = f(g) {
+            pts.push((i as f64 + dx, r.value));
+            iv.push((r.lo, r.hi));
         }
     }
     if pts.is_empty() {
@@ -493,57 +354,64 @@ fn rate_series(
 }
 
 fn rates(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
-    let cats: Vec<String> = c.groups.iter().map(|g| g.name.clone()).collect();
+    let groups = &c.report.groups;
+    if groups.is_empty() {
+        out.skip("rates", "campaign.json has no groups");
+        return Ok(());
+    }
+    let cats: Vec<String> = groups.iter().map(|g| g.name.clone()).collect();
     let xr = (-0.5, cats.len() as f64 - 0.5);
+    let far: Vec<Series> = rate_series(
+        groups,
+        |g| Some(&g.false_alarm_per_run),
+        0.0,
+        "per-run false-alarm rate of the twins with its Wilson interval",
+        BOUND,
+    )
+    .into_iter()
+    .collect();
+    let mut det: Vec<Series> = Vec::new();
+    det.extend(rate_series(
+        groups,
+        |g| g.causal_detection.as_ref(),
+        -0.08,
+        "causal detection rate (no alarm before the bound) with its Wilson interval",
+        ORANGE,
+    ));
+    det.extend(rate_series(
+        groups,
+        |g| Some(&g.detection),
+        0.08,
+        "paper's detection rate (an alarm at or after the effective time)",
+        BLUE,
+    ));
+    let top = far
+        .iter()
+        .flat_map(|s| {
+            s.points
+                .iter()
+                .map(|p| p.1)
+                .chain(s.intervals.iter().map(|i| i.1))
+        })
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
     let mut panels = Vec::new();
-    type Spec = (
-        &'static str,
-        &'static str,
-        &'static str,
-        fn(&Group) -> Option<Rate>,
-        RGBColor,
-    );
-    let specs: [Spec; 2] = [
+    for (name, caption, ydesc, series, y1) in [
         (
             "per_run_far",
             "False alarms: fraction of attack-free runs with an alarm",
             "per-run false-alarm rate",
-            |g| g.per_run_far,
-            BOUND,
+            far,
+            (top * 1.25).clamp(0.05, 1.05),
         ),
         (
             "detection_rate",
-            "Detection: fraction of attacked runs detected",
+            "Detection: fraction of effective attacks detected",
             "detection rate",
-            |g| g.detection_rate,
-            BLUE,
+            det,
+            1.05,
         ),
-    ];
-    for (name, caption, ydesc, f, color) in specs {
-        let Some(s) = rate_series(
-            &c.groups,
-            f,
-            &format!("{ydesc} with its interval [lo, hi]"),
-            color,
-        ) else {
-            out.skip(
-                &format!("rates[{name}]"),
-                format!("no group has `{name}.value`"),
-            );
-            continue;
-        };
-        let top = s
-            .points
-            .iter()
-            .map(|p| p.1)
-            .chain(s.intervals.iter().map(|i| i.1))
-            .filter(|v| v.is_finite())
-            .fold(0.0, f64::max);
-        let y1 = if name == "detection_rate" {
-            1.05
-        } else {
-            (top * 1.25).clamp(0.05, 1.05)
-        };
+    ] {
         panels.push(Panel {
             name: name.into(),
             caption: caption.into(),
@@ -551,15 +419,11 @@ fn rates(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
             y_desc: ydesc.into(),
             x_range: xr,
             y_range: (0.0, y1),
-            series: vec![s],
+            series,
             markers: Vec::new(),
             integer_y: false,
             x_categories: cats.clone(),
         });
-    }
-    if panels.is_empty() {
-        out.skip("rates", "no group with per_run_far or detection_rate");
-        return Ok(());
     }
     let ph = 420;
     let size = (1200, 50 + ph * panels.len() as u32);
@@ -570,108 +434,218 @@ fn rates(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
     })
 }
 
-fn misses_text(v: Option<&Value>) -> String {
-    match v {
-        Some(Value::Array(a)) => {
-            let shown: Vec<String> = a.iter().take(8).map(|x| html::val(Some(x))).collect();
-            let more = if a.len() > 8 { ", \u{2026}" } else { "" };
-            if a.is_empty() {
-                "0".into()
-            } else {
-                format!("{}: {}{more}", a.len(), shown.join(", "))
-            }
-        }
-        other => html::val(other),
+/// A `<td class="num">`.
+fn td(o: &mut String, v: &str) {
+    let _ = write!(o, "<td class=\"num\">{}</td>", esc(v));
+}
+
+/// A header row.
+fn header(o: &mut String, cols: &[&str]) {
+    o.push_str("<table>\n<tr><th>group</th>");
+    for c in cols {
+        let _ = write!(o, "<th>{}</th>", esc(c));
+    }
+    o.push_str("</tr>\n");
+}
+
+/// The distinct transport references of a group, `166.7, 142.9`.
+fn transport_text(g: &GroupStats) -> String {
+    if g.transport_time_s.is_empty() {
+        DASH.into()
+    } else {
+        g.transport_time_s
+            .iter()
+            .map(|t| format!("{t:.1}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 }
 
-fn page(c: &Campaign, out: &Output) -> String {
-    let name = c
-        .scalars
-        .iter()
-        .find(|(k, _)| k == "name" || k == "campaign" || k == "preset")
-        .map(|(_, v)| html::val(Some(v)))
-        .unwrap_or_else(|| "campaign".into());
-    let mut o = html::head(
-        &format!("rampguard report: {name}"),
-        &format!("rampguard campaign: {name}"),
+fn causal_table(o: &mut String, groups: &[GroupStats]) {
+    o.push_str("<h2>Causal detection per group</h2>\n");
+    header(
+        o,
+        &[
+            "cases",
+            "effective attacks",
+            "causal detection [lo, hi] (n/N)",
+            "isolation [lo, hi] (n/N)",
+            "causal bound after effective [s]: median [p10, p90]",
+            "causal delay [s]: median [p10, p90]",
+            "L/v* [s]",
+            "AUC (causal)",
+        ],
     );
-    if !c.scalars.is_empty() {
-        o.push_str("<h2>Campaign</h2>\n<table>\n");
-        for (k, v) in &c.scalars {
-            html::row(&mut o, k, &html::val(Some(v)));
-        }
-        o.push_str("</table>\n");
+    for g in groups {
+        let _ = write!(o, "<tr><th>{}</th>", esc(&g.name));
+        td(o, &g.cases.to_string());
+        td(
+            o,
+            &g.cases
+                .saturating_sub(g.failed + g.not_effective)
+                .to_string(),
+        );
+        td(o, &opt_rate(g.causal_detection.as_ref()));
+        td(o, &opt_rate(g.isolation.as_ref()));
+        td(o, &opt_dist(g.causal_bound_s.as_ref()));
+        td(o, &opt_dist(g.causal_delay_s.as_ref()));
+        td(o, &transport_text(g));
+        td(o, &opt(g.auc_causal));
+        o.push_str("</tr>\n");
     }
-    o.push_str("<h2>Summary per group</h2>\n");
-    if c.groups.is_empty() {
+    o.push_str("</table>\n<p>Causal detection: a first alarm at or after the causal bound (the first time a sensor could see the attack) and no alarm after the warm-up before it; an alarm before the bound is a false alarm. Isolation: of those, the runs whose hypothesis names the law the meter applied. The causal bound is measured against each case's nominal twin; L/v* (x<sub>s</sub>/v*) is the transport reference. Rates with their Wilson 95 % interval and counts; \u{2014}: not in campaign.json.</p>\n");
+}
+
+fn operating_table(o: &mut String, c: &CampaignReport) {
+    let any = c.groups.iter().any(|g| g.operating_point.is_some());
+    if !any && c.calibration.is_none() {
+        return;
+    }
+    o.push_str("<h2>Operating point: detection at a calibrated false-alarm rate</h2>\n");
+    if let Some(cal) = &c.calibration {
+        let _ = writeln!(
+            o,
+            "<p>Threshold J = {} on r, calibrated on {} held-out nominal twins for a per-run false-alarm rate of at most {} (achieved there: {}).</p>",
+            esc(&fmt_num(cal.threshold)),
+            cal.runs,
+            esc(&fmt_num(cal.far_target)),
+            esc(&rate(&cal.false_alarm_per_run))
+        );
+    }
+    header(
+        o,
+        &[
+            "target per-run FAR",
+            "threshold J",
+            "per-run FAR [lo, hi] (n/N)",
+            "causal detection [lo, hi] (n/N)",
+            "delay after the bound [s]: median [p10, p90]",
+            "delay after effective [s]: median [p10, p90]",
+        ],
+    );
+    for g in &c.groups {
+        let _ = write!(o, "<tr><th>{}</th>", esc(&g.name));
+        match &g.operating_point {
+            Some(op) => {
+                td(o, &fmt_num(op.far_target));
+                td(o, &fmt_num(op.threshold));
+                td(o, &rate(&op.false_alarm_per_run));
+                td(o, &rate(&op.detection));
+                td(o, &opt_dist(op.delay_after_bound_s.as_ref()));
+                td(o, &opt_dist(op.delay_s.as_ref()));
+            }
+            None => {
+                for _ in 0..6 {
+                    td(o, DASH);
+                }
+            }
+        }
+        o.push_str("</tr>\n");
+    }
+    o.push_str("</table>\n<p>Threshold rule on r at J; an alarm before the causal bound counts as a false alarm and the run as not detected.</p>\n");
+}
+
+fn paper_table(o: &mut String, groups: &[GroupStats]) {
+    o.push_str("<h2>Paper's reading per group (for comparison)</h2>\n<p class=\"paper\">paper's reading: first alarm at or after the effective time, whatever could be seen (an alarm before the causal bound counts as a detection here).</p>\n");
+    header(
+        o,
+        &[
+            "detection rate [lo, hi] (n/N)",
+            "per-run false-alarm rate [lo, hi] (n/N)",
+            "per-sample false-alarm rate",
+            "attacked runs alarming before effective",
+            "delay min [s]",
+            "p10",
+            "p50",
+            "p90",
+            "max",
+            "misses",
+            "AUC",
+        ],
+    );
+    for g in groups {
+        let _ = write!(o, "<tr><th>{}</th>", esc(&g.name));
+        td(o, &rate(&g.detection));
+        td(o, &rate(&g.false_alarm_per_run));
+        td(o, &rate(&g.false_alarm_per_sample));
+        td(o, &rate(&g.attacked_early_alarm));
+        match &g.delay_s {
+            Some(d) => {
+                for v in [d.min, d.p10, d.p50, d.p90, d.max] {
+                    td(o, &fmt_num(v));
+                }
+            }
+            None => {
+                for _ in 0..5 {
+                    td(o, DASH);
+                }
+            }
+        }
+        td(o, &g.misses.to_string());
+        td(o, &opt(g.auc));
+        o.push_str("</tr>\n");
+    }
+    o.push_str("</table>\n<p>Delays from the attack's effective time to the first alarm, over detected cases. Rates are fractions (0 to 1) with the Wilson interval in campaign.json.</p>\n");
+}
+
+fn page(c: &Campaign, out: &Output) -> String {
+    let r = &c.report;
+    let mut o = html::head(
+        &format!("rampguard report: {}", r.name),
+        &format!("rampguard campaign: {}", r.name),
+    );
+    o.push_str("<h2>Campaign</h2>\n<table>\n");
+    html::row(&mut o, "name", &r.name);
+    html::row(&mut o, "base", &r.base);
+    html::row(&mut o, "seed", &r.seed.to_string());
+    if !r.detector.is_empty() {
+        html::row(&mut o, "detector", &r.detector);
+    }
+    html::row(
+        &mut o,
+        "cases (with a record / in the campaign)",
+        &format!("{} / {}", r.cases, r.cases_total),
+    );
+    html::row(&mut o, "failed", &r.failed.to_string());
+    html::row(
+        &mut o,
+        "grouped by",
+        &if r.group_by.is_empty() {
+            DASH.to_string()
+        } else {
+            r.group_by.join(", ")
+        },
+    );
+    o.push_str("</table>\n");
+    if r.groups.is_empty() {
         o.push_str("<p>campaign.json has no groups.</p>\n");
     } else {
-        o.push_str("<table>\n<tr><th>group</th><th>cases</th><th>detection rate [lo, hi]</th><th>per-run false-alarm rate [lo, hi]</th><th>delay min [s]</th><th>p10</th><th>p50</th><th>p90</th><th>max</th><th>misses</th><th>L/v* [s]</th></tr>\n");
-        for g in &c.groups {
-            let _ = write!(
-                o,
-                "<tr><th>{}</th><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td>",
-                esc(&g.name),
-                g.cases.map(fmt_num).unwrap_or_else(|| "\u{2014}".into()),
-                esc(&Rate::text(g.detection_rate)),
-                esc(&Rate::text(g.per_run_far)),
-            );
-            for d in g.delay_s {
-                let _ = write!(
-                    o,
-                    "<td class=\"num\">{}</td>",
-                    d.map(fmt_num).unwrap_or_else(|| "\u{2014}".into())
-                );
-            }
-            let tt = if g.transport_time_s.is_empty() {
-                "\u{2014}".to_string()
-            } else {
-                g.transport_time_s
-                    .iter()
-                    .map(|t| format!("{t:.1}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            };
-            let _ = writeln!(
-                o,
-                "<td>{}</td><td class=\"num\">{}</td></tr>",
-                esc(&misses_text(g.misses.as_ref())),
-                esc(&tt)
-            );
-        }
-        o.push_str("</table>\n<p>Rates are fractions (0 to 1) with the interval given in campaign.json. Delays are from the attack's effective time to the first alarm, over detected cases; L/v* is the transport time from the ramp to the outlet sensor, a lower bound on any causal detection delay.</p>\n");
+        causal_table(&mut o, &r.groups);
+        operating_table(&mut o, r);
+        paper_table(&mut o, &r.groups);
     }
     o.push_str("<h2>ROC</h2>\n<table>\n");
-    html::row(
-        &mut o,
-        "AUC",
-        &c.auc.map(fmt_num).unwrap_or_else(|| "\u{2014}".into()),
-    );
-    html::row(
-        &mut o,
-        "AUC (causal)",
-        &c.auc_causal
-            .map(fmt_num)
-            .unwrap_or_else(|| "\u{2014}".into()),
-    );
-    html::row(&mut o, "ROC points", &c.roc.len().to_string());
+    html::row(&mut o, "rule", &r.roc_rule);
+    html::row(&mut o, "AUC (causal)", &opt(r.auc_causal));
+    html::row(&mut o, "AUC", &opt(r.auc));
+    html::row(&mut o, "AUC (window-matched)", &opt(r.auc_window));
+    html::row(&mut o, "ROC points", &r.roc.len().to_string());
     o.push_str("</table>\n");
-    o.push_str("<h2>Timings</h2>\n");
-    if c.timings.is_empty() {
-        o.push_str("<p>campaign.json has no timings.</p>\n");
-    } else {
-        o.push_str("<table>\n");
-        for (k, v) in &c.timings {
-            let label = match k.as_str() {
-                "wall_s" => "wall time [s]",
-                "cases_per_second" => "cases per second",
-                other => other,
-            };
-            html::row(&mut o, label, &html::val(Some(v)));
+    if !r.failures.is_empty() {
+        o.push_str("<h2>Failed cases</h2>\n<ul>\n");
+        for (i, e) in &r.failures {
+            let _ = writeln!(o, "<li class=\"warn\">case {i}: {}</li>", esc(e));
         }
-        o.push_str("</table>\n");
+        o.push_str("</ul>\n");
     }
+    let t = &r.timings;
+    o.push_str("<h2>Timings</h2>\n<table>\n");
+    html::row(&mut o, "cases", &t.cases.to_string());
+    html::row(&mut o, "simulations", &t.simulations.to_string());
+    html::row(&mut o, "wall time [s]", &fmt_num(t.wall_s));
+    html::row(&mut o, "cases per second", &fmt_num(t.cases_per_second));
+    html::row(&mut o, "threads", &t.threads.to_string());
+    o.push_str("</table>\n");
     if !c.notes.is_empty() {
         o.push_str("<h2>Notes</h2>\n<ul>\n");
         for n in &c.notes {

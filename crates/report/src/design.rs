@@ -1,207 +1,28 @@
-//! A design directory: `design.json` -> rightmost eigenvalue vs gain per mode (k_crit marked),
-//! and `report.html` with the modes, the Theorem 1 verdicts (condition x pair) and the measured
-//! detector indices.
+//! A design directory: `design.json` (the typed [`DesignReport`]) -> rightmost eigenvalue vs
+//! gain per mode (k_crit marked), and `report.html` with the inputs, the modes, the Theorem 1
+//! verdicts (condition x pair) and the measured detector indices ([`render_design`]).
 //!
-//! `modes[i].root_locus` (`[{k, re}]`, Re of the rightmost root against the gain) is optional:
-//! without it only the examined gain's eigenvalue is known and the plot says so.
+//! A mode's `root_locus` may be empty: then only the examined gain's eigenvalue is known and
+//! the plot says so. A number the design could not measure is NaN (`null` in the file) and
+//! prints as a dash.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
 use plotters::prelude::*;
-use serde_json::Value;
+use rampguard_design::{DesignReport, Indices, ModeEntry, Verdict};
+use rampguard_model::FeedbackSign;
 
-use crate::data::{At, finite_range, read_json};
+use crate::data::finite_range;
+use crate::format::{DASH, fmt_num, opt, yes_no};
 use crate::html::{self, esc};
+use crate::output::{Output, PlotFormat, RenderedReport};
 use crate::plots::{Panel, Series, padded};
-use crate::{Output, PlotFormat, RenderedReport, ReportError, fmt_num};
+use crate::{ReportError, read_json};
 
-/// One mode of `design.json`.
-#[derive(Debug, Clone, Default)]
-pub struct DesignMode {
-    /// Mode id (`i + 1` if missing).
-    pub id: String,
-    /// Mode name.
-    pub name: Option<String>,
-    /// Examined gain.
-    pub k: Option<f64>,
-    /// `"Negative"` (U = -k (y - q*)) or `"Paper"` (U = +k (y - q*)); default Negative.
-    pub sign: String,
-    /// Critical gains: nominal, at v_f - dv_f, at v_f + dv_f, for [`Self::sign`].
-    pub k_crit: [Option<f64>; 3],
-    /// Critical gains of the other sign (for the table): nominal, low, high.
-    pub k_crit_other: [Option<f64>; 3],
-    /// Rightmost eigenvalue at k.
-    pub re: Option<f64>,
-    /// Its imaginary part.
-    pub im: Option<f64>,
-    /// Spectral abscissa at k.
-    pub spectral_abscissa: Option<f64>,
-    /// Stable at k.
-    pub stable: Option<bool>,
-    /// `root_locus` points (k, Re s*), sorted by k.
-    pub root_locus: Vec<(f64, f64)>,
-    /// Notes of the design crate.
-    pub notes: Vec<String>,
-}
-
-/// The parsed design report.
-#[derive(Debug, Clone, Default)]
-pub struct Design {
-    /// Modes.
-    pub modes: Vec<DesignMode>,
-    /// `theorem` entries: (alpha, j, condition, verdict, reason, margin).
-    pub theorem: Vec<[String; 6]>,
-    /// `indices`: column names, then rows of values.
-    pub indices: (Vec<String>, Vec<Vec<Value>>),
-    /// Top-level and `inputs` scalars.
-    pub scalars: Vec<(String, Value)>,
-    /// `docs`.
-    pub docs: Option<String>,
-}
-
-const INDEX_ORDER: [&str; 10] = [
-    "j",
-    "cells",
-    "settling_time_s",
-    "discrete_abscissa",
-    "robustness_gain",
-    "robustness_peak_omega",
-    "sensitivity_index",
-    "sensitivity_omega",
-    "dc_attack_gain",
-    "dc_attack_gain_expected",
-];
-
-/// A readable column header with units for an `indices` field.
-fn index_header(name: &str) -> String {
-    match name {
-        "j" => "detector j".into(),
-        "settling_time_s" => "settling time [s]".into(),
-        "discrete_abscissa" => "grid spectral abscissa [1/s]".into(),
-        "robustness_gain" => "robustness gain [s]".into(),
-        "robustness_peak_omega" => "at \u{3c9} [rad/s]".into(),
-        "sensitivity_index" => "sensitivity index min |G\u{3b4}| [-]".into(),
-        "sensitivity_omega" => "at \u{3c9} [rad/s]".into(),
-        "dc_attack_gain" => "DC attack gain G\u{3b4}(0) [-]".into(),
-        "dc_attack_gain_expected" => "expected c/(1 + h\u{3bb}) [-]".into(),
-        other => other.replace('_', " "),
-    }
-}
-
-fn scalar_text(a: Option<At<'_>>) -> String {
-    html::val(a.map(|a| a.v))
-}
-
-/// Reads `dir/design.json`.
-pub fn read_design(dir: &Path) -> Result<Design, ReportError> {
-    let path = dir.join("design.json");
-    let raw = read_json(&path)?;
-    let root = At::root(&path, &raw);
-    root.require_object()?;
-    let mut d = Design::default();
-    for (i, m) in root.arr("modes")?.unwrap_or_default().iter().enumerate() {
-        m.require_object()?;
-        let sign = m.str("sign")?.unwrap_or_else(|| "Negative".into());
-        let paper = sign.eq_ignore_ascii_case("paper") || sign.eq_ignore_ascii_case("positive");
-        let get3 = |s: &str| -> Result<[Option<f64>; 3], ReportError> {
-            Ok([
-                m.num(&format!("k_crit_{s}"))?,
-                m.num(&format!("k_crit_{s}_vf_low"))?,
-                m.num(&format!("k_crit_{s}_vf_high"))?,
-            ])
-        };
-        let (neg, pos) = (get3("negative")?, get3("positive")?);
-        let (re, im) = match m.obj("rightmost_eigenvalue")? {
-            Some(e) => (e.num("re")?, e.num("im")?),
-            None => (None, None),
-        };
-        let mut root_locus = Vec::new();
-        for p in m.arr("root_locus")?.unwrap_or_default() {
-            p.require_object()?;
-            if let (Some(k), Some(re)) = (p.num("k")?, p.num("re")?) {
-                root_locus.push((k, re));
-            }
-        }
-        root_locus.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut notes = Vec::new();
-        for n in m.arr("notes")?.unwrap_or_default() {
-            notes.push(match n.v {
-                Value::String(s) => s.clone(),
-                other => other.to_string(),
-            });
-        }
-        d.modes.push(DesignMode {
-            id: m
-                .get("id")
-                .map(|a| html::val(Some(a.v)))
-                .unwrap_or_else(|| (i + 1).to_string()),
-            name: m.str("name")?,
-            k: m.num("k")?,
-            sign,
-            k_crit: if paper { pos } else { neg },
-            k_crit_other: if paper { neg } else { pos },
-            re,
-            im,
-            spectral_abscissa: m.num("spectral_abscissa")?,
-            stable: m.bool("stable")?,
-            root_locus,
-            notes,
-        });
-    }
-    for t in root.arr("theorem")?.unwrap_or_default() {
-        t.require_object()?;
-        d.theorem.push([
-            scalar_text(t.get("alpha")),
-            scalar_text(t.get("j")),
-            t.str("condition")?.unwrap_or_else(|| "?".into()),
-            t.str("verdict")?.unwrap_or_else(|| "\u{2014}".into()),
-            t.str("reason")?.unwrap_or_default(),
-            t.num("margin")?.map(fmt_num).unwrap_or_default(),
-        ]);
-    }
-    let idx = root.arr("indices")?.unwrap_or_default();
-    let mut cols: Vec<String> = Vec::new();
-    for e in &idx {
-        e.require_object()?;
-        if let Some(m) = e.v.as_object() {
-            for k in m.keys() {
-                if !cols.contains(k) {
-                    cols.push(k.clone());
-                }
-            }
-        }
-    }
-    cols.sort_by_key(|c| {
-        INDEX_ORDER
-            .iter()
-            .position(|o| o == c)
-            .unwrap_or(usize::MAX)
-    });
-    let rows = idx
-        .iter()
-        .map(|e| {
-            cols.iter()
-                .map(|c| e.v.get(c).cloned().unwrap_or(Value::Null))
-                .collect()
-        })
-        .collect();
-    d.indices = (cols, rows);
-    for (prefix, obj) in [
-        ("", Some(raw.clone())),
-        ("inputs.", raw.get("inputs").cloned()),
-    ] {
-        if let Some(Value::Object(m)) = obj {
-            for (k, v) in m {
-                if matches!(v, Value::String(_) | Value::Number(_) | Value::Bool(_)) && k != "docs"
-                {
-                    d.scalars.push((format!("{prefix}{k}"), v));
-                }
-            }
-        }
-    }
-    d.docs = root.str("docs")?;
-    Ok(d)
+/// Reads `dir/design.json` as a [`DesignReport`].
+pub fn read_design(dir: &Path) -> Result<DesignReport, ReportError> {
+    read_json(&dir.join("design.json"))
 }
 
 /// Reads `dir/design.json`, writes `dir/plots/root_locus.svg` and `dir/report.html`.
@@ -210,9 +31,8 @@ pub fn render_design(dir: &Path) -> Result<RenderedReport, ReportError> {
     let d = read_design(dir)?;
     let mut out = Output::new(dir)?;
     root_locus(&d, &mut out)?;
-    let html_path = dir.join("report.html");
-    crate::write_file(&html_path, &page(&d, &out))?;
-    Ok(out.finish(html_path))
+    let page = page(&d, &out);
+    out.finish(dir.join("report.html"), &page)
 }
 
 const LOCUS: RGBColor = RGBColor(30, 100, 230);
@@ -222,19 +42,61 @@ const KCRIT_LOW: RGBColor = RGBColor(240, 140, 40);
 const KCRIT_HIGH: RGBColor = RGBColor(0, 150, 150);
 const ZERO: RGBColor = RGBColor(120, 120, 120);
 
-fn sign_law(sign: &str) -> &'static str {
-    if sign.eq_ignore_ascii_case("paper") || sign.eq_ignore_ascii_case("positive") {
-        "U = +k (y \u{2212} q*), the paper's printed sign"
-    } else {
-        "U = \u{2212}k (y \u{2212} q*)"
+/// A finite value, or `None`.
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+/// The ramp law of a feedback sign.
+fn sign_law(sign: FeedbackSign) -> &'static str {
+    match sign {
+        FeedbackSign::Paper => "U = +k (y \u{2212} q*), the paper's printed sign",
+        FeedbackSign::Negative => "U = \u{2212}k (y \u{2212} q*)",
     }
 }
 
-fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
-    let drawable: Vec<&DesignMode> = d
+/// Critical gains of the mode's own sign: nominal, at `v_f - dv_f`, at `v_f + dv_f`.
+fn k_crit(m: &ModeEntry) -> [Option<f64>; 3] {
+    match m.sign {
+        FeedbackSign::Negative => [
+            m.k_crit_negative,
+            m.k_crit_negative_vf_low,
+            m.k_crit_negative_vf_high,
+        ],
+        FeedbackSign::Paper => [
+            m.k_crit_positive,
+            m.k_crit_positive_vf_low,
+            m.k_crit_positive_vf_high,
+        ],
+    }
+}
+
+/// The nominal critical gain of the other sign.
+fn k_crit_other(m: &ModeEntry) -> Option<f64> {
+    match m.sign {
+        FeedbackSign::Negative => m.k_crit_positive,
+        FeedbackSign::Paper => m.k_crit_negative,
+    }
+}
+
+/// The mode's root locus `(k, Re s*)`, finite points sorted by `k`.
+fn locus(m: &ModeEntry) -> Vec<(f64, f64)> {
+    let mut v: Vec<(f64, f64)> = m
+        .root_locus
+        .iter()
+        .map(|p| (p.k, p.re))
+        .filter(|(k, re)| k.is_finite() && re.is_finite())
+        .collect();
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    v
+}
+
+fn root_locus(d: &DesignReport, out: &mut Output) -> Result<(), ReportError> {
+    let drawable: Vec<(&ModeEntry, Vec<(f64, f64)>)> = d
         .modes
         .iter()
-        .filter(|m| !m.root_locus.is_empty() || (m.k.is_some() && m.re.is_some()))
+        .map(|m| (m, locus(m)))
+        .filter(|(m, l)| !l.is_empty() || finite(m.rightmost_eigenvalue.re).is_some())
         .collect();
     if drawable.is_empty() {
         out.skip(
@@ -242,30 +104,32 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
             if d.modes.is_empty() {
                 "design.json has no modes"
             } else {
-                "no mode has root_locus or (k, rightmost_eigenvalue.re)"
+                "no mode has a root_locus or a finite rightmost_eigenvalue.re"
             },
         );
         return Ok(());
     }
     // One shared gain axis so the modes can be compared.
-    let ks = drawable.iter().flat_map(|m| {
-        m.root_locus
-            .iter()
+    let ks = drawable.iter().flat_map(|(m, l)| {
+        l.iter()
             .map(|p| p.0)
-            .chain(m.k)
-            .chain(m.k_crit.iter().flatten().copied())
+            .chain([m.k])
+            .chain(k_crit(m).into_iter().flatten())
     });
     let (_, kmax) = finite_range(ks.chain([0.0])).unwrap_or((0.0, 1.0));
     let kmin = drawable
         .iter()
-        .flat_map(|m| m.root_locus.iter().map(|p| p.0))
+        .flat_map(|(_, l)| l.iter().map(|p| p.0))
         .fold(0.0, f64::min);
     let xr = padded(Some((kmin, kmax.max(kmin + 1e-6))), 0.04);
     // Small real parts read better in 10^-3 1/s than as 0.0005 next to 5.0e-4.
     let ymag = drawable
         .iter()
-        .flat_map(|m| m.root_locus.iter().map(|p| p.1).chain(m.re))
-        .filter(|v| v.is_finite())
+        .flat_map(|(m, l)| {
+            l.iter()
+                .map(|p| p.1)
+                .chain(finite(m.rightmost_eigenvalue.re))
+        })
         .fold(0.0, |a: f64, v| a.max(v.abs()));
     let (ys_scale, y_unit) = if ymag > 0.0 && ymag < 0.05 {
         (1e3, "10\u{207b}\u{b3} 1/s")
@@ -274,16 +138,14 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
     };
     let y_desc = format!("Re s* [{y_unit}]");
     let mut panels = Vec::new();
-    for m in drawable {
-        let locus: Vec<(f64, f64)> = m
-            .root_locus
-            .iter()
-            .map(|&(k, re)| (k, re * ys_scale))
-            .collect();
+    for (m, l) in drawable {
+        let re = finite(m.rightmost_eigenvalue.re);
+        let kc = k_crit(m);
+        let locus: Vec<(f64, f64)> = l.iter().map(|&(k, re)| (k, re * ys_scale)).collect();
         let ys = locus
             .iter()
             .map(|p| p.1)
-            .chain(m.re.map(|r| r * ys_scale))
+            .chain(re.map(|r| r * ys_scale))
             .chain([0.0]);
         let yr = padded(finite_range(ys), 0.12);
         let mut series = vec![Series::line(
@@ -297,7 +159,7 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
             "k_crit at v_f \u{2212} \u{394}v_f",
             "k_crit at v_f + \u{394}v_f",
         ];
-        for (i, (kc, lab)) in m.k_crit.iter().zip(labels).enumerate() {
+        for (i, (kc, lab)) in kc.iter().zip(labels).enumerate() {
             if let Some(kc) = kc {
                 let (c, w) = [(KCRIT, 3), (KCRIT_LOW, 2), (KCRIT_HIGH, 2)][i];
                 series.push(
@@ -311,30 +173,22 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
                 );
             }
         }
-        let have_locus = !m.root_locus.is_empty();
+        let have_locus = !locus.is_empty();
         if have_locus {
             series.push(Series::line("Re s*(k): rightmost root", locus, LOCUS, 3));
         }
-        if let (Some(k), Some(re)) = (m.k, m.re) {
-            let st = match m.stable {
-                Some(true) => ", stable",
-                Some(false) => ", UNSTABLE",
-                None => "",
-            };
+        if let Some(re) = re {
+            let st = if m.stable { ", stable" } else { ", UNSTABLE" };
             series.push(
                 Series::line(
                     format!(
                         "examined gain k = {}: Re s* = {} {}{st}",
-                        fmt_num(k),
+                        fmt_num(m.k),
                         fmt_num(re * ys_scale),
                         y_unit
                     ),
-                    vec![(k, re * ys_scale)],
-                    if m.stable == Some(false) {
-                        KCRIT
-                    } else {
-                        POINT
-                    },
+                    vec![(m.k, re * ys_scale)],
+                    if m.stable { POINT } else { KCRIT },
                     2,
                 )
                 .points_only(),
@@ -342,19 +196,11 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
         }
         let missing: Vec<&str> = labels
             .iter()
-            .zip(&m.k_crit)
+            .zip(&kc)
             .filter(|(_, v)| v.is_none())
             .map(|(l, _)| *l)
             .collect();
-        let mut caption = format!(
-            "mode {}{}: {}",
-            m.id,
-            m.name
-                .as_ref()
-                .map(|n| format!(" ({n})"))
-                .unwrap_or_default(),
-            sign_law(&m.sign)
-        );
+        let mut caption = format!("mode {} ({}): {}", m.id, m.name, sign_law(m.sign));
         if !have_locus {
             caption.push_str(" \u{2014} curve not in design.json: only the examined gain is known");
         }
@@ -385,19 +231,128 @@ fn root_locus(d: &Design, out: &mut Output) -> Result<(), ReportError> {
     })
 }
 
-fn opt(v: Option<f64>) -> String {
-    v.map(fmt_num).unwrap_or_else(|| "\u{2014}".into())
+/// The indices table: field name (the header's tooltip), readable header with units, value.
+type IndexColumn = (&'static str, &'static str, fn(&Indices) -> f64);
+
+const INDEX_COLUMNS: [IndexColumn; 8] = [
+    ("settling_time_s", "settling time [s]", |i| {
+        i.settling_time_s
+    }),
+    ("discrete_abscissa", "grid spectral abscissa [1/s]", |i| {
+        i.discrete_abscissa
+    }),
+    ("robustness_gain", "robustness gain [s]", |i| {
+        i.robustness_gain
+    }),
+    ("robustness_peak_omega", "at \u{3c9} [rad/s]", |i| {
+        i.robustness_peak_omega
+    }),
+    (
+        "sensitivity_index",
+        "sensitivity index min |G\u{3b4}| [-]",
+        |i| i.sensitivity_index,
+    ),
+    ("sensitivity_omega", "at \u{3c9} [rad/s]", |i| {
+        i.sensitivity_omega
+    }),
+    ("dc_attack_gain", "DC attack gain G\u{3b4}(0) [-]", |i| {
+        i.dc_attack_gain
+    }),
+    (
+        "dc_attack_gain_expected",
+        "expected c/(1 + h\u{3bb}) [-]",
+        |i| i.dc_attack_gain_expected,
+    ),
+];
+
+fn verdicts(o: &mut String, theorem: &[Verdict]) {
+    o.push_str("<h2>Theorem 1 verdicts</h2>\n");
+    if theorem.is_empty() {
+        o.push_str("<p>design.json has no theorem verdicts.</p>\n");
+        return;
+    }
+    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    let mut conds: Vec<&str> = Vec::new();
+    for t in theorem {
+        if !pairs.contains(&(t.alpha, t.j)) {
+            pairs.push((t.alpha, t.j));
+        }
+        if !conds.contains(&t.condition.as_str()) {
+            conds.push(&t.condition);
+        }
+    }
+    o.push_str("<p>Rows: condition; columns: plant mode \u{3b1} and detector j. Hover a cell for the reason; all reasons are listed below.</p>\n<table>\n<tr><th>condition</th>");
+    for (a, j) in &pairs {
+        let _ = write!(o, "<th>\u{3b1} = {a}, j = {j}</th>");
+    }
+    o.push_str("</tr>\n");
+    for c in &conds {
+        let _ = write!(o, "<tr><th>{}</th>", esc(c));
+        for &(a, j) in &pairs {
+            match theorem
+                .iter()
+                .find(|t| t.alpha == a && t.j == j && t.condition == *c)
+            {
+                Some(t) => {
+                    let cls = match t.verdict.as_str() {
+                        v @ ("holds" | "fails" | "inconclusive") => v,
+                        _ => "",
+                    };
+                    let margin = t
+                        .margin
+                        .map(|m| format!(" (margin {})", fmt_num(m)))
+                        .unwrap_or_default();
+                    let _ = write!(
+                        o,
+                        "<td class=\"{cls}\" title=\"{}\">{}{}</td>",
+                        esc(&t.reason),
+                        esc(&t.verdict),
+                        esc(&margin)
+                    );
+                }
+                None => {
+                    let _ = write!(o, "<td>{DASH}</td>");
+                }
+            }
+        }
+        o.push_str("</tr>\n");
+    }
+    o.push_str("</table>\n<details>\n<summary>Reasons</summary>\n<table>\n<tr><th>\u{3b1}</th><th>j</th><th>condition</th><th>verdict</th><th>reason</th></tr>\n");
+    for t in theorem {
+        let _ = writeln!(
+            o,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            t.alpha,
+            t.j,
+            esc(&t.condition),
+            esc(&t.verdict),
+            esc(&t.reason)
+        );
+    }
+    o.push_str("</table>\n</details>\n");
 }
 
-fn page(d: &Design, out: &Output) -> String {
+fn page(d: &DesignReport, out: &Output) -> String {
     let mut o = html::head("rampguard design report", "rampguard design report");
-    if !d.scalars.is_empty() {
-        o.push_str("<h2>Inputs</h2>\n<table>\n");
-        for (k, v) in &d.scalars {
-            html::row(&mut o, k, &html::val(Some(v)));
-        }
-        o.push_str("</table>\n");
-    }
+    let inp = &d.inputs;
+    o.push_str("<h2>Inputs</h2>\n<table>\n");
+    html::row(
+        &mut o,
+        "feedback sign",
+        &format!("{}: {}", inp.sign.name(), sign_law(inp.sign)),
+    );
+    html::row(&mut o, "observer gains", inp.kind.name());
+    html::row(&mut o, "target \u{3bb}", &fmt_num(inp.lambda));
+    html::row(
+        &mut o,
+        "free-flow speed uncertainty \u{394}v_f [m/s]",
+        &fmt_num(inp.vf_half_width),
+    );
+    html::row(&mut o, "detector grid dx [m]", &fmt_num(inp.detector_dx));
+    html::row(&mut o, "segment length L [m]", &fmt_num(inp.segment.length));
+    html::row(&mut o, "SDP search compiled in", yes_no(d.sdp_enabled));
+    o.push_str("</table>\n");
+
     o.push_str("<h2>Modes</h2>\n");
     if d.modes.is_empty() {
         o.push_str("<p>design.json has no modes.</p>\n");
@@ -407,26 +362,27 @@ fn page(d: &Design, out: &Output) -> String {
             let _ = write!(
                 o,
                 "<tr><th>{}</th><td>{}</td><td>{}</td>",
-                esc(&m.id),
-                esc(m.name.as_deref().unwrap_or("\u{2014}")),
-                esc(sign_law(&m.sign))
+                m.id,
+                esc(&m.name),
+                esc(sign_law(m.sign))
             );
+            let kc = k_crit(m);
             for v in [
-                m.k,
-                m.k_crit[0],
-                m.k_crit[1],
-                m.k_crit[2],
-                m.k_crit_other[0],
-                m.re,
-                m.im,
-                m.spectral_abscissa,
+                Some(m.k),
+                kc[0],
+                kc[1],
+                kc[2],
+                k_crit_other(m),
+                finite(m.rightmost_eigenvalue.re),
+                finite(m.rightmost_eigenvalue.im),
+                finite(m.spectral_abscissa),
             ] {
                 let _ = write!(o, "<td class=\"num\">{}</td>", esc(&opt(v)));
             }
-            let (cls, st) = match m.stable {
-                Some(true) => ("holds", "yes"),
-                Some(false) => ("fails", "no"),
-                None => ("", "\u{2014}"),
+            let (cls, st) = if m.stable {
+                ("holds", "yes")
+            } else {
+                ("fails", "no")
             };
             let _ = writeln!(o, "<td class=\"{cls}\">{st}</td></tr>");
         }
@@ -444,100 +400,41 @@ fn page(d: &Design, out: &Output) -> String {
             o.push_str("</ul>\n");
         }
     }
-    o.push_str("<h2>Theorem 1 verdicts</h2>\n");
-    if d.theorem.is_empty() {
-        o.push_str("<p>design.json has no theorem verdicts.</p>\n");
-    } else {
-        let mut pairs: Vec<(String, String)> = Vec::new();
-        let mut conds: Vec<String> = Vec::new();
-        for t in &d.theorem {
-            let p = (t[0].clone(), t[1].clone());
-            if !pairs.contains(&p) {
-                pairs.push(p);
-            }
-            if !conds.contains(&t[2]) {
-                conds.push(t[2].clone());
-            }
-        }
-        o.push_str("<p>Rows: condition; columns: plant mode \u{3b1} and detector j. Hover a cell for the reason; all reasons are listed below.</p>\n<table>\n<tr><th>condition</th>");
-        for (a, j) in &pairs {
-            let _ = write!(o, "<th>\u{3b1} = {}, j = {}</th>", esc(a), esc(j));
-        }
-        o.push_str("</tr>\n");
-        for c in &conds {
-            let _ = write!(o, "<tr><th>{}</th>", esc(c));
-            for (a, j) in &pairs {
-                match d
-                    .theorem
-                    .iter()
-                    .find(|t| &t[0] == a && &t[1] == j && &t[2] == c)
-                {
-                    Some(t) => {
-                        let cls = match t[3].as_str() {
-                            "holds" | "fails" | "inconclusive" => t[3].as_str(),
-                            _ => "",
-                        };
-                        let margin = if t[5].is_empty() {
-                            String::new()
-                        } else {
-                            format!(" (margin {})", t[5])
-                        };
-                        let _ = write!(
-                            o,
-                            "<td class=\"{cls}\" title=\"{}\">{}{}</td>",
-                            esc(&t[4]),
-                            esc(&t[3]),
-                            esc(&margin)
-                        );
-                    }
-                    None => o.push_str("<td>\u{2014}</td>"),
-                }
-            }
-            o.push_str("</tr>\n");
-        }
-        o.push_str("</table>\n<details>\n<summary>Reasons</summary>\n<table>\n<tr><th>\u{3b1}</th><th>j</th><th>condition</th><th>verdict</th><th>reason</th></tr>\n");
-        for t in &d.theorem {
-            let _ = writeln!(
-                o,
-                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                esc(&t[0]),
-                esc(&t[1]),
-                esc(&t[2]),
-                esc(&t[3]),
-                esc(&t[4])
-            );
-        }
-        o.push_str("</table>\n</details>\n");
-    }
+
+    verdicts(&mut o, &d.theorem);
+
     o.push_str("<h2>Measured detector indices</h2>\n");
-    let (cols, rows) = &d.indices;
-    if rows.is_empty() {
+    if d.indices.is_empty() {
         o.push_str("<p>design.json has no indices.</p>\n");
     } else {
-        o.push_str("<table>\n<tr>");
-        for c in cols {
-            let _ = write!(o, "<th title=\"{}\">{}</th>", esc(c), esc(&index_header(c)));
+        o.push_str("<table>\n<tr><th title=\"j\">detector j</th><th title=\"cells\">cells</th>");
+        for (field, header, _) in INDEX_COLUMNS {
+            let _ = write!(o, "<th title=\"{}\">{}</th>", esc(field), esc(header));
         }
         o.push_str("</tr>\n");
-        for r in rows {
-            o.push_str("<tr>");
-            for v in r {
-                let _ = write!(o, "<td class=\"num\">{}</td>", esc(&html::val(Some(v))));
+        for i in &d.indices {
+            let _ = write!(
+                o,
+                "<tr><td class=\"num\">{}</td><td class=\"num\">{}</td>",
+                i.j, i.cells
+            );
+            for (_, _, get) in INDEX_COLUMNS {
+                let _ = write!(o, "<td class=\"num\">{}</td>", esc(&fmt_num(get(i))));
             }
             o.push_str("</tr>\n");
         }
-        o.push_str("</table>\n<p>Measured on the matched pair \u{3b1} = j (field names of design.json in each header's tooltip).</p>\n");
+        o.push_str("</table>\n<p>Measured on the matched pair \u{3b1} = j (field names of design.json in each header's tooltip; \u{2014}: not measurable, null in the file).</p>\n");
     }
     o.push_str("<h2>Plots</h2>\n");
     html::figures(&mut o, &out.plots, &out.skipped);
     if d.modes.iter().any(|m| m.root_locus.is_empty()) {
         o.push_str("<p class=\"note\">design.json carries no <code>root_locus</code> for some modes: their panel shows only the rightmost eigenvalue at the examined gain and the critical gains, not the curve Re s*(k).</p>\n");
     }
-    if let Some(docs) = &d.docs {
+    if !d.docs.is_empty() {
         let _ = writeln!(
             o,
             "<h2>Choices made</h2>\n<details>\n<summary>How Theorem 1 was implemented</summary>\n<pre style=\"white-space:pre-wrap\">{}</pre>\n</details>",
-            esc(docs)
+            esc(&d.docs)
         );
     }
     o.push_str("</body>\n</html>\n");

@@ -34,17 +34,32 @@ pub enum MarkerKind {
     SupervisorSwitch,
     /// The attack became effective (summary.attack.effective_s).
     AttackEffective,
-    /// Earliest time the outlet sensor could see the attack (effective + L/v*).
-    SensorVisible,
+    /// The causal bound `detection.earliest_visible_s`: the earliest time the attack was visible
+    /// at a sensor (measured against the nominal twin, or the transport estimate).
+    CausalBound,
+    /// `effective + detection.nominal_transport_s` (`x_s/v*` of the scheduled mode), drawn
+    /// beside a measured bound as a reference.
+    NominalTransport,
 }
 
 impl MarkerKind {
-    fn label(self) -> &'static str {
+    /// Every kind, in legend order.
+    pub const ALL: [MarkerKind; 5] = [
+        MarkerKind::ModeChange,
+        MarkerKind::SupervisorSwitch,
+        MarkerKind::AttackEffective,
+        MarkerKind::CausalBound,
+        MarkerKind::NominalTransport,
+    ];
+
+    /// The legend text.
+    pub fn label(self) -> &'static str {
         match self {
             Self::ModeChange => "traffic mode change (\u{3b1})",
             Self::SupervisorSwitch => "supervisor switch (\u{3c3})",
             Self::AttackEffective => "attack effective",
-            Self::SensorVisible => "earliest visible at sensor (+L/v*)",
+            Self::CausalBound => "causal bound (earliest visible at a sensor)",
+            Self::NominalTransport => "effective + x_s/v* (nominal transport)",
         }
     }
     /// Colour on white line charts.
@@ -53,7 +68,8 @@ impl MarkerKind {
             Self::ModeChange => RGBColor(0, 0, 0),
             Self::SupervisorSwitch => RGBColor(0, 150, 150),
             Self::AttackEffective => RGBColor(200, 0, 90),
-            Self::SensorVisible => RGBColor(130, 60, 210),
+            Self::CausalBound => RGBColor(130, 60, 210),
+            Self::NominalTransport => RGBColor(150, 150, 150),
         }
     }
     /// Colour on the viridis heatmap (drawn over a black halo).
@@ -62,7 +78,8 @@ impl MarkerKind {
             Self::ModeChange => RGBColor(255, 255, 255),
             Self::SupervisorSwitch => RGBColor(0, 200, 255),
             Self::AttackEffective => RGBColor(255, 40, 60),
-            Self::SensorVisible => RGBColor(255, 0, 255),
+            Self::CausalBound => RGBColor(255, 0, 255),
+            Self::NominalTransport => RGBColor(200, 200, 200),
         }
     }
     /// Stroke width [px]; the attack is a wide band so coincident lines stay visible.
@@ -70,7 +87,10 @@ impl MarkerKind {
         if self == Self::AttackEffective { 5 } else { 2 }
     }
     fn dashed(self) -> bool {
-        matches!(self, Self::ModeChange | Self::SensorVisible)
+        matches!(
+            self,
+            Self::ModeChange | Self::CausalBound | Self::NominalTransport
+        )
     }
 }
 
@@ -88,8 +108,9 @@ fn ordered(m: &[Marker]) -> Vec<Marker> {
     let rank = |k: MarkerKind| match k {
         MarkerKind::AttackEffective => 0,
         MarkerKind::SupervisorSwitch => 1,
-        MarkerKind::SensorVisible => 2,
-        MarkerKind::ModeChange => 3,
+        MarkerKind::NominalTransport => 2,
+        MarkerKind::CausalBound => 3,
+        MarkerKind::ModeChange => 4,
     };
     let mut v = m.to_vec();
     v.sort_by_key(|m| rank(m.kind));
@@ -343,12 +364,7 @@ fn legend_rows(items: &[LegendItem], width: u32) -> u32 {
 
 fn marker_legend(markers: &[Marker], heat: bool) -> Vec<LegendItem> {
     let mut items: Vec<LegendItem> = Vec::new();
-    for kind in [
-        MarkerKind::ModeChange,
-        MarkerKind::SupervisorSwitch,
-        MarkerKind::AttackEffective,
-        MarkerKind::SensorVisible,
-    ] {
+    for kind in MarkerKind::ALL {
         if markers.iter().any(|m| m.kind == kind) {
             let _ = heat;
             let g = if kind.dashed() {
@@ -745,15 +761,10 @@ pub fn draw_heatmap<DB: DrawingBackend>(
     let items: Vec<LegendItem> = items
         .into_iter()
         .map(|(l, _, g)| {
-            let kind = [
-                MarkerKind::ModeChange,
-                MarkerKind::SupervisorSwitch,
-                MarkerKind::AttackEffective,
-                MarkerKind::SensorVisible,
-            ]
-            .into_iter()
-            .find(|k| k.label() == l)
-            .unwrap_or(MarkerKind::ModeChange);
+            let kind = MarkerKind::ALL
+                .into_iter()
+                .find(|k| k.label() == l)
+                .unwrap_or(MarkerKind::ModeChange);
             // On the white legend strip use the dark variant of light colours.
             let col = if kind == MarkerKind::ModeChange {
                 RGBColor(90, 90, 90)

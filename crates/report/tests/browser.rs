@@ -174,7 +174,7 @@ fn campaign_and_design_reports_load_in_headless_chromium() {
     assert_images_load(&rep, "campaign");
 
     let dir = fresh_dir("browser-design");
-    std::fs::write(dir.join("design.json"), design_json(&[1])).unwrap();
+    write_design(&dir, &[1]);
     let rep = render_design(&dir).unwrap();
     assert_eq!(rep.plots.len(), 1);
     assert_screenshot(&rep, "design");

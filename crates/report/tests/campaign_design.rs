@@ -3,6 +3,7 @@
 mod common;
 
 use common::*;
+use rampguard_report::format::{DASH, rate};
 use rampguard_report::{ReportError, render_campaign, render_design, render_dir};
 
 #[test]
@@ -36,7 +37,7 @@ fn campaign_writes_roc_histograms_and_rates() {
         // cases.csv delays span centre - 25 .. centre + 55.
         assert!(p.x_range.0 <= centre - 25.0 && centre + 54.0 <= p.x_range.1);
         assert!(
-            svg.contains(&format!("L/v* = {tt:.1} s")),
+            svg.contains(&format!("transport bound L/v* = {tt:.1} s")),
             "bound of {name} in the legend"
         );
     }
@@ -55,16 +56,121 @@ fn campaign_writes_roc_histograms_and_rates() {
     assert_eq!(srcs.len(), rep.plots.len());
     let html = std::fs::read_to_string(&rep.html).unwrap();
     assert!(!html.contains("<script") && !html.contains("http"));
+    let groups = group_stats();
+    let paper_rate = rate(&groups[0].detection);
+    assert_eq!(paper_rate, "0.9 [0.7695, 0.9604] (36/40)");
     for needle in [
         "synthetic-campaign",
         "dos-rain",
-        "0.9 [0.78, 0.98]",
+        paper_rate.as_str(),
         "cases per second",
         "<td>8.8</td>",
         "<td>0.8</td>",
     ] {
         assert!(html.contains(needle), "page lacks {needle}");
     }
+}
+
+#[test]
+fn campaign_with_transport_time_draws_the_bound_marker_at_it() {
+    let dir = fresh_dir("camp-bound");
+    write_campaign(&dir, true, true);
+    let rep = render_campaign(&dir).unwrap();
+    let hist = rep.plot("delay_histogram").unwrap();
+    let svg = std::fs::read_to_string(&hist.path).unwrap();
+    let lines = polylines(&svg);
+    for (pi, (name, _, _, _, tt)) in GROUPS.iter().take(2).enumerate() {
+        let tt = tt.unwrap();
+        let p = &hist.panels[pi];
+        let px = (p.x_range.1 - p.x_range.0) / (p.pixel_x.1 - p.pixel_x.0) as f64;
+        // A vertical line in the bound colour inside this panel, at x = L/v*.
+        let at: Vec<f64> = lines
+            .iter()
+            .filter(|(stroke, pts)| {
+                stroke.eq_ignore_ascii_case("#C8005A")
+                    && pts.len() >= 2
+                    && (pts[0].0 - pts[pts.len() - 1].0).abs() < 0.5
+                    && pts
+                        .iter()
+                        .all(|q| q.1 >= p.pixel_y.0 as f64 - 2.0 && q.1 <= p.pixel_y.1 as f64 + 2.0)
+                    && (pts[0].0 as i32) > p.pixel_x.0
+            })
+            .map(|(_, pts)| p.x_at_pixel(pts[0].0))
+            .collect();
+        assert!(
+            at.iter().any(|x| (x - tt).abs() <= 1.5 * px),
+            "{name}: no bound line at {tt} (lines at {at:?})"
+        );
+        // The measured causal bound (median) is drawn too, and named.
+        let tb = group_stats()[pi].causal_bound_s.unwrap().p50;
+        assert!(svg.contains(&format!("measured causal bound, median = {tb:.1} s")));
+    }
+    // Without transport_time_s no bound line is drawn.
+    let mut c = campaign_value(true);
+    for g in &mut c.groups {
+        g.transport_time_s.clear();
+    }
+    std::fs::write(
+        dir.join("campaign.json"),
+        serde_json::to_string(&c).unwrap(),
+    )
+    .unwrap();
+    let rep = render_campaign(&dir).unwrap();
+    let svg = std::fs::read_to_string(&rep.plot("delay_histogram").unwrap().path).unwrap();
+    assert!(!svg.contains("transport bound L/v*"));
+    assert!(
+        !polylines(&svg)
+            .iter()
+            .any(|(stroke, _)| stroke.eq_ignore_ascii_case("#C8005A")),
+        "no bound line"
+    );
+}
+
+#[test]
+fn campaign_page_shows_the_causal_figures_per_group_and_dashes_for_absent_ones() {
+    let dir = fresh_dir("camp-causal");
+    write_campaign(&dir, true, true);
+    let rep = render_campaign(&dir).unwrap();
+    let html = std::fs::read_to_string(&rep.html).unwrap();
+    let groups = group_stats();
+    let row_of = |name: &str, section: &str| -> String {
+        let s = &html[html.find(section).unwrap_or_else(|| panic!("no {section}"))..];
+        let s = &s[s.find(&format!("<tr><th>{name}</th>")).unwrap()..];
+        s[..s.find("</tr>").unwrap()].to_string()
+    };
+    let g = &groups[0];
+    let causal = row_of("dos-rain", "Causal detection per group");
+    for cell in [
+        rate(g.causal_detection.as_ref().unwrap()),
+        rate(g.isolation.as_ref().unwrap()),
+        "176.6667 [151.6667, 206.6667]".to_string(), // causal_bound_s: median [p10, p90]
+        "166.7".to_string(),                         // L/v*
+        "0.81".to_string(),                          // auc_causal
+    ] {
+        assert!(
+            causal.contains(&format!("<td class=\"num\">{cell}</td>")),
+            "{cell} not in {causal}"
+        );
+    }
+    // The no-attack group has no causal figures: dashes.
+    let none = row_of("no-attack", "Causal detection per group");
+    assert_eq!(none.matches(&format!(">{DASH}<")).count(), 6, "{none}");
+    // The operating point: dos-rain has one, the others a dash in every cell.
+    let op = row_of("dos-rain", "Operating point");
+    let p = g.operating_point.as_ref().unwrap();
+    for cell in [rate(&p.detection), rate(&p.false_alarm_per_run)] {
+        assert!(op.contains(&cell), "{cell} not in {op}");
+    }
+    let none = row_of("fdi-ramp", "Operating point");
+    assert_eq!(none.matches(&format!(">{DASH}<")).count(), 6, "{none}");
+    assert!(html.contains("calibrated on 40 held-out nominal twins"));
+    // Causal first, the paper's reading after it, labelled.
+    let c = html.find("Causal detection per group").unwrap();
+    let paper = html
+        .find("paper's reading: first alarm at or after the effective time, whatever could be seen")
+        .unwrap();
+    assert!(c < paper);
+    assert!(row_of("dos-rain", "Paper's reading per group").contains(&rate(&g.detection)));
 }
 
 #[test]
@@ -90,8 +196,14 @@ fn campaign_without_cases_csv_or_groups_still_renders() {
     assert!(rep.plot("roc").is_some());
     let html = std::fs::read_to_string(&rep.html).unwrap();
     assert!(html.contains("cases.csv not found"));
-    // The emptiest valid campaign: an empty object.
-    std::fs::write(dir.join("campaign.json"), "{}").unwrap();
+    // The emptiest valid campaign: no groups, no ROC points.
+    let mut c = campaign_value(false);
+    c.groups.clear();
+    std::fs::write(
+        dir.join("campaign.json"),
+        serde_json::to_string(&c).unwrap(),
+    )
+    .unwrap();
     let rep = render_campaign(&dir).unwrap();
     assert!(rep.plots.is_empty());
     assert!(rep.html.is_file());
@@ -110,13 +222,20 @@ fn campaign_bad_input_errors_name_the_file_and_field() {
     std::fs::write(dir.join("campaign.json"), bad).unwrap();
     let err = render_campaign(&dir).unwrap_err().to_string();
     assert!(
-        err.contains("campaign.json") && err.contains("groups[0].detection_rate.lo"),
+        err.contains("campaign.json") && err.contains("`groups[0].detection.lo`"),
         "{err}"
     );
 
     std::fs::write(dir.join("campaign.json"), r#"{"roc": {"fpr": 1}}"#).unwrap();
     let err = render_campaign(&dir).unwrap_err().to_string();
-    assert!(err.contains("`roc`") && err.contains("array"), "{err}");
+    assert!(err.contains("`roc`") && err.contains("sequence"), "{err}");
+
+    // A required field missing: serde names it.
+    let mut v: serde_json::Value = serde_json::from_str(&campaign_json(true)).unwrap();
+    v.as_object_mut().unwrap().remove("roc_rule");
+    std::fs::write(dir.join("campaign.json"), v.to_string()).unwrap();
+    let err = render_campaign(&dir).unwrap_err().to_string();
+    assert!(err.contains("missing field `roc_rule`"), "{err}");
 
     std::fs::write(dir.join("campaign.json"), "[1, 2]").unwrap();
     assert!(
@@ -143,7 +262,7 @@ fn campaign_bad_input_errors_name_the_file_and_field() {
 #[test]
 fn design_with_root_locus_draws_curves_and_k_crit() {
     let dir = fresh_dir("design");
-    std::fs::write(dir.join("design.json"), design_json(&[1, 2, 3])).unwrap();
+    write_design(&dir, &[1, 2, 3]);
     let rep = render_design(&dir).expect("render design");
     let names: Vec<&str> = rep.plots.iter().map(|p| p.name.as_str()).collect();
     assert_eq!(names, ["root_locus"]);
@@ -182,6 +301,13 @@ fn design_with_root_locus_draws_curves_and_k_crit() {
 
     let html = std::fs::read_to_string(&rep.html).unwrap();
     assert_img_refs_exist(&rep.html);
+    // An index the design could not measure (NaN, null in the file) is a dash.
+    assert!(
+        html.contains(&format!("<td class=\"num\">{DASH}</td>")),
+        "NaN index as a dash"
+    );
+    assert!(html.contains("<tr><th>feedback sign</th><td>negative: "));
+    assert!(html.contains("<tr><th>observer gains</th><td>derived</td></tr>"));
     for needle in [
         "Theorem 1 verdicts",
         "\u{3b1} = 3, j = 2",
@@ -206,7 +332,7 @@ fn design_with_root_locus_draws_curves_and_k_crit() {
 #[test]
 fn design_without_root_locus_plots_points_and_says_so() {
     let dir = fresh_dir("design-nolocus");
-    std::fs::write(dir.join("design.json"), design_json(&[])).unwrap();
+    write_design(&dir, &[]);
     let rep = render_design(&dir).unwrap();
     let p = rep
         .plot("root_locus")
@@ -234,11 +360,15 @@ fn design_bad_input_errors_name_the_file_and_field() {
     std::fs::write(dir.join("design.json"), bad).unwrap();
     let err = render_design(&dir).unwrap_err().to_string();
     assert!(
-        err.contains("design.json") && err.contains("modes[0].k"),
+        err.contains("design.json") && err.contains("`modes[0].k`"),
         "{err}"
     );
-    // An empty design renders a page without plots.
-    std::fs::write(dir.join("design.json"), "{}").unwrap();
+    // A design without modes, verdicts or indices renders a page without plots.
+    let mut d = design_value(&[]);
+    d.modes.clear();
+    d.theorem.clear();
+    d.indices.clear();
+    d.write(&dir).unwrap();
     let rep = render_design(&dir).unwrap();
     assert!(rep.plots.is_empty());
     assert!(rep.skipped.iter().any(|(n, _)| n == "root_locus"));

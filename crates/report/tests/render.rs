@@ -3,6 +3,7 @@
 mod common;
 
 use common::*;
+use rampguard_report::plots::MarkerKind;
 use rampguard_report::{PlotFormat, ReportError, render_run};
 
 #[test]
@@ -70,7 +71,7 @@ fn html_references_exist_and_page_is_self_contained() {
         "dos-synthetic",
         "<td>42</td>",
         "3.100e-15",
-        "DenialOfSwitching",
+        "<td>dos</td>",
         "persistence(3)",
         "docs/DEVIATIONS.md",
     ] {
@@ -200,45 +201,220 @@ fn fields_without_x_column_is_an_error_naming_the_column() {
 fn summary_without_scenario_or_invalid_json_is_an_error() {
     let dir = fresh_dir("badjson");
     write_run(&dir, true, true);
-    std::fs::write(dir.join("summary.json"), "{\"seed\": 1}").unwrap();
-    let err = render_run(&dir).unwrap_err().to_string();
+    let mut v: serde_json::Value = serde_json::from_str(&summary(true)).unwrap();
+    v.as_object_mut().unwrap().remove("scenario");
+    std::fs::write(dir.join("summary.json"), v.to_string()).unwrap();
+    let err = render_run(&dir).unwrap_err();
+    assert!(matches!(err, ReportError::Field { .. }), "{err:?}");
+    let err = err.to_string();
     assert!(
-        err.contains("summary.json") && err.contains("scenario"),
+        err.contains("summary.json") && err.contains("missing field `scenario`"),
         "{err}"
     );
     std::fs::write(dir.join("summary.json"), "{not json").unwrap();
+    let err = render_run(&dir).unwrap_err();
+    assert!(matches!(err, ReportError::Json { .. }), "{err:?}");
+    assert!(err.to_string().contains("summary.json"), "{err}");
+}
+
+#[test]
+fn mistyped_summary_is_an_error_naming_the_file_and_the_field() {
+    let dir = fresh_dir("mistyped");
+    write_run(&dir, true, true);
+    let text = summary(true);
+    assert!(text.contains("\"seed\": 42,"));
+    std::fs::write(
+        dir.join("summary.json"),
+        text.replacen("\"seed\": 42,", "\"seed\": \"x\",", 1),
+    )
+    .unwrap();
+    let err = render_run(&dir).unwrap_err();
+    match &err {
+        ReportError::Field {
+            path,
+            field,
+            reason,
+        } => {
+            assert!(path.ends_with("summary.json"), "{path:?}");
+            assert_eq!(field, "seed");
+            assert!(
+                reason.contains("expected u64") && reason.contains("line 3"),
+                "{reason}"
+            );
+        }
+        other => panic!("expected a field error, got {other:?}"),
+    }
+    let msg = err.to_string();
     assert!(
-        render_run(&dir)
-            .unwrap_err()
-            .to_string()
-            .contains("summary.json")
+        msg.contains("summary.json") && msg.contains("`seed`"),
+        "{msg}"
+    );
+
+    // A nested field is named by its path.
+    let bad = text.replacen("\"threshold\": 0.04", "\"threshold\": \"high\"", 1);
+    std::fs::write(dir.join("summary.json"), bad).unwrap();
+    let err = render_run(&dir).unwrap_err();
+    assert!(
+        matches!(&err, ReportError::Field { field, .. } if field == "detection.threshold"),
+        "{err:?}"
     );
 }
 
 #[test]
-fn old_minimal_summary_renders() {
-    let dir = fresh_dir("minimal");
-    write_run(&dir, false, true);
-    std::fs::write(
-        dir.join("summary.json"),
-        r#"{"scenario": "old", "attack": {"kind": "none", "effective_s": null}}"#,
-    )
-    .unwrap();
+fn summary_without_the_newer_optional_fields_renders() {
+    // A summary.json written before sensors, units, version and the causal detection fields
+    // (all `#[serde(default)]` in the contract) still renders, with dashes for the missing.
+    let dir = fresh_dir("older");
+    write_run(&dir, true, true);
+    let mut v: serde_json::Value = serde_json::from_str(&summary(true)).unwrap();
+    let o = v.as_object_mut().unwrap();
+    for k in ["sensors", "units", "version"] {
+        assert!(o.remove(k).is_some(), "{k}");
+    }
+    let d = o["detection"].as_object_mut().unwrap();
+    for k in [
+        "detector",
+        "causal_bound",
+        "nominal_transport_s",
+        "causal_delay_s",
+        "alarms_before_bound",
+        "hypothesis",
+    ] {
+        assert!(d.remove(k).is_some(), "{k}");
+    }
+    std::fs::write(dir.join("summary.json"), v.to_string()).unwrap();
     let rep = render_run(&dir).unwrap();
-    assert!(rep.plot("control").is_some());
+    assert!(rep.plot("residual").is_some());
+    let html = std::fs::read_to_string(&rep.html).unwrap();
+    assert!(
+        html.contains("<tr><th>hypothesis at the first causal alarm</th><td>\u{2014}</td></tr>")
+    );
+    assert!(html.contains("origin not recorded"));
+    assert!(!html.contains("numerics.dx [m]"), "no units map, no units");
 }
 
 #[test]
-fn sensor_visible_time_uses_mode_at_effective_time() {
-    let s = rampguard_report::data::Summary {
-        scenario: "x".into(),
-        raw: serde_json::from_str(&summary(true)).unwrap(),
+fn run_page_headlines_the_causal_truth_and_labels_the_paper_figures() {
+    let dir = fresh_dir("causal");
+    write_run(&dir, true, true);
+    let rep = render_run(&dir).unwrap();
+    let html = std::fs::read_to_string(&rep.html).unwrap();
+    let at = |needle: &str| {
+        html.find(needle)
+            .unwrap_or_else(|| panic!("page lacks {needle}"))
     };
-    let t: Vec<f64> = (0..=T_END).map(|i| i as f64).collect();
-    let alpha: Vec<f64> = t
-        .iter()
-        .map(|&t| if t < T_MODE { 2.0 } else { 1.0 })
-        .collect();
-    let tv = rampguard_report::sensor_visible_time(&s, &t, Some(&alpha)).unwrap();
-    assert!((tv - (T_EFF + L / 6.0)).abs() < 1e-9, "{tv}");
+    // The causal figures, with their units, come first.
+    let causal = at("<tr><th>first causal alarm [s]</th><td>322</td></tr>");
+    at(
+        "<tr><th>causal delay (first causal alarm \u{2212} effective time) [s]</th><td>172</td></tr>",
+    );
+    let fa =
+        at("<tr><th>alarms before the causal bound</th><td class=\"false-alarm\">1 (false alarms");
+    at("<tr><th>hypothesis at the first causal alarm</th><td>mode 2</td></tr>");
+    at("<tr><th>causal bound (earliest visible at a sensor) [s]</th><td>290</td></tr>");
+    at("measured: the first time a sensor");
+    at(
+        "<tr><th>nominal transport x_s/v* (a reference, not a bound) [s]</th><td>166.6667</td></tr>",
+    );
+    at(
+        "First causal alarm at 322 s, 172 s after the attack took effect; 1 false alarm before the causal bound; hypothesis at that alarm: mode 2.",
+    );
+    // The paper's figures follow, labelled as its reading.
+    let paper =
+        at("paper's reading: first alarm at or after the effective time, whatever could be seen");
+    let first = at(
+        "<tr><th>first alarm (paper) [s]</th><td class=\"false-alarm\">200 (before the causal bound 290: not caused by the attack)</td></tr>",
+    );
+    at("<tr><th>detection delay (paper) [s]</th><td>50</td></tr>");
+    at("<tr><th>alarms before effective (paper)</th><td>0</td></tr>");
+    assert!(
+        causal < fa && fa < paper && paper < first,
+        "causal first, then the paper's"
+    );
+    assert!(first < at("<h2>Run</h2>"), "detection is the headline");
+}
+
+#[test]
+fn run_page_tables_show_the_units_of_the_units_map() {
+    let dir = fresh_dir("units");
+    write_run(&dir, true, true);
+    let rep = render_run(&dir).unwrap();
+    let html = std::fs::read_to_string(&rep.html).unwrap();
+    for needle in [
+        "<tr><th>numerics.dx [m]</th><td>20</td></tr>",
+        "<tr><th>numerics.cfl [-]</th><td>0.8</td></tr>",
+        "<tr><th>inflow [veh]</th><td>340.2</td></tr>",
+        "<tr><th>threshold J [veh/s]</th><td>0.04</td></tr>",
+        "<th>v_star [m/s]</th>",
+        "<th>rho_star [veh/m]</th>",
+        "<th>t [s]</th>",
+        "<th>position [m]</th>",
+        "<tr><th>vehicles_start</th>",
+    ] {
+        assert!(html.contains(needle), "page lacks {needle}");
+    }
+}
+
+#[test]
+fn residual_plot_draws_the_recorded_causal_bound() {
+    let dir = fresh_dir("bound");
+    write_run(&dir, true, true);
+    let rep = render_run(&dir).unwrap();
+    let plot = rep.plot("residual").unwrap();
+    let panel = plot.panels.iter().find(|p| p.name == "residual").unwrap();
+    let svg = std::fs::read_to_string(&plot.path).unwrap();
+    assert!(svg.contains(MarkerKind::CausalBound.label()), "legend");
+    assert!(svg.contains(MarkerKind::NominalTransport.label()), "legend");
+    assert!(svg.contains("causal bound measured against the nominal twin"));
+    // Dashed vertical lines (drawn as segments) across the residual panel, in each marker's
+    // colour: the recorded bound at T_BOUND (not effective + L/v*) and the transport reference
+    // at effective + x_s/v*.
+    let px = (panel.x_range.1 - panel.x_range.0) / (panel.pixel_x.1 - panel.pixel_x.0) as f64;
+    let (top, bottom) = (panel.pixel_y.0 as f64, panel.pixel_y.1 as f64);
+    let lines = polylines(&svg);
+    for (colour, t) in [("#823CD2", T_BOUND), ("#969696", T_EFF + T_TRANSPORT)] {
+        let mut length = 0.0;
+        for (_, pts) in lines.iter().filter(|(stroke, pts)| {
+            stroke.eq_ignore_ascii_case(colour)
+                && pts.len() >= 2
+                && pts.iter().all(|q| (q.0 - pts[0].0).abs() < 0.5)
+                && pts.iter().all(|q| q.1 >= top - 2.0 && q.1 <= bottom + 2.0)
+        }) {
+            let x = panel.x_at_pixel(pts[0].0);
+            assert!(
+                (x - t).abs() <= 1.5 * px,
+                "{colour} line at {x}, expected {t}"
+            );
+            length += (pts[pts.len() - 1].1 - pts[0].1).abs();
+        }
+        assert!(
+            length > 0.4 * (bottom - top),
+            "{colour}: dashes at {t} cover {length} of {} px",
+            bottom - top
+        );
+    }
+}
+
+#[test]
+fn causal_markers_are_the_recorded_bound_and_the_transport_reference() {
+    let mut s = common::summary_value(true);
+    let m = rampguard_report::run::causal_markers(&s);
+    let kinds: Vec<(MarkerKind, f64)> = m.iter().map(|m| (m.kind, m.t)).collect();
+    assert_eq!(
+        kinds,
+        [
+            (MarkerKind::CausalBound, T_BOUND),
+            (MarkerKind::NominalTransport, T_EFF + T_TRANSPORT)
+        ]
+    );
+    // A transport bound is the reference itself: one marker.
+    let d = s.detection.as_mut().unwrap();
+    d.causal_bound = "transport".into();
+    d.earliest_visible_s = Some(T_EFF + T_TRANSPORT);
+    let m = rampguard_report::run::causal_markers(&s);
+    assert_eq!(m.len(), 1);
+    assert_eq!(m[0].kind, MarkerKind::CausalBound);
+    // Without detection there is no bound.
+    s.detection = None;
+    assert!(rampguard_report::run::causal_markers(&s).is_empty());
 }

@@ -1,9 +1,24 @@
-//! Shared helpers for the report tests: synthetic run, campaign and design directories, and
-//! small parsers for the files that come out.
+//! Shared helpers for the report tests: synthetic run, campaign and design directories built
+//! from the output contract's own types (`rampguard_schema`, `rampguard_design`) and
+//! serialized as the simulation writes them, so the fixtures cannot drift from the contract;
+//! and small parsers for the files that come out.
 #![allow(dead_code)]
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+use rampguard_control::AttackKind;
+use rampguard_design::{
+    ComplexValue, DesignInputs, DesignReport, Indices, LocusPoint, ModeEntry, Verdict,
+};
+use rampguard_detect::Rate;
+use rampguard_model::{FeedbackSign, ModeConstants, Quantity, samples};
+use rampguard_schema::{
+    AttackSummary, CampaignCalibration, CampaignReport, Conservation, DetectionSummary,
+    Distribution, Draws, GroupStats, Impact, ModeSummary, NumericsSummary, OperatingPoint,
+    RocPoint, SensorSummary, Summary, SwitchSummary, Timings, UncertaintySummary,
+};
 
 pub const L: f64 = 1000.0;
 pub const T_END: usize = 400;
@@ -11,6 +26,13 @@ pub const T_MODE: f64 = 150.0; // alpha 2 -> 1 (rain)
 pub const T_EFF: f64 = 150.0; // DoS effective: sigma_applied stays 2
 pub const T_SWITCH: f64 = 185.0; // supervisor commands 1
 pub const J: f64 = 0.04;
+/// The causal bound the synthetic run "measured" against its twin [s].
+pub const T_BOUND: f64 = 290.0;
+/// `x_s/v*` of mode 1 (the scheduled mode at the effective time) for the outlet sensor [s].
+pub const T_TRANSPORT: f64 = L / 6.0;
+/// The paper's first alarm (before the bound: not causal) and the first causal alarm [s].
+pub const T_FIRST_ALARM: f64 = 200.0;
+pub const T_CAUSAL_ALARM: f64 = 322.0;
 
 /// A fresh, unique directory under the system temp dir.
 pub fn fresh_dir(tag: &str) -> PathBuf {
@@ -26,30 +48,152 @@ pub fn fresh_dir(tag: &str) -> PathBuf {
     d
 }
 
-pub fn summary(detection: bool) -> String {
-    let det = if detection {
-        format!(
-            r#","detection": {{"rule": "persistence(3)", "threshold": {J}, "first_alarm_s": 322.0, "delay_s": 172.0, "alarms_before_effective": 0, "detected": true}}"#
-        )
-    } else {
-        String::new()
+/// The constants of paper mode `id` (1: v* = 6, 2: v* = 7, 3: v* = 8 m/s) at the nominal v_f.
+pub fn constants(id: u32) -> ModeConstants {
+    let seg = samples::paper_segment();
+    samples::paper_modes()[id as usize - 1]
+        .constants(&seg, 0.0)
+        .unwrap()
+}
+
+/// A `units` map for the fields the run page shows (the simulation writes one for every field).
+pub fn units() -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    for (unit, paths) in [
+        ("m", &["numerics.dx", "sensors[].position_m"][..]),
+        (
+            "s",
+            &[
+                "numerics.dt",
+                "attack.onset_s",
+                "attack.effective_s",
+                "detection.warmup_s",
+                "detection.first_alarm_s",
+                "detection.delay_s",
+                "detection.earliest_visible_s",
+                "detection.first_causal_alarm_s",
+                "detection.nominal_transport_s",
+                "detection.causal_delay_s",
+                "supervisor_switches[].t",
+            ][..],
+        ),
+        ("m/s", &["modes[].v_f", "modes[].v_star"][..]),
+        ("veh/m", &["modes[].rho_star"][..]),
+        ("veh/s", &["modes[].q_star", "detection.threshold"][..]),
+        (
+            "veh",
+            &[
+                "conservation.inflow",
+                "conservation.outflow",
+                "impact.max_queue_veh",
+            ][..],
+        ),
+        ("1", &["numerics.cfl", "conservation.relative_error"][..]),
+    ] {
+        for p in paths {
+            m.insert((*p).to_string(), unit.to_string());
+        }
+    }
+    m
+}
+
+/// The synthetic run's summary: a DoS effective at `T_EFF`, the causal bound measured at
+/// `T_BOUND`, a first alarm at `T_FIRST_ALARM` (before the bound: a false alarm that the
+/// paper's reading counts as a detection) and the first causal alarm at `T_CAUSAL_ALARM`.
+pub fn summary_value(detection: bool) -> Summary {
+    let mode = |id: u32, k: f64, k_crit: f64| ModeSummary {
+        id,
+        constants: constants(id),
+        k,
+        k_crit: Some(k_crit),
     };
-    format!(
-        r#"{{
-  "scenario": "dos-synthetic",
-  "seed": 42,
-  "numerics": {{"dx": 20.0, "dt": 0.5, "order": 2, "cfl": 0.8}},
-  "modes": [
-    {{"id": 1, "v_f": 24.0, "rho_star": 0.12, "v_star": 6.0, "q_star": 0.72, "p_star": 18.0, "h": 0.33, "l": 0.5, "c": 0.66, "lambda1": 6.0, "lambda2": -12.0, "equilibrium_gap": 0.0, "k": 1.8, "k_crit": 3.88}},
-    {{"id": 2, "v_f": 28.0, "rho_star": 0.12, "v_star": 7.0, "q_star": 0.84, "p_star": 21.0, "h": 0.33, "l": 0.5, "c": 0.66, "lambda1": 7.0, "lambda2": -14.0, "equilibrium_gap": 0.0, "k": 1.64, "k_crit": 2.66}}
-  ],
-  "conservation": {{"vehicles_start": 120.0, "vehicles_end": 131.5, "inflow": 340.2, "outflow": 328.7, "queue_start": 0.0, "queue_end": 0.0, "source": 0.0, "relative_error": 3.1e-15}},
-  "attack": {{"kind": "DenialOfSwitching", "onset_s": 140.0, "effective_s": {T_EFF}}}{det},
-  "impact": {{"peak_density_veh_per_km": 171.2, "min_spacing_m": 5.8}},
-  "supervisor_switches": [{{"t": {T_SWITCH}, "from": 2, "to": 1}}],
-  "warnings": ["synthetic data: <not> from a simulation & only for tests"]
-}}"#
-    )
+    Summary {
+        scenario: "dos-synthetic".into(),
+        seed: 42,
+        numerics: NumericsSummary {
+            dx: 20.0,
+            dt: 0.5,
+            order: 2,
+            cfl: 0.8,
+            steps: 800,
+            substepped_steps: 0,
+            substeps: 0,
+        },
+        modes: vec![mode(1, 1.8, 3.88), mode(2, 1.64, 2.66)],
+        uncertainty: UncertaintySummary {
+            enabled: true,
+            draws: Draws {
+                rng: "ChaCha8Rng".into(),
+                seed: 42,
+                mainline_phase: Some(1.0),
+                v_f_offsets: vec![0.5, -0.25],
+                forcing_phase: None,
+            },
+        },
+        conservation: Conservation {
+            vehicles_start: 120.0,
+            vehicles_end: 131.5,
+            inflow: 340.2,
+            demanded: 345.0,
+            outflow: 328.7,
+            queue_start: 0.0,
+            queue_end: 0.0,
+            source: 0.0,
+            relative_error: 3.1e-15,
+        },
+        attack: AttackSummary {
+            kind: AttackKind::Dos,
+            onset_s: Some(140.0),
+            effective_s: Some(T_EFF),
+        },
+        detection: detection.then(|| DetectionSummary {
+            rule: "persistence(3)".into(),
+            threshold: J,
+            warmup_s: 60.0,
+            first_alarm_s: Some(T_FIRST_ALARM),
+            delay_s: Some(T_FIRST_ALARM - T_EFF),
+            detected: true,
+            alarms_before_effective: 0,
+            alarms: vec![T_FIRST_ALARM, T_CAUSAL_ALARM, 330.0],
+            earliest_visible_s: Some(T_BOUND),
+            first_causal_alarm_s: Some(T_CAUSAL_ALARM),
+            detector: "backstepping".into(),
+            causal_bound: "measured".into(),
+            nominal_transport_s: Some(T_TRANSPORT),
+            causal_delay_s: Some(T_CAUSAL_ALARM - T_EFF),
+            alarms_before_bound: 1,
+            hypothesis: Some("2".into()),
+        }),
+        impact: Impact {
+            vehicle_hours_road: 10.5,
+            vehicle_hours_queue: 0.4,
+            vehicle_hours_total: 10.9,
+            max_queue_veh: 5.0,
+            min_spacing_last_cell_m: 5.8,
+            vehicles_out: 328.7,
+        },
+        supervisor_switches: vec![SwitchSummary {
+            t: T_SWITCH,
+            from: 2,
+            to: 1,
+        }],
+        fallback_steps: 0,
+        warnings: vec!["synthetic data: <not> from a simulation & only for tests".into()],
+        sensors: vec![SensorSummary {
+            position_m: L,
+            measures: vec![Quantity::Flow],
+            noise_level: 0.02,
+            stream: None,
+            columns: vec!["flow_1000m".into()],
+        }],
+        units: units(),
+        version: "rampguard test".into(),
+    }
+}
+
+/// `summary.json` as the simulation writes it.
+pub fn summary(detection: bool) -> String {
+    serde_json::to_string_pretty(&summary_value(detection)).unwrap() + "\n"
 }
 
 pub fn timeseries(detection: bool) -> String {
@@ -171,58 +315,116 @@ pub const GROUPS: [(&str, usize, usize, f64, Option<f64>); 3] = [
     ("no-attack", 30, 0, 0.0, None),
 ];
 
-/// A synthetic `campaign.json` (with or without `roc`).
-pub fn campaign_json(with_roc: bool) -> String {
-    let mut groups = Vec::new();
-    for (i, (name, cases, det, centre, tt)) in GROUPS.iter().enumerate() {
-        let rate = *det as f64 / *cases as f64;
-        let far = [0.05, 0.075, 0.1][i];
-        let delay = if *det > 0 {
-            format!(
-                r#"{{"min": {}, "p10": {}, "p50": {centre}, "p90": {}, "max": {}}}"#,
-                centre - 40.0,
-                centre - 25.0,
-                centre + 30.0,
-                centre + 55.0
-            )
-        } else {
-            r#"{"min": null, "p10": null, "p50": null, "p90": null, "max": null}"#.into()
-        };
-        let tt = tt
-            .map(|t| format!(r#", "transport_time_s": {t}"#))
-            .unwrap_or_default();
-        groups.push(format!(
-            r#"{{"name": "{name}", "cases": {cases}, "detection_rate": {{"value": {rate}, "lo": {}, "hi": {}}}, "per_run_far": {{"value": {far}, "lo": {}, "hi": {}}}, "delay_s": {delay}, "misses": {}{tt}}}"#,
-            (rate - 0.12).max(0.0),
-            (rate + 0.08).min(1.0),
-            (far - 0.04f64).max(0.0),
-            far + 0.09,
-            cases - det
-        ));
+/// A distribution around `centre`, skewed to the right.
+pub fn spread(n: usize, centre: f64) -> Distribution {
+    Distribution {
+        n,
+        min: centre - 40.0,
+        p10: centre - 25.0,
+        p50: centre,
+        p90: centre + 30.0,
+        max: centre + 55.0,
+        mean: centre + 3.0,
     }
+}
+
+/// The synthetic groups: the attacked ones effective in every case, the no-attack group never;
+/// only `dos-rain` has an operating point (the others show a dash).
+pub fn group_stats() -> Vec<GroupStats> {
+    GROUPS
+        .iter()
+        .enumerate()
+        .map(|(i, &(name, cases, det, centre, tt))| {
+            let eff = if tt.is_some() { cases } else { 0 };
+            let causal = det.saturating_sub(4);
+            GroupStats {
+                name: name.into(),
+                group: vec![("attack".into(), name.into())],
+                cases,
+                failed: 0,
+                not_effective: cases - eff,
+                detection: Rate::wilson(det as u64, eff as u64),
+                misses: (eff - det) as u64,
+                delay_s: (det > 0).then(|| spread(det, centre)),
+                causal_delay_s: (det > 0).then(|| spread(causal, centre + 20.0)),
+                false_alarm_per_run: Rate::wilson([2, 3, 4][i], cases as u64),
+                false_alarm_per_sample: Rate::wilson(12, 40_000),
+                attacked_early_alarm: Rate::wilson(1, cases as u64),
+                extra_vehicle_hours: None,
+                max_queue_veh: None,
+                auc: Some([0.9, 0.85, 0.5][i]),
+                auc_causal: tt.map(|_| [0.81, 0.74, 0.5][i]),
+                transport_time_s: tt.into_iter().collect(),
+                causal_bound_s: tt.map(|t| spread(eff, t + 10.0)),
+                causal_detection: tt.map(|_| Rate::wilson(causal as u64, eff as u64)),
+                isolation: tt.map(|_| Rate::wilson(causal as u64 - 2, causal as u64)),
+                operating_point: (i == 0).then(|| OperatingPoint {
+                    far_target: 0.05,
+                    threshold: 0.0625,
+                    false_alarm_per_run: Rate::wilson(2, 40),
+                    detection: Rate::wilson(30, 40),
+                    delay_s: Some(spread(30, centre + 30.0)),
+                    delay_after_bound_s: Some(spread(30, 25.0)),
+                }),
+            }
+        })
+        .collect()
+}
+
+/// The synthetic campaign (with or without ROC points).
+pub fn campaign_value(with_roc: bool) -> CampaignReport {
     let roc = if with_roc {
-        let pts: Vec<String> = (0..=12)
+        (0..=12)
             .map(|i| {
-                let thr = 0.2 - 0.015 * i as f64;
                 let fpr = (i as f64 / 12.0).powf(1.6);
-                let tpr = 1.0 - (1.0 - fpr).powf(4.0);
-                let tprc = 1.0 - (1.0 - fpr).powf(2.5);
-                format!(
-                    r#"{{"threshold": {thr}, "fpr": {fpr}, "tpr": {tpr}, "tpr_causal": {tprc}}}"#
-                )
+                RocPoint {
+                    threshold: 0.2 - 0.015 * i as f64,
+                    fpr,
+                    tpr: 1.0 - (1.0 - fpr).powf(4.0),
+                    tpr_causal: 1.0 - (1.0 - fpr).powf(2.5),
+                    fpr_window: fpr.sqrt(),
+                }
             })
-            .collect();
-        format!(
-            r#""roc": [{}], "auc": 0.8, "auc_causal": 0.714,"#,
-            pts.join(", ")
-        )
+            .collect()
     } else {
-        String::new()
+        Vec::new()
     };
-    format!(
-        r#"{{"name": "synthetic-campaign", "seed": 7, "groups": [{}], {roc} "timings": {{"cases": 110, "simulations": 220, "wall_s": 12.5, "cases_per_second": 8.8, "threads": 2}}}}"#,
-        groups.join(", ")
-    )
+    CampaignReport {
+        name: "synthetic-campaign".into(),
+        base: "fdi".into(),
+        seed: 7,
+        cases_total: 110,
+        cases: 110,
+        failed: 0,
+        failures: Vec::new(),
+        group_by: vec!["attack".into()],
+        groups: group_stats(),
+        roc_rule: "threshold on r".into(),
+        roc,
+        auc: with_roc.then_some(0.8),
+        auc_causal: with_roc.then_some(0.714),
+        auc_window: with_roc.then_some(0.65),
+        calibration: Some(CampaignCalibration {
+            runs: 40,
+            seeds: vec![1, 2, 3],
+            far_target: 0.05,
+            threshold: 0.0625,
+            false_alarm_per_run: Rate::wilson(2, 40),
+        }),
+        detector: "backstepping".into(),
+        timings: Timings {
+            cases: 110,
+            simulations: 220,
+            wall_s: 12.5,
+            cases_per_second: 8.8,
+            threads: 2,
+        },
+    }
+}
+
+/// `campaign.json` as the simulation writes it.
+pub fn campaign_json(with_roc: bool) -> String {
+    serde_json::to_string_pretty(&campaign_value(with_roc)).unwrap()
 }
 
 /// A synthetic `cases.csv`: one row per case, `delay_s` empty for misses.
@@ -266,55 +468,97 @@ pub fn locus_re(k: f64, kc: f64, re_at: f64, k_at: f64) -> f64 {
     re_at * (kc - k) / (kc - k_at)
 }
 
-/// A synthetic `design.json`; `root_locus` on the modes listed in `locus_for`.
-pub fn design_json(locus_for: &[u32]) -> String {
-    let modes: Vec<String> = MODES
+/// The synthetic design report; `root_locus` on the modes listed in `locus_for`.
+pub fn design_value(locus_for: &[u32]) -> DesignReport {
+    let modes = MODES
         .iter()
-        .map(|&(id, name, k, kc, lo, hi, re)| {
-            let locus = if locus_for.contains(&id) {
-                let pts: Vec<String> = (0..=40)
+        .map(|&(id, name, k, kc, lo, hi, re)| ModeEntry {
+            id,
+            name: name.into(),
+            k,
+            k_crit_negative: Some(kc),
+            k_crit_positive: Some(1.0),
+            k_crit_negative_vf_low: Some(lo),
+            k_crit_negative_vf_high: Some(hi),
+            k_crit_positive_vf_low: Some(1.0),
+            k_crit_positive_vf_high: Some(1.0),
+            rightmost_eigenvalue: ComplexValue { re, im: 0.0105 },
+            spectral_abscissa: re,
+            stable: true,
+            sign: FeedbackSign::Negative,
+            constants: constants(id),
+            root_locus: if locus_for.contains(&id) {
+                (0..=40)
                     .map(|i| {
                         let kk = 5.0 * i as f64 / 40.0;
-                        format!(r#"{{"k": {kk}, "re": {}}}"#, locus_re(kk, kc, re, k))
+                        LocusPoint {
+                            k: kk,
+                            re: locus_re(kk, kc, re, k),
+                        }
                     })
-                    .collect();
-                format!(r#", "root_locus": [{}]"#, pts.join(", "))
+                    .collect()
             } else {
-                String::new()
-            };
-            format!(
-                r#"{{"id": {id}, "name": "{name}", "k": {k}, "k_crit_negative": {kc}, "k_crit_positive": 1.0, "k_crit_negative_vf_low": {lo}, "k_crit_negative_vf_high": {hi}, "rightmost_eigenvalue": {{"re": {re}, "im": 0.0105}}, "spectral_abscissa": {re}, "stable": true, "sign": "Negative", "notes": []{locus}}}"#
-            )
+                Vec::new()
+            },
+            notes: Vec::new(),
         })
         .collect();
     let mut theorem = Vec::new();
-    for a in 1..=3 {
+    for alpha in 1..=3 {
         for j in 1..=3 {
             for (cond, verdict) in [
                 ("es_aurs", "fails"),
-                ("robustness", if a == j { "holds" } else { "inconclusive" }),
+                (
+                    "robustness",
+                    if alpha == j { "holds" } else { "inconclusive" },
+                ),
                 ("sensitivity", "fails"),
             ] {
-                let margin = if verdict == "holds" { "0.0125" } else { "null" };
-                theorem.push(format!(
-                    r#"{{"alpha": {a}, "j": {j}, "condition": "{cond}", "verdict": "{verdict}", "reason": "synthetic <reason> for {cond} & pair", "margin": {margin}, "mu": null}}"#
-                ));
+                theorem.push(Verdict {
+                    alpha,
+                    j,
+                    condition: cond.into(),
+                    verdict: verdict.into(),
+                    reason: format!("synthetic <reason> for {cond} & pair"),
+                    margin: (verdict == "holds").then_some(0.0125),
+                    mu: None,
+                });
             }
         }
     }
-    let indices: Vec<String> = (1..=3)
-        .map(|j| {
-            format!(
-                r#"{{"j": {j}, "cells": 100, "settling_time_s": 250.0, "discrete_abscissa": -0.0267, "robustness_gain": 38.4, "robustness_peak_omega": 0.0242, "sensitivity_index": 0.152, "sensitivity_omega": 0.0377, "dc_attack_gain": 0.1849, "dc_attack_gain_expected": 0.1865}}"#
-            )
+    let indices = (1..=3)
+        .map(|j| Indices {
+            j,
+            cells: 100,
+            settling_time_s: 250.0,
+            discrete_abscissa: -0.0267,
+            robustness_gain: 38.4,
+            robustness_peak_omega: 0.0242,
+            // Not measurable for detector 3: null in design.json, a dash on the page.
+            sensitivity_index: if j == 3 { f64::NAN } else { 0.152 },
+            sensitivity_omega: 0.0377,
+            dc_attack_gain: 0.1849,
+            dc_attack_gain_expected: 0.1865,
         })
         .collect();
-    format!(
-        r#"{{"sdp_enabled": false, "inputs": {{"sign": "Negative", "lambda": 0.0, "vf_half_width": 2.5, "detector_dx": 10.0}}, "modes": [{}], "theorem": [{}], "indices": [{}], "docs": "Theorem 1 as implemented: synthetic."}}"#,
-        modes.join(", "),
-        theorem.join(", "),
-        indices.join(", ")
-    )
+    DesignReport {
+        inputs: DesignInputs::paper(),
+        modes,
+        theorem,
+        indices,
+        sdp_enabled: false,
+        docs: "Theorem 1 as implemented: synthetic.".into(),
+    }
+}
+
+/// `design.json` as `rampguard design` writes it (through `DesignReport::to_json`).
+pub fn design_json(locus_for: &[u32]) -> String {
+    serde_json::to_string_pretty(&design_value(locus_for).to_json()).unwrap()
+}
+
+/// Writes `design.json` (and `design.md`) into `dir` with the design crate's own writer.
+pub fn write_design(dir: &Path, locus_for: &[u32]) {
+    design_value(locus_for).write(dir).unwrap();
 }
 
 /// Checks that `path` is an SVG of width `w` with a closing tag; returns its text.

@@ -242,13 +242,13 @@ fn delay_histogram(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
         );
     }
     // The bounds each group recorded: the transport references x_s/v* (L/v* for the outlet)
-    // and the median of the measured causal bound, both after the effective time.
+    // and the median of the causal bound (`causal_bound_s`), both after the effective time.
     let transport = |name: &str| -> Vec<f64> {
         c.group(name)
             .map(|g| g.transport_time_s.clone())
             .unwrap_or_default()
     };
-    let measured = |name: &str| -> Option<f64> {
+    let recorded = |name: &str| -> Option<f64> {
         c.group(name)
             .and_then(|g| g.causal_bound_s.as_ref())
             .map(|d| d.p50)
@@ -257,7 +257,7 @@ fn delay_histogram(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
     let data = finite_range(with.iter().flat_map(|(_, d)| d.iter().copied()));
     let span = finite_range(
         with.iter()
-            .flat_map(|(n, d)| d.iter().copied().chain(transport(n)).chain(measured(n))),
+            .flat_map(|(n, d)| d.iter().copied().chain(transport(n)).chain(recorded(n))),
     );
     let (Some((dmin, _)), Some((smin, smax))) = (data, span) else {
         out.skip("delay_histogram", "no finite delay in cases.csv");
@@ -291,10 +291,10 @@ fn delay_histogram(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
                 .dashed(),
             );
         }
-        if let Some(tb) = measured(name) {
+        if let Some(tb) = recorded(name) {
             series.push(
                 Series::line(
-                    format!("measured causal bound, median = {tb:.1} s"),
+                    format!("causal bound (earliest visible), median = {tb:.1} s"),
                     vec![(tb, yr.0), (tb, yr.1)],
                     MEASURED,
                     2,
@@ -493,7 +493,7 @@ fn causal_table(o: &mut String, groups: &[GroupStats]) {
         td(o, &opt(g.auc_causal));
         o.push_str("</tr>\n");
     }
-    o.push_str("</table>\n<p>Causal detection: a first alarm at or after the causal bound (the first time a sensor could see the attack) and no alarm after the warm-up before it; an alarm before the bound is a false alarm. Isolation: of those, the runs whose hypothesis names the law the meter applied. The causal bound is measured against each case's nominal twin; L/v* (x<sub>s</sub>/v*) is the transport reference. Rates with their Wilson 95 % interval and counts; \u{2014}: not in campaign.json.</p>\n");
+    o.push_str("</table>\n<p>Causal detection: a first alarm at or after the causal bound (the first time a sensor could see the attack) and no alarm after the warm-up before it; an alarm before the bound is a false alarm. Isolation: of those, the runs whose hypothesis names the law the meter applied. The causal bound is each case's <code>earliest_visible_s</code> after its effective time, as the simulation recorded it (measured against the nominal twin, or the transport estimate where it was not measured); L/v* (x<sub>s</sub>/v*) is the transport reference. Rates with their Wilson 95 % interval and counts; \u{2014}: not in campaign.json.</p>\n");
 }
 
 fn operating_table(o: &mut String, c: &CampaignReport) {

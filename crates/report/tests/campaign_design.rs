@@ -101,9 +101,11 @@ fn campaign_with_transport_time_draws_the_bound_marker_at_it() {
             at.iter().any(|x| (x - tt).abs() <= 1.5 * px),
             "{name}: no bound line at {tt} (lines at {at:?})"
         );
-        // The measured causal bound (median) is drawn too, and named.
+        // The recorded causal bound (median) is drawn too, and named.
         let tb = group_stats()[pi].causal_bound_s.unwrap().p50;
-        assert!(svg.contains(&format!("measured causal bound, median = {tb:.1} s")));
+        assert!(svg.contains(&format!(
+            "causal bound (earliest visible), median = {tb:.1} s"
+        )));
     }
     // Without transport_time_s no bound line is drawn.
     let mut c = campaign_value(true);

@@ -48,6 +48,27 @@ pub fn generator(
     let d = &scenario.detector;
     match d.kind {
         DetectorKind::Backstepping => {
+            // the observers' V travels upstream at v* h: a free-flow mode (h <= 0) has none
+            let free: Vec<FieldError> = consts
+                .iter()
+                .enumerate()
+                .filter(|(_, k)| !(k.h > 0.0))
+                .map(|(i, k)| {
+                    FieldError::new(
+                        format!("modes[{i}].rho_star"),
+                        rampguard_model::field::num(k.rho_star),
+                        format!(
+                            "gives h = (gamma p* - v*)/v* = {:.3} <= 0 (free flow): the observers \
+                             of detector.kind = \"backstepping\" need congested modes (simulate \
+                             runs it without detectors)",
+                            k.h
+                        ),
+                    )
+                })
+                .collect();
+            if !free.is_empty() {
+                return Err(invalid(free));
+            }
             // one observer per admissible mode, at the nominal v_f (the detector does not know
             // the drawn offsets), reading the outlet flow
             let modes: Vec<(u32, ModeConstants)> = consts

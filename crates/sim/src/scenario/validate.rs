@@ -447,24 +447,6 @@ impl Scenario {
             );
         }
 
-        if d.kind == DetectorKind::Backstepping {
-            for (i, k) in constants.iter().enumerate() {
-                if let Some(k) = k
-                    && !(k.h > 0.0)
-                {
-                    p.err(
-                        format!("modes[{i}].rho_star"),
-                        num(k.rho_star),
-                        format!(
-                            "gives h = (gamma p* - v*)/v* = {:.3} <= 0 (free flow): the backstepping \
-                             observers of detector.kind = \"backstepping\" need congested modes",
-                            k.h
-                        ),
-                    );
-                }
-            }
-        }
-
         // --- decision
         let dc = &self.decision;
         let dc_errors = dc.validate("decision");

@@ -1372,3 +1372,58 @@ fn stage<P: Pressure, const MUSCL: bool>(
         max_speed,
     })
 }
+
+// ---- estimator support ----
+// State access for model copies used as estimators (crates/detect/src/nonlinear): cell-wise
+// corrections (nudging) without resetting the accounting, and the inlet's regime. Nothing here
+// changes how the plant steps.
+impl ArzPlant {
+    /// Sets cell `i` from density and velocity (`m = rho (v + p(rho))`), leaving the accounting
+    /// alone (an estimator's correction is not traffic). `rho` must be in `(0, rho_m]` and `v`
+    /// finite and `>= 0`.
+    pub fn set_cell(&mut self, i: usize, rho: f64, v: f64) -> Result<(), StepError> {
+        if i >= self.grid.n {
+            return Err(StepError::Setting {
+                field: "cell",
+                value: i as f64,
+                rule: "must be < the number of cells",
+            });
+        }
+        if !(rho > 0.0 && rho <= self.fd.rho_max) {
+            return Err(StepError::BadDensity {
+                t: self.t,
+                cell: i,
+                value: rho,
+            });
+        }
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(StepError::NegativeVelocity {
+                t: self.t,
+                cell: i,
+                value: v,
+            });
+        }
+        self.rho[i] = rho;
+        self.m[i] = rho * (v + self.fd.pressure(rho));
+        Ok(())
+    }
+
+    /// Density and velocity of cell `i` (`None` out of range).
+    pub fn cell(&self, i: usize) -> Option<(f64, f64)> {
+        let r = *self.rho.get(i)?;
+        Some((r, self.m[i] / r - self.fd.pressure(r)))
+    }
+
+    /// Sets the ramp queue [veh] (clamped at 0) leaving the accounting alone.
+    pub fn correct_queue(&mut self, queue: f64) {
+        self.queue = if queue > 0.0 { queue } else { 0.0 };
+    }
+
+    /// True when the first cell is in free flow (`lambda1 = v - gamma p >= 0`): the inlet branch
+    /// that admits the demand at its free-flow equilibrium state.
+    pub fn inlet_free(&self) -> bool {
+        let r = self.rho[0];
+        let v = self.m[0] / r - self.fd.pressure(r);
+        v - self.fd.gamma * self.fd.pressure(r) >= 0.0
+    }
+}

@@ -13,6 +13,7 @@ pub mod calibrate;
 pub mod decision;
 pub mod gains;
 pub mod generator;
+pub mod nonlinear;
 pub mod observer;
 
 pub use bank::{BankSample, BankSettings, DetectorBank};
@@ -22,6 +23,7 @@ pub use calibrate::{
 pub use decision::{Decision, DecisionOutput, DecisionSettings, RuleKind};
 pub use gains::{BacksteppingGains, GainKind, Kernels, kernel_residuals};
 pub use generator::{MonitorSample, ResidualGenerator, Residuals};
+pub use nonlinear::{NonlinearBank, NonlinearSettings};
 pub use observer::{ModeObserver, ObserverInput};
 
 /// Failures of the detection layer (outcomes such as alarms or misses are data, not errors).
@@ -58,5 +60,35 @@ pub enum DetectError {
         mode: u32,
         /// Value.
         value: f64,
+    },
+    /// A monitor input that is not finite (refused: no NaN reaches the decision).
+    #[error("non-finite monitor input {field} at t = {t} s: {value}")]
+    NonFiniteInput {
+        /// Which input.
+        field: &'static str,
+        /// Time of the sample [s] (NaN if the time itself is the bad input).
+        t: f64,
+        /// The value.
+        value: f64,
+    },
+    /// A monitor input the generator was not built for.
+    #[error("monitor input {field} = {value} at t = {t} s {rule}")]
+    BadInput {
+        /// Which input.
+        field: &'static str,
+        /// Time of the sample [s].
+        t: f64,
+        /// The value.
+        value: f64,
+        /// The rule it breaks.
+        rule: &'static str,
+    },
+    /// Every estimator copy broke down numerically at once.
+    #[error("estimator breakdown at t = {t} s: {source}")]
+    Estimator {
+        /// Time [s].
+        t: f64,
+        /// The model's error.
+        source: rampguard_model::StepError,
     },
 }

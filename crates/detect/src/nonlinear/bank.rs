@@ -1,0 +1,952 @@
+//! The hypothesis bank: the tracker (`H0`, the intended law), forks that apply another mode's law
+//! from a given time on, their log-likelihood ratios and the generalized likelihood-ratio (GLR)
+//! statistic. See the module documentation of [`crate::nonlinear`] for the equations.
+
+use std::collections::VecDeque;
+
+use rampguard_model::{ArzPlant, Grid, Segment, SensorLayout, StepSettings};
+
+use crate::DetectError;
+use crate::generator::{MonitorSample, ResidualGenerator, Residuals};
+use crate::nonlinear::observe::{ChannelNoise, ObservationMap};
+use crate::nonlinear::tracker::{CopyFactory, Tracker};
+use crate::nonlinear::{Method, ModeModel, NonlinearSettings};
+
+/// Which alternative a fork belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Family {
+    /// "The law of mode `modes[i]` is applied since the fork's start" (FDI to that mode, or any
+    /// attack that delivers it).
+    Mode(usize),
+    /// "The previous mode's law is still applied since the supervisor's switch" (a blocked
+    /// switch: DoS).
+    Previous,
+}
+
+/// One alternative hypothesis: a copy of the tracker's best copy at `start_s`, driven from then
+/// on by the demand of law `law`.
+#[derive(Debug, Clone)]
+struct Fork {
+    plant: ArzPlant,
+    family: Family,
+    law: usize,
+    start_s: f64,
+    llr: f64,
+}
+
+/// A switch of the supervisor's command seen in a block.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Switch {
+    t: f64,
+    from: usize,
+    to: usize,
+}
+
+/// One block's inputs (logged for the replay at a switch).
+#[derive(Debug, Clone)]
+struct Block {
+    index: u64,
+    t_start: f64,
+    t_end: f64,
+    /// intended mode at the block's first sample
+    sigma_start: usize,
+    /// mean intended demand `max(0, q_s + U_sigma)`
+    demand_intended: f64,
+    /// mean demand of every mode's law
+    demand_law: Vec<f64>,
+    /// block-mean readings
+    z: Vec<f64>,
+    /// samples in the mean
+    samples: usize,
+    switch: Option<Switch>,
+}
+
+/// A tracker snapshot at a block boundary.
+#[derive(Debug, Clone)]
+struct Snapshot {
+    block: u64,
+    t: f64,
+    tracker: Tracker,
+}
+
+/// Running sums of the block being accumulated.
+#[derive(Debug, Clone)]
+struct Accumulator {
+    t_start: f64,
+    sigma_start: usize,
+    demands: usize,
+    readings: usize,
+    demand_intended: f64,
+    demand_law: Vec<f64>,
+    z: Vec<f64>,
+    switch: Option<Switch>,
+}
+
+/// What the bank is doing (for tests, the lab and the timeseries).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Diagnostics {
+    /// The fitted free-flow speed of the tracker [m/s].
+    pub v_f: f64,
+    /// The mode (1-based id) whose diagram the tracker uses.
+    pub tracker_mode: u32,
+    /// Forks alive.
+    pub forks: usize,
+    /// Blocks processed.
+    pub blocks: u64,
+    /// Tracker copies restored from a healthy neighbour after a numerical breakdown.
+    pub recoveries: u64,
+    /// Forks dropped after a numerical breakdown.
+    pub fork_failures: u64,
+    /// Replays done at switches.
+    pub replays: u64,
+
+    /// The tracker's last prediction of the block-mean readings.
+    pub prediction: Vec<f64>,
+    /// The last block-mean readings.
+    pub observation: Vec<f64>,
+    /// The last standardized innovations `(z - yhat_0)/s`.
+    pub innovation: Vec<f64>,
+    /// Per component: the start time of the fork that sets it [s] (`None` without a live fork).
+    pub change_time: Vec<Option<f64>>,
+}
+
+/// The bank of nonlinear estimators, one per hypothesis, with the GLR statistic
+/// (`detector.kind = "nonlinear"`).
+#[derive(Debug, Clone)]
+pub struct NonlinearBank {
+    modes: Vec<ModeModel>,
+    settings: NonlinearSettings,
+    factory: CopyFactory,
+    obs: ObservationMap,
+    /// per-channel variance of one sample's relative noise
+    noise_var: Vec<f64>,
+    identification_delay: f64,
+    block_len: usize,
+    substeps: usize,
+    fork_every: u64,
+    snapshot_every: u64,
+    vf_window: u64,
+    forget: f64,
+    // state
+    started: bool,
+    sigma: usize,
+    last_t: f64,
+    acc: Accumulator,
+    block: u64,
+    tracker: Tracker,
+    seed: u64,
+    forks: Vec<Fork>,
+    snapshots: VecDeque<Snapshot>,
+    log: VecDeque<Block>,
+    last_outflow: f64,
+    // scratch
+    pred: Vec<f64>,
+    pred_fork: Vec<f64>,
+    inv_var: Vec<f64>,
+    /// the previous block's readings and rate terms (timing jitter of the variance)
+    z_prev: Vec<f64>,
+    rate_prev: Vec<f64>,
+    // outputs
+    residuals: Residuals,
+    diag: Diagnostics,
+}
+
+impl NonlinearBank {
+    /// A bank for `segment` with the admissible `modes` (nominal constants and laws, in any id
+    /// order), the monitor's `layout` (resolved on the plant's grid) with each channel's `noise`,
+    /// the supervisor's identification delay [s], the loop's sample period `sample_dt` [s] and
+    /// the seed of the ensemble's process noise (`ChaCha8Rng::seed_from_u64(seed)`, stream 0;
+    /// unused by the nudging method).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        segment: Segment,
+        modes: &[ModeModel],
+        layout: &SensorLayout,
+        noise: &[ChannelNoise],
+        identification_delay_s: f64,
+        sample_dt: f64,
+        seed: u64,
+        settings: NonlinearSettings,
+    ) -> Result<Self, DetectError> {
+        let setting = |field: &'static str, value: f64, rule: &'static str| {
+            Err(DetectError::Setting { field, value, rule })
+        };
+        if let Some(e) = settings.validate("detector.nonlinear").first() {
+            let value = e.value.parse().unwrap_or(f64::NAN);
+            return Err(DetectError::Setting {
+                field: "detector.nonlinear",
+                value,
+                rule: "invalid setting (see NonlinearSettings::validate)",
+            });
+        }
+        if segment.validate().is_err() {
+            return setting("segment", segment.length, "invalid segment");
+        }
+        if modes.is_empty() {
+            return setting("modes", 0.0, "the bank needs at least one mode");
+        }
+        for m in modes {
+            m.check(segment.rho_max)?;
+        }
+        if layout.is_empty() {
+            return setting("sensors", 0.0, "the layout has no channel");
+        }
+        if noise.len() != layout.len() {
+            return setting(
+                "noise",
+                noise.len() as f64,
+                "needs one noise description per channel",
+            );
+        }
+        for n in noise {
+            if !(n.level.is_finite() && n.level >= 0.0 && n.level < 1.0) {
+                return setting("noise.level", n.level, "must be finite, >= 0 and < 1");
+            }
+        }
+        if !(sample_dt.is_finite() && sample_dt > 0.0) {
+            return setting("dt", sample_dt, "must be finite and > 0");
+        }
+        if !(identification_delay_s.is_finite() && identification_delay_s >= 0.0) {
+            return setting(
+                "supervisor.identification_delay_s",
+                identification_delay_s,
+                "must be finite and >= 0",
+            );
+        }
+        let s = settings;
+        let block_len = ((s.block_s / sample_dt).round() as usize).max(1);
+        let block_s = block_len as f64 * sample_dt;
+        let grid = Grid::with_dx(segment.length, s.dx);
+        let v_max = modes.iter().map(|m| m.v_f).fold(0.0, f64::max) + s.vf_half_width;
+        let speed = segment.gamma.max(1.0) * v_max;
+        let substeps = ((block_s * speed / (s.cfl * grid.dx)).ceil() as usize).max(1);
+        let factory = CopyFactory {
+            segment,
+            grid,
+            step: StepSettings {
+                order: s.scheme_order(),
+                cfl: 1.0,
+                rho_cap_fraction: s.rho_cap_fraction,
+                max_substeps: 32,
+            },
+            dt: block_s / substeps as f64,
+            half_width: s.vf_half_width,
+            points: s.vf_points as usize,
+        };
+        let obs = ObservationMap::new(layout, segment.length, grid);
+        let channels = obs.len();
+        let tracker = Tracker::new(&factory, modes, 0)?;
+        let g = tracker.copies.len().max(if s.method == Method::Enkf {
+            s.ensemble as usize
+        } else {
+            0
+        });
+        let m = modes.len();
+        let every = |sec: f64| ((sec / block_s).round() as u64).max(1);
+        let x_first = layout
+            .channels()
+            .iter()
+            .map(|c| c.position_m)
+            .fold(segment.length, f64::min);
+        let v_min = modes
+            .iter()
+            .map(|m| m.v_f * (1.0 - (m.rho_star / segment.rho_max).powf(segment.gamma)))
+            .fold(f64::INFINITY, f64::min);
+        let fork_s = s.fork_every_s.max(s.fork_spacing * x_first / v_min);
+        Ok(Self {
+            modes: modes.to_vec(),
+            settings: s,
+            factory,
+            obs,
+            noise_var: noise.iter().map(ChannelNoise::variance).collect(),
+            identification_delay: identification_delay_s,
+            block_len,
+            substeps,
+            fork_every: every(fork_s),
+            snapshot_every: every(s.snapshot_every_s),
+            vf_window: every(s.vf_window_s),
+            forget: if s.vf_memory_s > 0.0 {
+                (-block_s / s.vf_memory_s).exp()
+            } else {
+                1.0
+            },
+            started: false,
+            sigma: 0,
+            last_t: f64::NEG_INFINITY,
+            acc: Accumulator {
+                t_start: 0.0,
+                sigma_start: 0,
+                demands: 0,
+                readings: 0,
+                demand_intended: 0.0,
+                demand_law: vec![0.0; m],
+                z: vec![0.0; channels],
+                switch: None,
+            },
+            block: 0,
+            tracker,
+            seed,
+            forks: Vec::new(),
+            snapshots: VecDeque::new(),
+            log: VecDeque::new(),
+            last_outflow: 0.0,
+            pred: vec![0.0; g * channels],
+            pred_fork: vec![0.0; channels],
+            inv_var: vec![0.0; channels],
+            z_prev: Vec::new(),
+            rate_prev: vec![0.0; channels],
+            residuals: Residuals {
+                components: vec![0.0; m + 1],
+                r: 0.0,
+                best: 0,
+            },
+            diag: Diagnostics {
+                v_f: modes[0].v_f,
+                tracker_mode: modes[0].id,
+                forks: 0,
+                blocks: 0,
+                recoveries: 0,
+                fork_failures: 0,
+                replays: 0,
+                prediction: vec![0.0; channels],
+                observation: vec![0.0; channels],
+                innovation: vec![0.0; channels],
+                change_time: vec![None; m + 1],
+            },
+        })
+    }
+
+    /// Samples per block.
+    pub fn block_len(&self) -> usize {
+        self.block_len
+    }
+
+    /// Blocks between two forks of the same law.
+    pub fn fork_every_blocks(&self) -> u64 {
+        self.fork_every
+    }
+
+    /// Internal estimator steps per block.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    /// The estimators' grid.
+    pub fn grid(&self) -> Grid {
+        self.factory.grid
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &NonlinearSettings {
+        &self.settings
+    }
+
+    /// What the bank is doing.
+    pub fn diagnostics(&self) -> &Diagnostics {
+        &self.diag
+    }
+
+    /// The main filter (the intended-law estimate of the plant on the estimator grid).
+    pub fn tracker_state(&self) -> &ArzPlant {
+        &self.tracker.main
+    }
+
+    /// The live forks: `(family, law as a 1-based mode id, start time [s], log-likelihood ratio)`.
+    pub fn forks(&self) -> Vec<(Family, u32, f64, f64)> {
+        self.forks
+            .iter()
+            .map(|f| (f.family, self.modes[f.law].id, f.start_s, f.llr))
+            .collect()
+    }
+
+    /// The tracker of `mode` (with its ensemble for the EnKF method).
+    fn new_tracker(&self, mode: usize) -> Result<Tracker, DetectError> {
+        let mut t = Tracker::new(&self.factory, &self.modes, mode)?;
+        if self.settings.method == Method::Enkf {
+            t.ensemble = Some(crate::nonlinear::ensemble::Ensemble::new(
+                &self.factory,
+                &self.modes,
+                mode,
+                self.settings.ensemble as usize,
+                self.seed,
+                0,
+            )?);
+        }
+        Ok(t)
+    }
+
+    fn mode_index(&self, id: u32, t: f64) -> Result<usize, DetectError> {
+        self.modes
+            .iter()
+            .position(|m| m.id == id)
+            .ok_or(DetectError::BadInput {
+                field: "sigma",
+                t,
+                value: f64::from(id),
+                rule: "is not an admissible mode of the bank",
+            })
+    }
+
+    fn check(&self, s: &MonitorSample<'_>) -> Result<(), DetectError> {
+        let bad = |field: &'static str, value: f64| {
+            Err(DetectError::NonFiniteInput {
+                field,
+                t: s.t,
+                value,
+            })
+        };
+        if !s.t.is_finite() {
+            return bad("t", s.t);
+        }
+        if !s.u_intended.is_finite() {
+            return bad("u_intended", s.u_intended);
+        }
+        if !s.q_s.is_finite() {
+            return bad("q_s", s.q_s);
+        }
+        if let Some(&v) = s.readings.iter().find(|v| !v.is_finite()) {
+            return bad("readings", v);
+        }
+        if s.readings.len() != self.obs.len() {
+            return Err(DetectError::BadInput {
+                field: "readings",
+                t: s.t,
+                value: s.readings.len() as f64,
+                rule: "must have one reading per channel of the layout",
+            });
+        }
+        if !(s.t > self.last_t) {
+            return Err(DetectError::BadInput {
+                field: "t",
+                t: s.t,
+                value: s.t,
+                rule: "samples must come in increasing time",
+            });
+        }
+        Ok(())
+    }
+
+    /// The outlet flow the meter measured: the outlet channel, else the intended law inverted,
+    /// else the tracker's own outlet flux.
+    fn y_meas(&self, s: &MonitorSample<'_>) -> f64 {
+        if let Some(c) = self.obs.outlet() {
+            return s.readings[c];
+        }
+        self.modes[self.sigma]
+            .law
+            .invert(s.u_intended)
+            .unwrap_or(self.last_outflow)
+    }
+
+    /// Takes one sample; see [`ResidualGenerator::step`].
+    pub fn step(&mut self, s: &MonitorSample<'_>) -> Result<&Residuals, DetectError> {
+        self.check(s)?;
+        let sigma = self.mode_index(s.sigma, s.t)?;
+        if !self.started {
+            self.started = true;
+            self.sigma = sigma;
+            self.tracker = self.new_tracker(sigma)?;
+            self.last_outflow = self.tracker.main.outflow();
+            self.acc.t_start = s.t;
+            self.snapshot(0, s.t);
+        } else {
+            for (z, r) in self.acc.z.iter_mut().zip(s.readings) {
+                *z += r;
+            }
+            self.acc.readings += 1;
+            if self.acc.demands == self.block_len {
+                self.finish_block(s.t)?;
+            }
+        }
+        self.last_t = s.t;
+        if self.acc.demands == 0 {
+            self.acc.sigma_start = sigma;
+        }
+        if sigma != self.sigma {
+            self.acc.switch = Some(Switch {
+                t: s.t,
+                from: self.sigma,
+                to: sigma,
+            });
+            self.sigma = sigma;
+        }
+        let y = self.y_meas(s);
+        self.acc.demand_intended += (s.q_s + s.u_intended).max(0.0);
+        for (m, d) in self.acc.demand_law.iter_mut().enumerate() {
+            let u = if m == sigma {
+                s.u_intended
+            } else {
+                self.modes[m].law.u(y)
+            };
+            *d += (s.q_s + u).max(0.0);
+        }
+        self.acc.demands += 1;
+        Ok(&self.residuals)
+    }
+
+    fn finish_block(&mut self, t_end: f64) -> Result<(), DetectError> {
+        let a = &mut self.acc;
+        let inv_d = 1.0 / a.demands as f64;
+        let inv_r = 1.0 / a.readings.max(1) as f64;
+        let block = Block {
+            index: self.block,
+            t_start: a.t_start,
+            t_end,
+            sigma_start: a.sigma_start,
+            demand_intended: a.demand_intended * inv_d,
+            demand_law: a.demand_law.iter().map(|d| d * inv_d).collect(),
+            z: a.z.iter().map(|z| z * inv_r).collect(),
+            samples: a.readings,
+            switch: a.switch.take(),
+        };
+        a.t_start = t_end;
+        a.demands = 0;
+        a.readings = 0;
+        a.demand_intended = 0.0;
+        a.demand_law.iter_mut().for_each(|d| *d = 0.0);
+        a.z.iter_mut().for_each(|z| *z = 0.0);
+        self.block += 1;
+        self.log.push_back(block.clone());
+        self.process(&block, false)?;
+        self.statistic();
+        Ok(())
+    }
+
+    fn snapshot(&mut self, block: u64, t: f64) {
+        self.snapshots.push_back(Snapshot {
+            block,
+            t,
+            tracker: self.tracker.clone(),
+        });
+        // keep the newest snapshot at or before t - delay - one period, and all later ones
+        let keep_after = t - self.identification_delay - self.settings.snapshot_every_s;
+        while self.snapshots.len() > 1 && self.snapshots[1].t <= keep_after {
+            self.snapshots.pop_front();
+        }
+        let oldest = self.snapshots[0].block;
+        while self.log.front().is_some_and(|b| b.index < oldest) {
+            self.log.pop_front();
+        }
+    }
+
+    /// A fork of law `law`: a clone of the main filter.
+    fn spawn(&mut self, family: Family, law: usize, t: f64) {
+        self.forks.push(Fork {
+            plant: self.tracker.main.clone(),
+            family,
+            law,
+            start_s: t,
+            llr: 0.0,
+        });
+    }
+
+    /// Rewinds the tracker to the switch minus the identification delay, changes its mode there
+    /// and replays the logged blocks up to (not including) block `current`.
+    fn replay(&mut self, sw: Switch, current: u64) -> Result<(), DetectError> {
+        let t_c = sw.t - self.identification_delay;
+        let Some(i) = self.snapshots.iter().rposition(|s| s.t <= t_c + 1e-9).or(
+            if self.snapshots.is_empty() {
+                None
+            } else {
+                Some(0)
+            },
+        ) else {
+            self.tracker.change_mode(&self.factory, &self.modes, sw.to);
+            return Ok(());
+        };
+        self.snapshots.truncate(i + 1);
+        let snap = self.snapshots[i].clone();
+        self.tracker = snap.tracker;
+        self.forks.clear();
+        let blocks: Vec<Block> = self
+            .log
+            .iter()
+            .filter(|b| b.index >= snap.block && b.index < current)
+            .cloned()
+            .collect();
+        let mut changed = false;
+        for b in &blocks {
+            if !changed && b.t_start + 1e-9 >= t_c {
+                self.tracker.change_mode(&self.factory, &self.modes, sw.to);
+                changed = true;
+            }
+            self.process(b, true)?;
+        }
+        if !changed {
+            self.tracker.change_mode(&self.factory, &self.modes, sw.to);
+        }
+        self.diag.replays += 1;
+        Ok(())
+    }
+
+    /// One block: switch handling, the main filter and the forks at the fitted `v_f`, every
+    /// estimator advanced over the block, innovations and log-likelihood ratios, the `v_f` fit,
+    /// nudging, pruning.
+    fn process(&mut self, b: &Block, replaying: bool) -> Result<(), DetectError> {
+        if let Some(sw) = b.switch {
+            if !replaying {
+                if self.settings.replay_at_switch {
+                    self.replay(sw, b.index)?;
+                } else {
+                    self.tracker.change_mode(&self.factory, &self.modes, sw.to);
+                }
+            }
+        }
+        // the main filter and every fork follow the fitted v_f
+        let rho_out = self.modes[self.tracker.mode].rho_star;
+        let v_hat = match &self.tracker.ensemble {
+            Some(e) => e.v_f,
+            None => self.tracker.v_f_estimate(),
+        };
+        if (v_hat - self.tracker.main_v_f).abs() > 0.0 {
+            let fd = self.factory.diagram(v_hat);
+            self.tracker.main.set_diagram(fd, rho_out);
+            self.tracker.main_v_f = v_hat;
+            for f in &mut self.forks {
+                f.plant.set_diagram(fd, rho_out);
+            }
+        }
+        if let Some(sw) = b.switch {
+            self.forks.retain(|f| f.family != Family::Previous);
+            self.spawn(Family::Previous, sw.from, b.t_start);
+        }
+        if b.index.is_multiple_of(self.fork_every) {
+            for m in 0..self.modes.len() {
+                if m != b.sigma_start {
+                    self.spawn(Family::Mode(m), m, b.t_start);
+                }
+            }
+        }
+        let channels = self.obs.len();
+        let w = 1.0 / self.substeps as f64;
+        // the grid copies (open loop; nudging method) or the ensemble members (EnKF)
+        self.pred.iter_mut().for_each(|p| *p = 0.0);
+        let mut failed: Vec<usize> = Vec::new();
+        if let Some(ens) = self.tracker.ensemble.as_mut() {
+            let demands = ens.demands(b.demand_intended, self.settings.demand_noise);
+            for (j, p) in ens.members.iter_mut().enumerate() {
+                let row = &mut self.pred[j * channels..(j + 1) * channels];
+                if advance(p, demands[j], self.substeps, &mut self.obs, w, row).is_err() {
+                    failed.push(j);
+                }
+            }
+        } else {
+            for (g, copy) in self.tracker.copies.iter_mut().enumerate() {
+                let row = &mut self.pred[g * channels..(g + 1) * channels];
+                if advance(
+                    copy,
+                    b.demand_intended,
+                    self.substeps,
+                    &mut self.obs,
+                    w,
+                    row,
+                )
+                .is_err()
+                {
+                    failed.push(g);
+                }
+            }
+        }
+        // the main filter
+        let pm = &mut self.diag.prediction;
+        pm.iter_mut().for_each(|p| *p = 0.0);
+        if advance(
+            &mut self.tracker.main,
+            b.demand_intended,
+            self.substeps,
+            &mut self.obs,
+            w,
+            pm,
+        )
+        .is_err()
+        {
+            self.recover_main(b.t_end)?;
+        }
+        if !failed.is_empty() {
+            self.recover(&failed);
+        }
+        // the observation variance and H0's innovations
+        let scale = {
+            let seg = &self.factory.segment;
+            let m = &self.modes[self.tracker.mode];
+            let v_star = m.v_f * (1.0 - (m.rho_star / seg.rho_max).powf(seg.gamma));
+            [m.rho_star * v_star, v_star, m.rho_star]
+        };
+        let me2 = self.settings.model_error * self.settings.model_error;
+        let k = self.settings.huber_k;
+        let dt_b = (b.t_end - b.t_start).max(1e-9);
+        let mut rho0 = 0.0;
+        for c in 0..channels {
+            let z = b.z[c];
+            let q = self.obs.quantities()[c] as usize;
+            let floor = 1e-3 * scale[q];
+            let noise = self.noise_var[c] / b.samples.max(1) as f64;
+            // timing jitter: the denoised rate of change of the readings
+            let rate = match self.z_prev.get(c) {
+                Some(&zp) => {
+                    let sd = (z * z * noise * 2.0).sqrt();
+                    ((z - zp).abs() - 3.0 * sd).max(0.0) / dt_b
+                }
+                None => 0.0,
+            };
+            let jitter = self.settings.timing_s * rate.max(self.rate_prev[c]);
+            self.rate_prev[c] = rate;
+            let var = z * z * (noise + me2) + floor * floor + jitter * jitter;
+            self.inv_var[c] = 1.0 / var;
+        }
+        self.z_prev.clone_from(&b.z);
+        let cap_rho = self.settings.rho_cap_fraction * self.factory.segment.rho_max;
+        // the analysis (EnKF): the gain, and the innovation variance of the likelihood
+        if let Some(ens) = self.tracker.ensemble.as_mut() {
+            let r: Vec<f64> = self.inv_var.iter().map(|iv| 1.0 / iv).collect();
+            ens.analyse(
+                &self.pred,
+                channels,
+                &b.z,
+                &r,
+                self.settings.inflation,
+                cap_rho,
+            );
+            for (iv, sd) in self.inv_var.iter_mut().zip(&ens.s_diag) {
+                if sd.is_finite() && *sd > 0.0 {
+                    *iv = 1.0 / sd;
+                }
+            }
+        }
+        for c in 0..channels {
+            let z = b.z[c];
+            let u = (z - self.diag.prediction[c]) * self.inv_var[c].sqrt();
+            self.diag.observation[c] = z;
+            self.diag.innovation[c] = u;
+            rho0 += huber(u, k);
+        }
+        let (gain, cap) = (
+            self.settings.nudge,
+            self.settings.rho_cap_fraction * self.factory.segment.rho_max,
+        );
+        // forks: each its own filter; the ratio of its innovations' likelihood to H0's
+        let mut f = 0;
+        while f < self.forks.len() {
+            self.pred_fork.iter_mut().for_each(|p| *p = 0.0);
+            let fork = &mut self.forks[f];
+            let ok = advance(
+                &mut fork.plant,
+                b.demand_law[fork.law],
+                self.substeps,
+                &mut self.obs,
+                w,
+                &mut self.pred_fork,
+            )
+            .is_ok();
+            let mut rho_f = 0.0;
+            for c in 0..channels {
+                let u = (b.z[c] - self.pred_fork[c]) * self.inv_var[c].sqrt();
+                rho_f += huber(u, k);
+            }
+            let llr = rho0 - rho_f;
+            if ok && llr.is_finite() {
+                fork.llr += llr;
+                match &self.tracker.ensemble {
+                    Some(ens) => {
+                        let e: Vec<f64> =
+                            (0..channels).map(|c| b.z[c] - self.pred_fork[c]).collect();
+                        ens.correct(&mut fork.plant, &e, cap, &self.factory);
+                    }
+                    None => self
+                        .obs
+                        .nudge(&mut fork.plant, &self.pred_fork, &b.z, gain, cap),
+                }
+                f += 1;
+            } else {
+                self.forks.swap_remove(f);
+                self.diag.fork_failures += 1;
+            }
+        }
+        // the v_f fit (one-block-ahead errors of the grid), nudging of the main filter, the
+        // grid's restart from it
+        match &self.tracker.ensemble {
+            Some(ens) => {
+                let e: Vec<f64> = (0..channels)
+                    .map(|c| b.z[c] - self.diag.prediction[c])
+                    .collect();
+                ens.correct(&mut self.tracker.main, &e, cap, &self.factory);
+            }
+            None => {
+                self.tracker
+                    .update_fit(&self.pred, channels, &b.z, &self.inv_var, self.forget);
+                self.obs.nudge(
+                    &mut self.tracker.main,
+                    &self.diag.prediction,
+                    &b.z,
+                    gain,
+                    cap,
+                );
+                if (b.index + 1).is_multiple_of(self.vf_window) {
+                    self.tracker.resync(&self.factory, rho_out);
+                }
+            }
+        }
+        // pruning
+        let (refute, max_age) = (self.settings.refute, self.settings.fork_max_age_s);
+        self.forks
+            .retain(|f| f.llr > -refute && b.t_end - f.start_s <= max_age + 1e-9);
+        self.last_outflow = self.tracker.main.outflow();
+        let next = b.index + 1;
+        if next.is_multiple_of(self.snapshot_every) {
+            self.snapshot(next, b.t_end);
+        }
+        self.diag.blocks += 1;
+        Ok(())
+    }
+
+    /// The main filter broke down: it restarts from the grid copy nearest its `v_f` (that copy's
+    /// state, the main filter's diagram); forks, clones of the broken filter, are dropped.
+    fn recover_main(&mut self, t: f64) -> Result<(), DetectError> {
+        let tr = &mut self.tracker;
+        let i = (0..tr.copies.len())
+            .min_by(|&a, &b| {
+                (tr.v_f[a] - tr.main_v_f)
+                    .abs()
+                    .total_cmp(&(tr.v_f[b] - tr.main_v_f).abs())
+            })
+            .unwrap_or(0);
+        let rho_out = self.modes[tr.mode].rho_star;
+        let mut c = tr.copies[i].clone();
+        c.set_diagram(self.factory.diagram(tr.main_v_f), rho_out);
+        if c.rho().iter().any(|r| !r.is_finite()) {
+            return Err(DetectError::Estimator {
+                t,
+                source: rampguard_model::StepError::NonFinite {
+                    t,
+                    cell: 0,
+                    value: f64::NAN,
+                },
+            });
+        }
+        tr.main = c;
+        self.diag.fork_failures += self.forks.len() as u64;
+        self.forks.clear();
+        self.diag.recoveries += 1;
+        Ok(())
+    }
+
+    /// Failed grid copies restart from the main filter (their own diagram); their prediction
+    /// for this block is the main filter's.
+    fn recover(&mut self, failed: &[usize]) {
+        let channels = self.obs.len();
+        let rho_out = self.modes[self.tracker.mode].rho_star;
+        if let Some(ens) = self.tracker.ensemble.as_mut() {
+            for &i in failed {
+                let v = ens.members[i].diagram().v_f;
+                let mut c = self.tracker.main.clone();
+                c.set_diagram(self.factory.diagram(v), rho_out);
+                ens.members[i] = c;
+                self.pred[i * channels..(i + 1) * channels].copy_from_slice(&self.diag.prediction);
+                self.diag.recoveries += 1;
+            }
+            return;
+        }
+        for &i in failed {
+            let mut c = self.tracker.main.clone();
+            c.set_diagram(self.factory.diagram(self.tracker.v_f[i]), rho_out);
+            self.tracker.copies[i] = c;
+            self.pred[i * channels..(i + 1) * channels].copy_from_slice(&self.diag.prediction);
+            self.diag.recoveries += 1;
+        }
+    }
+
+    /// `S_a = max(0, max over forks of family a of LLR)`, `r = max_a S_a`.
+    fn statistic(&mut self) {
+        let m = self.modes.len();
+        let comps = &mut self.residuals.components;
+        comps.iter_mut().for_each(|c| *c = 0.0);
+        self.diag.change_time.iter_mut().for_each(|c| *c = None);
+        let mut best_llr = vec![f64::NEG_INFINITY; m + 1];
+        for f in &self.forks {
+            let i = match f.family {
+                Family::Mode(k) => k,
+                Family::Previous => m,
+            };
+            if f.llr > best_llr[i] {
+                best_llr[i] = f.llr;
+                self.diag.change_time[i] = Some(f.start_s);
+            }
+        }
+        let (mut r, mut best) = (0.0, 0);
+        let mut best_raw = f64::NEG_INFINITY;
+        for i in 0..=m {
+            comps[i] = best_llr[i].max(0.0);
+            // the most likely alternative, also when every ratio is negative
+            if best_llr[i] > best_raw {
+                best_raw = best_llr[i];
+                best = i;
+            }
+            if comps[i] > r {
+                r = comps[i];
+            }
+        }
+        self.residuals.r = r;
+        self.residuals.best = best;
+        self.diag.v_f = self.tracker.main_v_f;
+        self.diag.tracker_mode = self.modes[self.tracker.mode].id;
+        self.diag.forks = self.forks.len();
+    }
+}
+
+/// Huber's `rho_k(u)`: `u^2/2` for `|u| <= k`, `k |u| - k^2/2` beyond (the negative log of the
+/// innovation density up to a constant).
+fn huber(u: f64, k: f64) -> f64 {
+    let a = u.abs();
+    if a <= k {
+        0.5 * a * a
+    } else {
+        k * a - 0.5 * k * k
+    }
+}
+
+/// Advances `plant` over one block with a held `demand` in `substeps` steps and adds the mean of
+/// its readings after each step to `row`.
+fn advance(
+    plant: &mut ArzPlant,
+    demand: f64,
+    substeps: usize,
+    obs: &mut ObservationMap,
+    weight: f64,
+    row: &mut [f64],
+) -> Result<(), rampguard_model::StepError> {
+    for _ in 0..substeps {
+        plant.step(demand, None)?;
+        obs.accumulate(plant, weight, row);
+    }
+    Ok(())
+}
+
+impl ResidualGenerator for NonlinearBank {
+    fn labels(&self) -> Vec<String> {
+        self.modes
+            .iter()
+            .map(|m| format!("llr_mode{}", m.id))
+            .chain(std::iter::once("llr_previous".to_string()))
+            .collect()
+    }
+
+    fn component_name(&self, best: usize) -> String {
+        match self.modes.get(best) {
+            Some(m) => m.id.to_string(),
+            None if best == self.modes.len() => "previous".to_string(),
+            None => String::new(),
+        }
+    }
+
+    fn step(&mut self, sample: &MonitorSample<'_>) -> Result<&Residuals, DetectError> {
+        NonlinearBank::step(self, sample)
+    }
+
+    fn last(&self) -> &Residuals {
+        &self.residuals
+    }
+
+    fn clone_box(&self) -> Box<dyn ResidualGenerator> {
+        Box::new(self.clone())
+    }
+}

@@ -1,0 +1,214 @@
+//! `[detector.nonlinear]`: the settings of the nonlinear hypothesis bank, with their defaults and
+//! one `validate(prefix)`.
+
+use rampguard_model::field::Checks;
+use rampguard_model::{FieldError, Order};
+use serde::{Deserialize, Serialize};
+
+/// How the estimators assimilate the readings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// A deterministic ensemble Kalman filter on `(rho, v, v_f, queue)`; its gain corrects the
+    /// central filter and every fork ([`crate::nonlinear::ensemble`]).
+    Enkf,
+    /// Local output injection at the sensors and a `v_f` grid fitted by multiple shooting
+    /// ([`crate::nonlinear::ObservationMap::nudge`], [`crate::nonlinear::tracker`]).
+    Nudging,
+}
+
+/// Settings of the nonlinear hypothesis bank ([`crate::nonlinear::NonlinearBank`]).
+///
+/// Every default is what the lab (`crates/detect/examples/nonlinear_lab.rs`) measured on nominal
+/// runs; none was chosen from attacked runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NonlinearSettings {
+    /// Assimilation method. Default `enkf`.
+    pub method: Method,
+    /// Ensemble members (EnKF). Default 12.
+    pub ensemble: u32,
+    /// Multiplicative inflation of the ensemble anomalies at every analysis (EnKF). Default 1.02.
+    pub inflation: f64,
+    /// Relative standard deviation of each member's demand perturbation per block (EnKF process
+    /// noise). Default 0.02.
+    pub demand_noise: f64,
+    /// Cell width of the estimators' own grid [m] (the closest width dividing the segment).
+    /// Default 10 m.
+    pub dx: f64,
+    /// Scheme order of the estimators (1: Godunov/HLL + Euler, 2: MUSCL + SSP-RK2, as the plant).
+    /// Default 2.
+    pub order: u8,
+    /// CFL number of the estimators' internal step at the largest possible wave speed
+    /// `max(1, gamma) (max_m v_f,m + vf_half_width)`. Default 0.9.
+    pub cfl: f64,
+    /// Assimilation period [s]: the samples of one block are averaged into one observation and the
+    /// estimators advance over the block with the block-averaged demand; rounded to a whole
+    /// number of samples (at least one). Default 0.5 s.
+    pub block_s: f64,
+    /// The inlet density cap of the estimators as a fraction of `rho_m` (the plant's
+    /// `numerics.rho_cap_fraction`). Default 0.98.
+    pub rho_cap_fraction: f64,
+    /// Half-width of the `v_f` offset range the grid spans about each mode's nominal `v_f` [m/s]
+    /// (the plant draws the offset uniformly in `+-2.5`). Default 2.5.
+    pub vf_half_width: f64,
+    /// Points of the `v_f` grid (odd, so that the nominal `v_f` is one of them). Default 5.
+    pub vf_points: u32,
+    /// Forgetting time of the `v_f` fit [s]; 0 means no forgetting (the offset is constant per
+    /// mode, and the fit restarts at every mode change). Default 0.
+    pub vf_memory_s: f64,
+    /// Relative standard deviation of the model error of a block-averaged reading (added in
+    /// quadrature to the measurement noise of the block mean). Default 0.01.
+    pub model_error: f64,
+    /// A new "law of mode m since now" hypothesis is forked from the tracker every
+    /// `max(fork_every_s, fork_spacing * x_first / v*_min)` [s] for every mode `m` other than the
+    /// intended one (`x_first` the position of the sensor nearest the inlet, `v*_min` the slowest
+    /// mode's equilibrium speed: the change time needs a resolution that is a fraction of the
+    /// time its signature takes to reach a sensor). Default 5 s.
+    pub fork_every_s: f64,
+    /// See `fork_every_s`. Default 0.1.
+    pub fork_spacing: f64,
+    /// A fork older than this is dropped [s]. Default 250 s.
+    pub fork_max_age_s: f64,
+    /// A fork whose log-likelihood ratio falls below `-refute` is dropped (refuted). Default 50.
+    pub refute: f64,
+    /// At a supervisor switch, rewind the tracker to `switch - identification_delay` (when the
+    /// traffic mode changed), give it the new mode's diagram there and replay the logged inputs
+    /// up to the switch. Default true.
+    pub replay_at_switch: bool,
+    /// Period of the tracker snapshots kept for the replay [s]. Default 5 s.
+    pub snapshot_every_s: f64,
+    /// Output-injection gain: the fraction of each block's innovation that corrects the cells
+    /// that produce the reading, in every estimator ([`crate::nonlinear::ObservationMap::nudge`]).
+    /// 0 leaves the copies open-loop. Default 0.
+    pub nudge: f64,
+    /// Half-width `k` of the Gaussian core of the innovation density, in standard deviations:
+    /// `-log f(u) = u^2/2` for `|u| <= k`, `k |u| - k^2/2` beyond (Huber's least favourable
+    /// density). Default 2.
+    pub huber_k: f64,
+    /// Timing error of the model [s]: a reading that changes at rate `dz/dt` adds
+    /// `(timing_s dz/dt)^2` to the stated variance (the rate from the block means, less three
+    /// standard deviations of their noise; the larger of this block's and the previous one's).
+    /// Default 1 s.
+    pub timing_s: f64,
+    /// The `v_f` grid's copies restart from the main filter's state every `vf_window_s` [s]
+    /// (multiple shooting: each window is an open-loop prediction from a synchronised state).
+    /// Default 60 s.
+    pub vf_window_s: f64,
+}
+
+impl Default for NonlinearSettings {
+    fn default() -> Self {
+        Self {
+            method: Method::Enkf,
+            ensemble: 12,
+            inflation: 1.02,
+            demand_noise: 0.02,
+            dx: 20.0,
+            order: 1,
+            cfl: 0.9,
+            block_s: 0.5,
+            rho_cap_fraction: 0.98,
+            vf_half_width: 2.5,
+            vf_points: 5,
+            vf_memory_s: 0.0,
+            model_error: 0.01,
+            fork_every_s: 5.0,
+            fork_spacing: 0.1,
+            fork_max_age_s: 250.0,
+            refute: 50.0,
+            replay_at_switch: true,
+            snapshot_every_s: 5.0,
+            nudge: 0.3,
+            huber_k: 2.0,
+            timing_s: 1.0,
+            vf_window_s: 60.0,
+        }
+    }
+}
+
+impl NonlinearSettings {
+    /// The scheme order.
+    pub fn scheme_order(&self) -> Order {
+        if self.order == 1 {
+            Order::First
+        } else {
+            Order::Second
+        }
+    }
+
+    /// Every violated rule, named `{prefix}.dx`, ...
+    pub fn validate(&self, prefix: &str) -> Vec<FieldError> {
+        let mut c = Checks::new(prefix);
+        if !(2..=256).contains(&self.ensemble) {
+            c.err("ensemble", self.ensemble.to_string(), "must be in 2..=256");
+        }
+        c.within("inflation", self.inflation, 1.0, 2.0);
+        c.within("demand_noise", self.demand_noise, 0.0, 0.5);
+        c.positive("dx", self.dx);
+        if !(self.order == 1 || self.order == 2) {
+            c.err("order", self.order.to_string(), "must be 1 or 2");
+        }
+        c.above_within("cfl", self.cfl, 0.0, 1.0);
+        c.positive("block_s", self.block_s);
+        c.above_within("rho_cap_fraction", self.rho_cap_fraction, 0.0, 1.0);
+        c.non_negative("vf_half_width", self.vf_half_width);
+        if self.vf_points == 0 || self.vf_points % 2 == 0 || self.vf_points > 41 {
+            c.err(
+                "vf_points",
+                self.vf_points.to_string(),
+                "must be odd and in 1..=41",
+            );
+        }
+        c.non_negative("vf_memory_s", self.vf_memory_s);
+        c.positive("model_error", self.model_error);
+        c.positive("fork_every_s", self.fork_every_s);
+        c.non_negative("fork_spacing", self.fork_spacing);
+        c.positive("fork_max_age_s", self.fork_max_age_s);
+        c.positive("refute", self.refute);
+        c.positive("snapshot_every_s", self.snapshot_every_s);
+        c.within("nudge", self.nudge, 0.0, 1.0);
+        c.positive("huber_k", self.huber_k);
+        c.non_negative("timing_s", self.timing_s);
+        c.positive("vf_window_s", self.vf_window_s);
+        c.into_errors()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_validate_and_errors_name_the_field() {
+        assert!(
+            NonlinearSettings::default()
+                .validate("detector.nonlinear")
+                .is_empty()
+        );
+        let bad = NonlinearSettings {
+            dx: f64::NAN,
+            order: 3,
+            vf_points: 4,
+            ..NonlinearSettings::default()
+        };
+        let e = bad.validate("detector.nonlinear");
+        let paths: Vec<&str> = e.iter().map(|e| e.path.as_str()).collect();
+        assert_eq!(
+            paths,
+            [
+                "detector.nonlinear.dx",
+                "detector.nonlinear.order",
+                "detector.nonlinear.vf_points"
+            ]
+        );
+    }
+
+    #[test]
+    fn unknown_keys_are_refused() {
+        let e: Result<NonlinearSettings, _> = serde_json::from_str(r#"{"dx": 5.0, "dxx": 1}"#);
+        assert!(e.is_err());
+        let s: NonlinearSettings = serde_json::from_str(r#"{"dx": 5.0}"#).unwrap();
+        assert!((s.dx - 5.0).abs() < 1e-15 && s.vf_points == 5);
+    }
+}

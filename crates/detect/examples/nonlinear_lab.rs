@@ -581,6 +581,7 @@ fn causal_bound(twin: &Record, att: &Record, idx: &[usize], nch: usize) -> Optio
     None
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_detectors(
     twin: &Record,
     att: &Record,
@@ -620,7 +621,7 @@ fn run_detectors(
             None => (modes(), *settings),
         };
         let bank =
-            NonlinearBank::new(segment(), &ms, &layout, &noise, DELAY, dt, 7, st).expect("bank");
+            NonlinearBank::new(segment(), &ms, &layout, &noise, DELAY, dt, st).expect("bank");
         let t0 = Instant::now();
         let mut d = DetRun {
             bank,
@@ -818,15 +819,15 @@ fn trace(args: &Args, settings: &NonlinearSettings, lays: &[(String, Vec<SensorS
     } else {
         (modes(), *settings)
     };
-    let mut bank = NonlinearBank::new(segment(), &ms, &layout, &noise, DELAY, info.dt, seed, st)
-        .expect("bank");
+    let mut bank =
+        NonlinearBank::new(segment(), &ms, &layout, &noise, DELAY, info.dt, st).expect("bank");
     println!(
         "# seed {seed} dv {:?} effective {:?} bound {:?}",
         info.dv,
         att.effective,
         causal_bound(&twin, &att, &idx, nch)
     );
-    let mut header = String::from("t,r,best,vf,forks,queue,tq,lam_in,tlam_in,veh,tveh");
+    let mut header = String::from("t,r,best,vf,forks,queue,tq,lam_in,tlam_in,veh,tveh,var");
     for c in 0..idx.len() {
         header.push_str(&format!(",z{c},y{c},e{c}"));
     }
@@ -857,7 +858,7 @@ fn trace(args: &Args, settings: &NonlinearSettings, lays: &[(String, Vec<SensorS
             let v = p.velocity();
             let ne = p.grid().n;
             let ratio = rec.dump.len() / ne;
-            for i in 0..ne {
+            for (i, vi) in v.iter().enumerate().take(ne) {
                 let pr: f64 = rec.dump[i * ratio..(i + 1) * ratio]
                     .iter()
                     .map(|x| x.0)
@@ -874,7 +875,7 @@ fn trace(args: &Args, settings: &NonlinearSettings, lays: &[(String, Vec<SensorS
                     pr,
                     pv,
                     p.rho()[i],
-                    v[i]
+                    vi
                 );
             }
         }
@@ -896,8 +897,9 @@ fn trace(args: &Args, settings: &NonlinearSettings, lays: &[(String, Vec<SensorS
                     p.velocity()[0] - p.diagram().pressure(p.rho()[0])
                 },
                 rec.vehicles[n],
-                bank.tracker_state().vehicles()
+                bank.tracker_state().vehicles(),
             );
+            line.push_str(&format!(",{}", d.variant));
             for c in 0..idx.len() {
                 line.push_str(&format!(
                     ",{:.4},{:.4},{:.2}",

@@ -1378,6 +1378,35 @@ fn stage<P: Pressure, const MUSCL: bool>(
 // corrections (nudging) without resetting the accounting, and the inlet's regime. Nothing here
 // changes how the plant steps.
 impl ArzPlant {
+    /// `p(rho)` of the current diagram, without `powf` when `gamma = 1` (`(v_f/rho_m) rho`, the
+    /// stages' form).
+    fn pressure_fast(&self, rho: f64) -> f64 {
+        if self.fd.is_linear() {
+            self.fd.v_f / self.fd.rho_max * rho
+        } else {
+            self.fd.pressure(rho)
+        }
+    }
+
+    /// Changes the free-flow speed of the diagram and the outlet density like
+    /// [`ArzPlant::set_diagram`] (density and speed kept, `m = rho (v + p_new(rho))`), without
+    /// `powf` when `gamma = 1`.
+    pub fn set_free_flow_speed(&mut self, v_f: f64, rho_out: f64) {
+        let old = self.fd;
+        let new = FundamentalDiagram { v_f, ..old };
+        if old.is_linear() {
+            let (a_old, a_new) = (old.v_f / old.rho_max, v_f / old.rho_max);
+            for (r, m) in self.rho.iter().zip(self.m.iter_mut()) {
+                // m = r (v + a_old r) -> r (v + a_new r) = m + (a_new - a_old) r^2
+                *m += (a_new - a_old) * r * r;
+            }
+            self.fd = new;
+            self.rho_out = rho_out;
+        } else {
+            self.set_diagram(new, rho_out);
+        }
+    }
+
     /// Sets cell `i` from density and velocity (`m = rho (v + p(rho))`), leaving the accounting
     /// alone (an estimator's correction is not traffic). `rho` must be in `(0, rho_m]` and `v`
     /// finite and `>= 0`.
@@ -1404,14 +1433,14 @@ impl ArzPlant {
             });
         }
         self.rho[i] = rho;
-        self.m[i] = rho * (v + self.fd.pressure(rho));
+        self.m[i] = rho * (v + self.pressure_fast(rho));
         Ok(())
     }
 
     /// Density and velocity of cell `i` (`None` out of range).
     pub fn cell(&self, i: usize) -> Option<(f64, f64)> {
         let r = *self.rho.get(i)?;
-        Some((r, self.m[i] / r - self.fd.pressure(r)))
+        Some((r, self.m[i] / r - self.pressure_fast(r)))
     }
 
     /// Sets the ramp queue [veh] (clamped at 0) leaving the accounting alone.
@@ -1423,7 +1452,7 @@ impl ArzPlant {
     /// that admits the demand at its free-flow equilibrium state.
     pub fn inlet_free(&self) -> bool {
         let r = self.rho[0];
-        let v = self.m[0] / r - self.fd.pressure(r);
-        v - self.fd.gamma * self.fd.pressure(r) >= 0.0
+        let p = self.pressure_fast(r);
+        self.m[0] / r - p - self.fd.gamma * p >= 0.0
     }
 }

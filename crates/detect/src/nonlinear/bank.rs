@@ -10,7 +10,7 @@ use crate::DetectError;
 use crate::generator::{MonitorSample, ResidualGenerator, Residuals};
 use crate::nonlinear::observe::{ChannelNoise, ObservationMap};
 use crate::nonlinear::tracker::{CopyFactory, Tracker};
-use crate::nonlinear::{Method, ModeModel, NonlinearSettings};
+use crate::nonlinear::{ModeModel, NonlinearSettings};
 
 /// Which alternative a fork belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -28,6 +28,8 @@ pub enum Family {
 #[derive(Debug, Clone)]
 struct Fork {
     plant: ArzPlant,
+    /// offset of its parent variant from the fitted `v_f`
+    offset: f64,
     family: Family,
     law: usize,
     start_s: f64,
@@ -99,6 +101,8 @@ pub struct Diagnostics {
     pub fork_failures: u64,
     /// Replays done at switches.
     pub replays: u64,
+    /// The selected main-filter variant (0: at the fitted `v_f`).
+    pub variant: usize,
 
     /// The tracker's last prediction of the block-mean readings.
     pub prediction: Vec<f64>,
@@ -126,6 +130,7 @@ pub struct NonlinearBank {
     fork_every: u64,
     snapshot_every: u64,
     vf_window: u64,
+    adopt_every: u64,
     forget: f64,
     // state
     started: bool,
@@ -134,13 +139,13 @@ pub struct NonlinearBank {
     acc: Accumulator,
     block: u64,
     tracker: Tracker,
-    seed: u64,
     forks: Vec<Fork>,
     snapshots: VecDeque<Snapshot>,
     log: VecDeque<Block>,
     last_outflow: f64,
     // scratch
     pred: Vec<f64>,
+    pred_main: Vec<f64>,
     pred_fork: Vec<f64>,
     inv_var: Vec<f64>,
     /// the previous block's readings and rate terms (timing jitter of the variance)
@@ -154,10 +159,8 @@ pub struct NonlinearBank {
 impl NonlinearBank {
     /// A bank for `segment` with the admissible `modes` (nominal constants and laws, in any id
     /// order), the monitor's `layout` (resolved on the plant's grid) with each channel's `noise`,
-    /// the supervisor's identification delay [s], the loop's sample period `sample_dt` [s] and
-    /// the seed of the ensemble's process noise (`ChaCha8Rng::seed_from_u64(seed)`, stream 0;
-    /// unused by the nudging method).
-    #[allow(clippy::too_many_arguments)]
+    /// the supervisor's identification delay [s] and the loop's sample period `sample_dt` [s].
+    /// Nothing is random: the bank is a deterministic function of its inputs.
     pub fn new(
         segment: Segment,
         modes: &[ModeModel],
@@ -165,7 +168,6 @@ impl NonlinearBank {
         noise: &[ChannelNoise],
         identification_delay_s: f64,
         sample_dt: f64,
-        seed: u64,
         settings: NonlinearSettings,
     ) -> Result<Self, DetectError> {
         let setting = |field: &'static str, value: f64, rule: &'static str| {
@@ -232,15 +234,21 @@ impl NonlinearBank {
             dt: block_s / substeps as f64,
             half_width: s.vf_half_width,
             points: s.vf_points as usize,
+            offsets: {
+                let mut o = [0.0; 8];
+                for (k, v) in o.iter_mut().enumerate() {
+                    let step = k.div_ceil(2) as f64 * s.variant_dv;
+                    *v = if k % 2 == 1 { -step } else { step };
+                }
+                o
+            },
+            variants: s.variants as usize,
         };
         let obs = ObservationMap::new(layout, segment.length, grid);
         let channels = obs.len();
         let tracker = Tracker::new(&factory, modes, 0)?;
-        let g = tracker.copies.len().max(if s.method == Method::Enkf {
-            s.ensemble as usize
-        } else {
-            0
-        });
+        let g = tracker.copies.len();
+        let nv = tracker.main.len();
         let m = modes.len();
         let every = |sec: f64| ((sec / block_s).round() as u64).max(1);
         let x_first = layout
@@ -265,6 +273,7 @@ impl NonlinearBank {
             fork_every: every(fork_s),
             snapshot_every: every(s.snapshot_every_s),
             vf_window: every(s.vf_window_s),
+            adopt_every: every(s.adopt_every_s),
             forget: if s.vf_memory_s > 0.0 {
                 (-block_s / s.vf_memory_s).exp()
             } else {
@@ -285,12 +294,12 @@ impl NonlinearBank {
             },
             block: 0,
             tracker,
-            seed,
             forks: Vec::new(),
             snapshots: VecDeque::new(),
             log: VecDeque::new(),
             last_outflow: 0.0,
             pred: vec![0.0; g * channels],
+            pred_main: vec![0.0; nv * channels],
             pred_fork: vec![0.0; channels],
             inv_var: vec![0.0; channels],
             z_prev: Vec::new(),
@@ -308,6 +317,7 @@ impl NonlinearBank {
                 recoveries: 0,
                 fork_failures: 0,
                 replays: 0,
+                variant: 0,
                 prediction: vec![0.0; channels],
                 observation: vec![0.0; channels],
                 innovation: vec![0.0; channels],
@@ -346,9 +356,9 @@ impl NonlinearBank {
         &self.diag
     }
 
-    /// The main filter (the intended-law estimate of the plant on the estimator grid).
+    /// The selected main filter (the intended-law estimate of the plant on the estimator grid).
     pub fn tracker_state(&self) -> &ArzPlant {
-        &self.tracker.main
+        self.tracker.selected()
     }
 
     /// The live forks: `(family, law as a 1-based mode id, start time [s], log-likelihood ratio)`.
@@ -359,20 +369,9 @@ impl NonlinearBank {
             .collect()
     }
 
-    /// The tracker of `mode` (with its ensemble for the EnKF method).
+    /// The tracker of `mode`.
     fn new_tracker(&self, mode: usize) -> Result<Tracker, DetectError> {
-        let mut t = Tracker::new(&self.factory, &self.modes, mode)?;
-        if self.settings.method == Method::Enkf {
-            t.ensemble = Some(crate::nonlinear::ensemble::Ensemble::new(
-                &self.factory,
-                &self.modes,
-                mode,
-                self.settings.ensemble as usize,
-                self.seed,
-                0,
-            )?);
-        }
-        Ok(t)
+        Tracker::new(&self.factory, &self.modes, mode)
     }
 
     fn mode_index(&self, id: u32, t: f64) -> Result<usize, DetectError> {
@@ -446,7 +445,7 @@ impl NonlinearBank {
             self.started = true;
             self.sigma = sigma;
             self.tracker = self.new_tracker(sigma)?;
-            self.last_outflow = self.tracker.main.outflow();
+            self.last_outflow = self.tracker.selected().outflow();
             self.acc.t_start = s.t;
             self.snapshot(0, s.t);
         } else {
@@ -529,10 +528,12 @@ impl NonlinearBank {
         }
     }
 
-    /// A fork of law `law`: a clone of the main filter.
+    /// A fork of law `law`: a clone of the selected main filter.
     fn spawn(&mut self, family: Family, law: usize, t: f64) {
+        let k = self.tracker.best;
         self.forks.push(Fork {
-            plant: self.tracker.main.clone(),
+            plant: self.tracker.main[k].clone(),
+            offset: self.tracker.offsets[k],
             family,
             law,
             start_s: t,
@@ -579,31 +580,26 @@ impl NonlinearBank {
         Ok(())
     }
 
-    /// One block: switch handling, the main filter and the forks at the fitted `v_f`, every
-    /// estimator advanced over the block, innovations and log-likelihood ratios, the `v_f` fit,
-    /// nudging, pruning.
+    /// One block: switch handling, the variants and forks at the fitted `v_f`, every estimator
+    /// advanced over the block, innovations and log-likelihood ratios, the selection, nudging,
+    /// the `v_f` fit, pruning.
     fn process(&mut self, b: &Block, replaying: bool) -> Result<(), DetectError> {
-        if let Some(sw) = b.switch {
-            if !replaying {
-                if self.settings.replay_at_switch {
-                    self.replay(sw, b.index)?;
-                } else {
-                    self.tracker.change_mode(&self.factory, &self.modes, sw.to);
-                }
+        if let Some(sw) = b.switch
+            && !replaying
+        {
+            if self.settings.replay_at_switch {
+                self.replay(sw, b.index)?;
+            } else {
+                self.tracker.change_mode(&self.factory, &self.modes, sw.to);
             }
         }
-        // the main filter and every fork follow the fitted v_f
+        // the variants and every fork follow the fitted v_f
         let rho_out = self.modes[self.tracker.mode].rho_star;
-        let v_hat = match &self.tracker.ensemble {
-            Some(e) => e.v_f,
-            None => self.tracker.v_f_estimate(),
-        };
-        if (v_hat - self.tracker.main_v_f).abs() > 0.0 {
-            let fd = self.factory.diagram(v_hat);
-            self.tracker.main.set_diagram(fd, rho_out);
-            self.tracker.main_v_f = v_hat;
+        let v_hat = self.tracker.v_f_estimate();
+        if (v_hat - self.tracker.main_v_f).abs() > VF_STEP {
+            self.tracker.follow(rho_out, v_hat);
             for f in &mut self.forks {
-                f.plant.set_diagram(fd, rho_out);
+                f.plant.set_free_flow_speed(v_hat + f.offset, rho_out);
             }
         }
         if let Some(sw) = b.switch {
@@ -611,61 +607,65 @@ impl NonlinearBank {
             self.spawn(Family::Previous, sw.from, b.t_start);
         }
         if b.index.is_multiple_of(self.fork_every) {
+            // a fork of the pre-switch law in the switch's block would duplicate the
+            // previous-law fork
+            let dup = b.switch.map(|sw| sw.from);
             for m in 0..self.modes.len() {
-                if m != b.sigma_start {
+                if m != b.sigma_start && Some(m) != dup {
                     self.spawn(Family::Mode(m), m, b.t_start);
                 }
             }
         }
         let channels = self.obs.len();
         let w = 1.0 / self.substeps as f64;
-        // the grid copies (open loop; nudging method) or the ensemble members (EnKF)
+        // the grid copies (open loop)
         self.pred.iter_mut().for_each(|p| *p = 0.0);
         let mut failed: Vec<usize> = Vec::new();
-        if let Some(ens) = self.tracker.ensemble.as_mut() {
-            let demands = ens.demands(b.demand_intended, self.settings.demand_noise);
-            for (j, p) in ens.members.iter_mut().enumerate() {
-                let row = &mut self.pred[j * channels..(j + 1) * channels];
-                if advance(p, demands[j], self.substeps, &mut self.obs, w, row).is_err() {
-                    failed.push(j);
-                }
-            }
-        } else {
-            for (g, copy) in self.tracker.copies.iter_mut().enumerate() {
-                let row = &mut self.pred[g * channels..(g + 1) * channels];
-                if advance(
-                    copy,
-                    b.demand_intended,
-                    self.substeps,
-                    &mut self.obs,
-                    w,
-                    row,
-                )
-                .is_err()
-                {
-                    failed.push(g);
-                }
+        for (g, copy) in self.tracker.copies.iter_mut().enumerate() {
+            let row = &mut self.pred[g * channels..(g + 1) * channels];
+            if advance(
+                copy,
+                b.demand_intended,
+                self.substeps,
+                &mut self.obs,
+                w,
+                row,
+            )
+            .is_err()
+            {
+                failed.push(g);
             }
         }
-        // the main filter
-        let pm = &mut self.diag.prediction;
-        pm.iter_mut().for_each(|p| *p = 0.0);
-        if advance(
-            &mut self.tracker.main,
-            b.demand_intended,
-            self.substeps,
-            &mut self.obs,
-            w,
-            pm,
-        )
-        .is_err()
-        {
-            self.recover_main(b.t_end)?;
+        // the variants
+        let nv = self.tracker.main.len();
+        self.pred_main.iter_mut().for_each(|p| *p = 0.0);
+        let mut failed_main: Vec<usize> = Vec::new();
+        for (k, copy) in self.tracker.main.iter_mut().enumerate() {
+            let row = &mut self.pred_main[k * channels..(k + 1) * channels];
+            if advance(
+                copy,
+                b.demand_intended,
+                self.substeps,
+                &mut self.obs,
+                w,
+                row,
+            )
+            .is_err()
+            {
+                failed_main.push(k);
+            }
+        }
+        if !failed_main.is_empty() {
+            self.recover_main(&failed_main, b.t_end)?;
         }
         if !failed.is_empty() {
             self.recover(&failed);
         }
-        // the observation variance and H0's innovations
+        let best = self.tracker.best;
+        self.diag
+            .prediction
+            .copy_from_slice(&self.pred_main[best * channels..(best + 1) * channels]);
+        // the stated variance and H0's innovations
         let scale = {
             let seg = &self.factory.segment;
             let m = &self.modes[self.tracker.mode];
@@ -675,7 +675,6 @@ impl NonlinearBank {
         let me2 = self.settings.model_error * self.settings.model_error;
         let k = self.settings.huber_k;
         let dt_b = (b.t_end - b.t_start).max(1e-9);
-        let mut rho0 = 0.0;
         for c in 0..channels {
             let z = b.z[c];
             let q = self.obs.quantities()[c] as usize;
@@ -695,30 +694,24 @@ impl NonlinearBank {
             self.inv_var[c] = 1.0 / var;
         }
         self.z_prev.clone_from(&b.z);
-        let cap_rho = self.settings.rho_cap_fraction * self.factory.segment.rho_max;
-        // the analysis (EnKF): the gain, and the innovation variance of the likelihood
-        if let Some(ens) = self.tracker.ensemble.as_mut() {
-            let r: Vec<f64> = self.inv_var.iter().map(|iv| 1.0 / iv).collect();
-            ens.analyse(
-                &self.pred,
-                channels,
+        let score = |pred: &[f64], z: &[f64], inv_var: &[f64]| -> f64 {
+            (0..pred.len())
+                .map(|c| huber((z[c] - pred[c]) * inv_var[c].sqrt(), k))
+                .sum()
+        };
+        let mut scores = vec![0.0; nv];
+        for (kk, sc) in scores.iter_mut().enumerate() {
+            *sc = score(
+                &self.pred_main[kk * channels..(kk + 1) * channels],
                 &b.z,
-                &r,
-                self.settings.inflation,
-                cap_rho,
+                &self.inv_var,
             );
-            for (iv, sd) in self.inv_var.iter_mut().zip(&ens.s_diag) {
-                if sd.is_finite() && *sd > 0.0 {
-                    *iv = 1.0 / sd;
-                }
-            }
         }
+        let rho0 = scores[best];
         for c in 0..channels {
             let z = b.z[c];
-            let u = (z - self.diag.prediction[c]) * self.inv_var[c].sqrt();
             self.diag.observation[c] = z;
-            self.diag.innovation[c] = u;
-            rho0 += huber(u, k);
+            self.diag.innovation[c] = (z - self.diag.prediction[c]) * self.inv_var[c].sqrt();
         }
         let (gain, cap) = (
             self.settings.nudge,
@@ -738,59 +731,39 @@ impl NonlinearBank {
                 &mut self.pred_fork,
             )
             .is_ok();
-            let mut rho_f = 0.0;
-            for c in 0..channels {
-                let u = (b.z[c] - self.pred_fork[c]) * self.inv_var[c].sqrt();
-                rho_f += huber(u, k);
-            }
-            let llr = rho0 - rho_f;
+            let llr = rho0 - score(&self.pred_fork, &b.z, &self.inv_var);
             if ok && llr.is_finite() {
                 fork.llr += llr;
-                match &self.tracker.ensemble {
-                    Some(ens) => {
-                        let e: Vec<f64> =
-                            (0..channels).map(|c| b.z[c] - self.pred_fork[c]).collect();
-                        ens.correct(&mut fork.plant, &e, cap, &self.factory);
-                    }
-                    None => self
-                        .obs
-                        .nudge(&mut fork.plant, &self.pred_fork, &b.z, gain, cap),
-                }
+                self.obs
+                    .nudge(&mut fork.plant, &self.pred_fork, &b.z, gain, cap);
                 f += 1;
             } else {
                 self.forks.swap_remove(f);
                 self.diag.fork_failures += 1;
             }
         }
-        // the v_f fit (one-block-ahead errors of the grid), nudging of the main filter, the
-        // grid's restart from it
-        match &self.tracker.ensemble {
-            Some(ens) => {
-                let e: Vec<f64> = (0..channels)
-                    .map(|c| b.z[c] - self.diag.prediction[c])
-                    .collect();
-                ens.correct(&mut self.tracker.main, &e, cap, &self.factory);
-            }
-            None => {
-                self.tracker
-                    .update_fit(&self.pred, channels, &b.z, &self.inv_var, self.forget);
-                self.obs.nudge(
-                    &mut self.tracker.main,
-                    &self.diag.prediction,
-                    &b.z,
-                    gain,
-                    cap,
-                );
-                if (b.index + 1).is_multiple_of(self.vf_window) {
-                    self.tracker.resync(&self.factory, rho_out);
-                }
-            }
+        // the variants: scores and selection (for the next block), nudging, adoption
+        let forget = (-dt_b / self.settings.select_memory_s).exp();
+        self.tracker
+            .score(&scores, forget, self.settings.select_margin);
+        for (kk, copy) in self.tracker.main.iter_mut().enumerate() {
+            let row = &self.pred_main[kk * channels..(kk + 1) * channels];
+            self.obs.nudge(copy, row, &b.z, gain, cap);
+        }
+        if (b.index + 1).is_multiple_of(self.adopt_every) {
+            self.tracker.adopt(&self.factory, rho_out);
+        }
+        // the v_f fit (one-block-ahead errors of the grid) and the grid's restart
+        self.tracker
+            .update_fit(&self.pred, channels, &b.z, &self.inv_var, self.forget);
+        if (b.index + 1).is_multiple_of(self.vf_window) {
+            self.tracker.resync(&self.factory, rho_out);
         }
         // pruning
         let (refute, max_age) = (self.settings.refute, self.settings.fork_max_age_s);
         self.forks
             .retain(|f| f.llr > -refute && b.t_end - f.start_s <= max_age + 1e-9);
-        self.last_outflow = self.tracker.main.outflow();
+        self.last_outflow = self.tracker.selected().outflow();
         let next = b.index + 1;
         if next.is_multiple_of(self.snapshot_every) {
             self.snapshot(next, b.t_end);
@@ -799,58 +772,66 @@ impl NonlinearBank {
         Ok(())
     }
 
-    /// The main filter broke down: it restarts from the grid copy nearest its `v_f` (that copy's
-    /// state, the main filter's diagram); forks, clones of the broken filter, are dropped.
-    fn recover_main(&mut self, t: f64) -> Result<(), DetectError> {
+    /// Broken variants restart from a healthy one (its state, their own diagram; from the grid
+    /// copy nearest the fitted `v_f` if every variant broke, an error if that is broken too);
+    /// forks cloned from a broken variant are not told apart and all survive.
+    fn recover_main(&mut self, failed: &[usize], t: f64) -> Result<(), DetectError> {
+        let channels = self.obs.len();
+        let rho_out = self.modes[self.tracker.mode].rho_star;
         let tr = &mut self.tracker;
-        let i = (0..tr.copies.len())
-            .min_by(|&a, &b| {
-                (tr.v_f[a] - tr.main_v_f)
-                    .abs()
-                    .total_cmp(&(tr.v_f[b] - tr.main_v_f).abs())
-            })
-            .unwrap_or(0);
-        let rho_out = self.modes[tr.mode].rho_star;
-        let mut c = tr.copies[i].clone();
-        c.set_diagram(self.factory.diagram(tr.main_v_f), rho_out);
-        if c.rho().iter().any(|r| !r.is_finite()) {
-            return Err(DetectError::Estimator {
-                t,
-                source: rampguard_model::StepError::NonFinite {
-                    t,
-                    cell: 0,
-                    value: f64::NAN,
-                },
-            });
+        let healthy = (0..tr.main.len()).find(|k| !failed.contains(k));
+        let source = match healthy {
+            Some(h) => tr.main[h].clone(),
+            None => {
+                let i = (0..tr.copies.len())
+                    .min_by(|&a, &b| {
+                        (tr.v_f[a] - tr.main_v_f)
+                            .abs()
+                            .total_cmp(&(tr.v_f[b] - tr.main_v_f).abs())
+                    })
+                    .unwrap_or(0);
+                let c = tr.copies[i].clone();
+                if c.rho().iter().any(|r| !r.is_finite()) {
+                    return Err(DetectError::Estimator {
+                        t,
+                        source: rampguard_model::StepError::NonFinite {
+                            t,
+                            cell: 0,
+                            value: f64::NAN,
+                        },
+                    });
+                }
+                c
+            }
+        };
+        for &k in failed {
+            let mut c = source.clone();
+            c.set_diagram(self.factory.diagram(tr.main_v_f + tr.offsets[k]), rho_out);
+            tr.main[k] = c;
+            let from = healthy.unwrap_or(k);
+            if from != k {
+                self.pred_main
+                    .copy_within(from * channels..(from + 1) * channels, k * channels);
+            }
+            self.diag.recoveries += 1;
         }
-        tr.main = c;
-        self.diag.fork_failures += self.forks.len() as u64;
-        self.forks.clear();
-        self.diag.recoveries += 1;
         Ok(())
     }
 
-    /// Failed grid copies restart from the main filter (their own diagram); their prediction
-    /// for this block is the main filter's.
+    /// Failed grid copies restart from the selected variant (their own diagram); their prediction
+    /// for this block is that variant's.
     fn recover(&mut self, failed: &[usize]) {
         let channels = self.obs.len();
         let rho_out = self.modes[self.tracker.mode].rho_star;
-        if let Some(ens) = self.tracker.ensemble.as_mut() {
-            for &i in failed {
-                let v = ens.members[i].diagram().v_f;
-                let mut c = self.tracker.main.clone();
-                c.set_diagram(self.factory.diagram(v), rho_out);
-                ens.members[i] = c;
-                self.pred[i * channels..(i + 1) * channels].copy_from_slice(&self.diag.prediction);
-                self.diag.recoveries += 1;
-            }
-            return;
-        }
+        let best = self.tracker.best;
         for &i in failed {
-            let mut c = self.tracker.main.clone();
+            let mut c = self.tracker.selected().clone();
             c.set_diagram(self.factory.diagram(self.tracker.v_f[i]), rho_out);
             self.tracker.copies[i] = c;
-            self.pred[i * channels..(i + 1) * channels].copy_from_slice(&self.diag.prediction);
+            let (src, dst) = (best * channels, i * channels);
+            for c in 0..channels {
+                self.pred[dst + c] = self.pred_main[src + c];
+            }
             self.diag.recoveries += 1;
         }
     }
@@ -874,7 +855,8 @@ impl NonlinearBank {
         }
         let (mut r, mut best) = (0.0, 0);
         let mut best_raw = f64::NEG_INFINITY;
-        for i in 0..=m {
+        // `previous` first: it wins a tie with the pre-switch mode's law (the same law)
+        for i in std::iter::once(m).chain(0..m) {
             comps[i] = best_llr[i].max(0.0);
             // the most likely alternative, also when every ratio is negative
             if best_llr[i] > best_raw {
@@ -888,10 +870,14 @@ impl NonlinearBank {
         self.residuals.r = r;
         self.residuals.best = best;
         self.diag.v_f = self.tracker.main_v_f;
+        self.diag.variant = self.tracker.best;
         self.diag.tracker_mode = self.modes[self.tracker.mode].id;
         self.diag.forks = self.forks.len();
     }
 }
+
+/// The variants and forks follow the fitted `v_f` when it has moved by more than this [m/s].
+const VF_STEP: f64 = 0.01;
 
 /// Huber's `rho_k(u)`: `u^2/2` for `|u| <= k`, `k |u| - k^2/2` beyond (the negative log of the
 /// innovation density up to a constant).

@@ -62,7 +62,6 @@
 //! NaN reaches the decision.
 
 mod bank;
-pub mod ensemble;
 mod law;
 pub mod observe;
 mod settings;
@@ -71,4 +70,4 @@ pub mod tracker;
 pub use bank::{Diagnostics, Family, NonlinearBank};
 pub use law::{ModeModel, RampLaw};
 pub use observe::{ChannelNoise, NoiseKind, ObservationMap};
-pub use settings::{Method, NonlinearSettings};
+pub use settings::NonlinearSettings;

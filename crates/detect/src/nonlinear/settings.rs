@@ -5,18 +5,6 @@ use rampguard_model::field::Checks;
 use rampguard_model::{FieldError, Order};
 use serde::{Deserialize, Serialize};
 
-/// How the estimators assimilate the readings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// A deterministic ensemble Kalman filter on `(rho, v, v_f, queue)`; its gain corrects the
-    /// central filter and every fork ([`crate::nonlinear::ensemble`]).
-    Enkf,
-    /// Local output injection at the sensors and a `v_f` grid fitted by multiple shooting
-    /// ([`crate::nonlinear::ObservationMap::nudge`], [`crate::nonlinear::tracker`]).
-    Nudging,
-}
-
 /// Settings of the nonlinear hypothesis bank ([`crate::nonlinear::NonlinearBank`]).
 ///
 /// Every default is what the lab (`crates/detect/examples/nonlinear_lab.rs`) measured on nominal
@@ -24,15 +12,6 @@ pub enum Method {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NonlinearSettings {
-    /// Assimilation method. Default `enkf`.
-    pub method: Method,
-    /// Ensemble members (EnKF). Default 12.
-    pub ensemble: u32,
-    /// Multiplicative inflation of the ensemble anomalies at every analysis (EnKF). Default 1.02.
-    pub inflation: f64,
-    /// Relative standard deviation of each member's demand perturbation per block (EnKF process
-    /// noise). Default 0.02.
-    pub demand_noise: f64,
     /// Cell width of the estimators' own grid [m] (the closest width dividing the segment).
     /// Default 10 m.
     pub dx: f64,
@@ -93,17 +72,25 @@ pub struct NonlinearSettings {
     pub timing_s: f64,
     /// The `v_f` grid's copies restart from the main filter's state every `vf_window_s` [s]
     /// (multiple shooting: each window is an open-loop prediction from a synchronised state).
-    /// Default 60 s.
+    /// Default 150 s.
     pub vf_window_s: f64,
+    /// Main-filter variants (1..=7): offsets `0, -d, +d, -2d, +2d, ...` from the fitted `v_f`
+    /// with `d = variant_dv`. Default 3.
+    pub variants: u32,
+    /// The offset step of the variants [m/s]. Default 1.
+    pub variant_dv: f64,
+    /// Memory of the variants' recent scores [s]. Default 30 s.
+    pub select_memory_s: f64,
+    /// Another variant replaces the selected one when its recent score is lower by this [nats].
+    /// Default 5.
+    pub select_margin: f64,
+    /// Every `adopt_every_s` the worst variant restarts from the selected one [s]. Default 30 s.
+    pub adopt_every_s: f64,
 }
 
 impl Default for NonlinearSettings {
     fn default() -> Self {
         Self {
-            method: Method::Enkf,
-            ensemble: 12,
-            inflation: 1.02,
-            demand_noise: 0.02,
             dx: 20.0,
             order: 1,
             cfl: 0.9,
@@ -122,7 +109,12 @@ impl Default for NonlinearSettings {
             nudge: 0.3,
             huber_k: 2.0,
             timing_s: 1.0,
-            vf_window_s: 60.0,
+            vf_window_s: 150.0,
+            variants: 3,
+            variant_dv: 1.0,
+            select_memory_s: 30.0,
+            select_margin: 5.0,
+            adopt_every_s: 30.0,
         }
     }
 }
@@ -140,11 +132,6 @@ impl NonlinearSettings {
     /// Every violated rule, named `{prefix}.dx`, ...
     pub fn validate(&self, prefix: &str) -> Vec<FieldError> {
         let mut c = Checks::new(prefix);
-        if !(2..=256).contains(&self.ensemble) {
-            c.err("ensemble", self.ensemble.to_string(), "must be in 2..=256");
-        }
-        c.within("inflation", self.inflation, 1.0, 2.0);
-        c.within("demand_noise", self.demand_noise, 0.0, 0.5);
         c.positive("dx", self.dx);
         if !(self.order == 1 || self.order == 2) {
             c.err("order", self.order.to_string(), "must be 1 or 2");
@@ -153,7 +140,7 @@ impl NonlinearSettings {
         c.positive("block_s", self.block_s);
         c.above_within("rho_cap_fraction", self.rho_cap_fraction, 0.0, 1.0);
         c.non_negative("vf_half_width", self.vf_half_width);
-        if self.vf_points == 0 || self.vf_points % 2 == 0 || self.vf_points > 41 {
+        if self.vf_points == 0 || self.vf_points.is_multiple_of(2) || self.vf_points > 41 {
             c.err(
                 "vf_points",
                 self.vf_points.to_string(),
@@ -171,6 +158,13 @@ impl NonlinearSettings {
         c.positive("huber_k", self.huber_k);
         c.non_negative("timing_s", self.timing_s);
         c.positive("vf_window_s", self.vf_window_s);
+        if !(1..=7).contains(&self.variants) {
+            c.err("variants", self.variants.to_string(), "must be in 1..=7");
+        }
+        c.non_negative("variant_dv", self.variant_dv);
+        c.positive("select_memory_s", self.select_memory_s);
+        c.non_negative("select_margin", self.select_margin);
+        c.positive("adopt_every_s", self.adopt_every_s);
         c.into_errors()
     }
 }

@@ -19,11 +19,16 @@
 //! `exp(-block/vf_memory_s)`): three running sums per segment, and the estimate is
 //! `vhat_f = v_f,g + a (v_f,g+1 - v_f,g)`.
 //!
-//! **Main filter.** The copy whose predictions are `H0`'s runs at `vhat_f` (its diagram is reset,
-//! density and speed kept, whenever the estimate moves) and is nudged by its own innovations
-//! ([`crate::nonlinear::ObservationMap::nudge`]). Forks are clones of it and follow the same
-//! `vhat_f`, so a fork and the main filter are bit-identical until the fork's law changes
-//! something.
+//! **Main filters.** `K` variants run at `vhat_f + d_k` (`d_k = 0, -delta, +delta, ...`; their
+//! diagrams are reset, density and speed kept, whenever the estimate moves) and are nudged by their
+//! own innovations ([`crate::nonlinear::ObservationMap::nudge`]). A higher free-flow speed empties
+//! the inlet region sooner, so the variants bracket when the plant's inlet turns free (the two
+//! branches carry the same flux, and a flow sensor cannot tell them apart in steady state).
+//! `H0`'s prediction of a block is the variant with the lowest recent Huber score before the block
+//! (discounted by `exp(-block/select_memory_s)`, switching only when another beats it by
+//! `select_margin`), and every `adopt_every_s` the worst variant restarts from the best one's
+//! state. Forks are clones of the selected variant and follow `vhat_f` plus its offset, so a fork
+//! and its parent are bit-identical until the fork's law changes something.
 
 use rampguard_model::{ArzPlant, FundamentalDiagram, Grid, Segment, StepSettings};
 
@@ -35,10 +40,14 @@ use crate::nonlinear::ModeModel;
 pub(crate) struct Tracker {
     /// index of the mode whose diagram the copies use
     pub mode: usize,
-    /// the main filter
-    pub main: ArzPlant,
-    /// the `v_f` the main filter (and every fork) runs at
+    /// the main filters (variants) and their offsets from the fitted `v_f`
+    pub main: Vec<ArzPlant>,
+    pub offsets: Vec<f64>,
+    /// the fitted `v_f` the variants (and the forks) currently run at, plus their offsets
     pub main_v_f: f64,
+    /// the variants' recent scores and the selected one
+    pub score: Vec<f64>,
+    pub best: usize,
     /// open-loop grid copies
     pub copies: Vec<ArzPlant>,
     pub v_f: Vec<f64>,
@@ -49,8 +58,6 @@ pub(crate) struct Tracker {
     /// the current fit: segment and position
     seg: usize,
     pos: f64,
-    /// the ensemble (EnKF method)
-    pub ensemble: Option<crate::nonlinear::ensemble::Ensemble>,
 }
 
 /// What builds a copy.
@@ -62,6 +69,9 @@ pub(crate) struct CopyFactory {
     pub dt: f64,
     pub half_width: f64,
     pub points: usize,
+    /// offsets of the main-filter variants from the fitted `v_f`
+    pub offsets: [f64; 8],
+    pub variants: usize,
 }
 
 impl CopyFactory {
@@ -109,23 +119,30 @@ impl Tracker {
             .iter()
             .map(|&v| f.at_equilibrium(v, m.rho_star))
             .collect::<Result<Vec<_>, _>>()?;
-        let main = f.at_equilibrium(m.v_f, m.rho_star)?;
-        Ok(Self::with(mode, main, m.v_f, copies, v_f))
+        let main = (0..f.variants)
+            .map(|k| f.at_equilibrium(m.v_f + f.offsets[k], m.rho_star))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self::with(f, mode, main, m.v_f, copies, v_f))
     }
 
     fn with(
+        f: &CopyFactory,
         mode: usize,
-        main: ArzPlant,
+        main: Vec<ArzPlant>,
         main_v_f: f64,
         copies: Vec<ArzPlant>,
         v_f: Vec<f64>,
     ) -> Self {
         let g = copies.len();
         let centre = (g - 1) / 2;
+        let k = main.len();
         Self {
             mode,
             main,
+            offsets: f.offsets[..k].to_vec(),
             main_v_f,
+            score: vec![0.0; k],
+            best: 0,
             copies,
             v_f,
             a: vec![0.0; g],
@@ -133,41 +150,86 @@ impl Tracker {
             c: vec![0.0; g.saturating_sub(1)],
             seg: centre.min(g.saturating_sub(2)),
             pos: if g >= 2 && centre >= g - 1 { 1.0 } else { 0.0 },
-            ensemble: None,
         }
     }
 
-    /// The traffic mode changed to `mode`: the main filter keeps its density and speed and takes
-    /// the new mode's diagram at its nominal `v_f`; the grid restarts from it and the fit
-    /// restarts.
+    /// The selected variant (`H0`'s filter).
+    pub fn selected(&self) -> &ArzPlant {
+        &self.main[self.best]
+    }
+
+    /// The traffic mode changed to `mode`: every variant restarts from the selected one's
+    /// density and speed with the new mode's diagram at its nominal `v_f` plus its offset; the
+    /// grid restarts from it and the fit restarts.
     pub fn change_mode(&mut self, f: &CopyFactory, modes: &[ModeModel], mode: usize) {
         let m = &modes[mode];
-        let mut main = self.main.clone();
-        main.set_diagram(f.diagram(m.v_f), m.rho_star);
+        let base = self.selected().clone();
+        let main = (0..self.main.len())
+            .map(|k| {
+                let mut c = base.clone();
+                c.set_diagram(f.diagram(m.v_f + f.offsets[k]), m.rho_star);
+                c
+            })
+            .collect();
         let v_f = f.speeds(m.v_f);
         let copies = v_f
             .iter()
             .map(|&v| {
-                let mut c = main.clone();
+                let mut c = base.clone();
                 c.set_diagram(f.diagram(v), m.rho_star);
                 c
             })
             .collect();
-        let mut ens = self.ensemble.take();
-        if let Some(e) = ens.as_mut() {
-            e.change_mode(f, &modes[self.mode], m);
-        }
-        *self = Self::with(mode, main, m.v_f, copies, v_f);
-        self.ensemble = ens;
+        *self = Self::with(f, mode, main, m.v_f, copies, v_f);
     }
 
-    /// Restarts every grid copy from the main filter's state, each with its own diagram.
+    /// Restarts every grid copy from the selected variant's state, each with its own diagram.
     pub fn resync(&mut self, f: &CopyFactory, rho_out: f64) {
         for (c, &v) in self.copies.iter_mut().zip(&self.v_f) {
-            let mut s = self.main.clone();
+            let mut s = self.main[self.best].clone();
             s.set_diagram(f.diagram(v), rho_out);
             *c = s;
         }
+    }
+
+    /// Moves every variant to the fitted `v_f` plus its offset (density and speed kept).
+    pub fn follow(&mut self, rho_out: f64, v_hat: f64) {
+        for (c, d) in self.main.iter_mut().zip(&self.offsets) {
+            c.set_free_flow_speed(v_hat + d, rho_out);
+        }
+        self.main_v_f = v_hat;
+    }
+
+    /// Adds this block's Huber scores to the variants' discounted recent scores and selects the
+    /// one `H0` uses for the next block: the current one unless another is lower by `margin`.
+    pub fn score(&mut self, scores: &[f64], forget: f64, margin: f64) {
+        for (r, s) in self.score.iter_mut().zip(scores) {
+            *r = forget * *r + s;
+        }
+        let mut lowest = self.best;
+        for k in 0..self.score.len() {
+            if self.score[k] < self.score[lowest] {
+                lowest = k;
+            }
+        }
+        if self.score[lowest] + margin < self.score[self.best] {
+            self.best = lowest;
+        }
+    }
+
+    /// The variant with the highest recent score restarts from the selected one's state (its own
+    /// diagram kept) and takes its score.
+    pub fn adopt(&mut self, f: &CopyFactory, rho_out: f64) {
+        let Some(worst) = (0..self.main.len())
+            .filter(|&k| k != self.best)
+            .max_by(|&a, &b| self.score[a].total_cmp(&self.score[b]))
+        else {
+            return;
+        };
+        let mut c = self.main[self.best].clone();
+        c.set_diagram(f.diagram(self.main_v_f + self.offsets[worst]), rho_out);
+        self.main[worst] = c;
+        self.score[worst] = self.score[self.best];
     }
 
     /// The fitted `v_f`.

@@ -827,7 +827,8 @@ fn trace(args: &Args, settings: &NonlinearSettings, lays: &[(String, Vec<SensorS
         att.effective,
         causal_bound(&twin, &att, &idx, nch)
     );
-    let mut header = String::from("t,r,best,vf,forks,queue,tq,lam_in,tlam_in,veh,tveh,var");
+    let mut header =
+        String::from("t,r,best,vf,forks,queue,tq,lam_in,tlam_in,veh,tveh,var,vfree,vscore");
     for c in 0..idx.len() {
         header.push_str(&format!(",z{c},y{c},e{c}"));
     }
@@ -900,6 +901,13 @@ fn trace(args: &Args, settings: &NonlinearSettings, lays: &[(String, Vec<SensorS
                 bank.tracker_state().vehicles(),
             );
             line.push_str(&format!(",{}", d.variant));
+            let vf: String = d
+                .variant_free
+                .iter()
+                .map(|f| if *f { 'F' } else { 'c' })
+                .collect();
+            let vs: Vec<String> = d.variant_score.iter().map(|x| format!("{x:.0}")).collect();
+            line.push_str(&format!(",{vf},{}", vs.join("/")));
             for c in 0..idx.len() {
                 line.push_str(&format!(
                     ",{:.4},{:.4},{:.2}",

@@ -103,6 +103,10 @@ pub struct Diagnostics {
     pub replays: u64,
     /// The selected main-filter variant (0: at the fitted `v_f`).
     pub variant: usize,
+    /// Each variant's inlet regime (true: free flow) and recent score.
+    pub variant_free: Vec<bool>,
+    /// Each variant's recent score.
+    pub variant_score: Vec<f64>,
 
     /// The tracker's last prediction of the block-mean readings.
     pub prediction: Vec<f64>,
@@ -318,6 +322,8 @@ impl NonlinearBank {
                 fork_failures: 0,
                 replays: 0,
                 variant: 0,
+                variant_free: Vec::new(),
+                variant_score: Vec::new(),
                 prediction: vec![0.0; channels],
                 observation: vec![0.0; channels],
                 innovation: vec![0.0; channels],
@@ -751,7 +757,8 @@ impl NonlinearBank {
             self.obs.nudge(copy, row, &b.z, gain, cap);
         }
         if (b.index + 1).is_multiple_of(self.adopt_every) {
-            self.tracker.adopt(&self.factory, rho_out);
+            self.tracker
+                .adopt(rho_out, b.demand_intended, self.settings.flip_lambda);
         }
         // the v_f fit (one-block-ahead errors of the grid) and the grid's restart
         self.tracker
@@ -871,6 +878,8 @@ impl NonlinearBank {
         self.residuals.best = best;
         self.diag.v_f = self.tracker.main_v_f;
         self.diag.variant = self.tracker.best;
+        self.diag.variant_free = self.tracker.main.iter().map(|p| p.inlet_free()).collect();
+        self.diag.variant_score.clone_from(&self.tracker.score);
         self.diag.tracker_mode = self.modes[self.tracker.mode].id;
         self.diag.forks = self.forks.len();
     }

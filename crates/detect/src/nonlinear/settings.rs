@@ -84,8 +84,12 @@ pub struct NonlinearSettings {
     /// Another variant replaces the selected one when its recent score is lower by this [nats].
     /// Default 5.
     pub select_margin: f64,
-    /// Every `adopt_every_s` the worst variant restarts from the selected one [s]. Default 30 s.
+    /// Every `adopt_every_s` the worst variant restarts from the selected one [s]. Default 10 s.
     pub adopt_every_s: f64,
+    /// A restarted variant whose first cell is within `flip_lambda` [m/s] of the inlet's branch
+    /// switch (`|v - gamma p| < flip_lambda`) starts on the other branch (see
+    /// [`crate::nonlinear::tracker`]); 0 disables it. Default 4 m/s.
+    pub flip_lambda: f64,
 }
 
 impl Default for NonlinearSettings {
@@ -114,7 +118,8 @@ impl Default for NonlinearSettings {
             variant_dv: 1.0,
             select_memory_s: 30.0,
             select_margin: 5.0,
-            adopt_every_s: 30.0,
+            adopt_every_s: 10.0,
+            flip_lambda: 4.0,
         }
     }
 }
@@ -165,6 +170,7 @@ impl NonlinearSettings {
         c.positive("select_memory_s", self.select_memory_s);
         c.non_negative("select_margin", self.select_margin);
         c.positive("adopt_every_s", self.adopt_every_s);
+        c.non_negative("flip_lambda", self.flip_lambda);
         c.into_errors()
     }
 }

@@ -219,7 +219,12 @@ impl Tracker {
 
     /// The variant with the highest recent score restarts from the selected one's state (its own
     /// diagram kept) and takes its score.
-    pub fn adopt(&mut self, f: &CopyFactory, rho_out: f64) {
+    ///
+    /// With `flip > 0`, when the adopted state's inlet is within `flip` [m/s] of the branch switch
+    /// (`|lambda1| < flip` in the first cell), the restarted variant's first cell takes the other
+    /// branch's equilibrium state at the current `demand` (`rho V(rho) = demand` on the free or
+    /// the congested branch): a variant that crosses the switch when the selected one does not.
+    pub fn adopt(&mut self, rho_out: f64, demand: f64, flip: f64) {
         let Some(worst) = (0..self.main.len())
             .filter(|&k| k != self.best)
             .max_by(|&a, &b| self.score[a].total_cmp(&self.score[b]))
@@ -227,7 +232,18 @@ impl Tracker {
             return;
         };
         let mut c = self.main[self.best].clone();
-        c.set_diagram(f.diagram(self.main_v_f + self.offsets[worst]), rho_out);
+        c.set_free_flow_speed(self.main_v_f + self.offsets[worst], rho_out);
+        if flip > 0.0
+            && let Some((r, v)) = c.cell(0)
+        {
+            let fd = c.diagram();
+            let lambda = v - fd.gamma * fd.pressure(r);
+            if lambda.abs() < flip
+                && let Some(rho) = branch_density(fd, demand, lambda < 0.0)
+            {
+                let _ = c.set_cell(0, rho, fd.eq_speed(rho));
+            }
+        }
         self.main[worst] = c;
         self.score[worst] = self.score[self.best];
     }
@@ -290,5 +306,51 @@ impl Tracker {
         }
         self.seg = best.1;
         self.pos = best.2;
+    }
+}
+
+/// The density on the free (`free`) or congested branch of `rho V(rho) = q` (bisection; `None`
+/// above capacity or for `q <= 0`).
+pub(crate) fn branch_density(fd: FundamentalDiagram, q: f64, free: bool) -> Option<f64> {
+    let flow = |r: f64| r * fd.eq_speed(r);
+    let rho_c = fd.rho_max * (1.0 + fd.gamma).powf(-1.0 / fd.gamma);
+    if !(q > 0.0) || q >= flow(rho_c) {
+        return None;
+    }
+    // flow rises on [0, rho_c] and falls on [rho_c, rho_m]
+    let (mut lo, mut hi) = if free {
+        (0.0, rho_c)
+    } else {
+        (rho_c, fd.rho_max)
+    };
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        let above = flow(mid) > q;
+        if above == free {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn branch_densities_carry_the_flow() {
+        let fd = FundamentalDiagram {
+            v_f: 32.0,
+            rho_max: 0.16,
+            gamma: 1.0,
+        };
+        let f = branch_density(fd, 0.9, true).unwrap();
+        let c = branch_density(fd, 0.9, false).unwrap();
+        assert!(f < 0.08 && c > 0.08);
+        assert!((f * fd.eq_speed(f) - 0.9).abs() < 1e-12);
+        assert!((c * fd.eq_speed(c) - 0.9).abs() < 1e-12);
+        assert!(branch_density(fd, 1.5, true).is_none());
     }
 }

@@ -83,6 +83,12 @@ pub enum DetectError {
         /// The rule it breaks.
         rule: &'static str,
     },
+    /// Invalid nonlinear-bank settings: every violated rule, with its path, value and rule.
+    #[error("invalid settings: {}", .errors.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
+    InvalidSettings {
+        /// The violated rules.
+        errors: Vec<rampguard_model::FieldError>,
+    },
     /// Every estimator copy broke down numerically at once.
     #[error("estimator breakdown at t = {t} s: {source}")]
     Estimator {

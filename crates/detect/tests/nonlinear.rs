@@ -464,3 +464,42 @@ fn labels_and_names() {
     assert_eq!(b.component_name(1), "2");
     assert_eq!(b.component_name(3), "previous");
 }
+
+#[test]
+fn invalid_settings_are_refused_with_every_rule() {
+    let lay = layout(&[flow(L)]);
+    let s = NonlinearSettings {
+        dx: -1.0,
+        huber_k: f64::NAN,
+        ..NonlinearSettings::default()
+    };
+    let e = NonlinearBank::new(
+        segment(),
+        &modes(),
+        &lay,
+        &[ChannelNoise::uniform(0.02)],
+        DELAY,
+        0.1,
+        s,
+    )
+    .unwrap_err();
+    let DetectError::InvalidSettings { errors } = e else {
+        panic!("expected InvalidSettings, got {e}");
+    };
+    let paths: Vec<&str> = errors.iter().map(|e| e.path.as_str()).collect();
+    assert_eq!(
+        paths,
+        ["detector.nonlinear.dx", "detector.nonlinear.huber_k"]
+    );
+    let e = NonlinearBank::new(
+        segment(),
+        &modes(),
+        &lay,
+        &[],
+        DELAY,
+        0.1,
+        NonlinearSettings::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, DetectError::Setting { field: "noise", .. }));
+}

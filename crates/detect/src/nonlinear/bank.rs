@@ -1,6 +1,12 @@
-//! The hypothesis bank: the tracker (`H0`, the intended law), forks that apply another mode's law
-//! from a given time on, their log-likelihood ratios and the generalized likelihood-ratio (GLR)
-//! statistic. See the module documentation of [`crate::nonlinear`] for the equations.
+//! The hypothesis bank: the blocks of samples, the tracker (`H0`, the intended law), forks that
+//! apply another mode's law from a given time on, their log-likelihood ratios, the GLR statistic,
+//! and the replay at a switch. See the module documentation of [`crate::nonlinear`] for the
+//! equations.
+//!
+//! Timing: block `j` holds the demands of samples `jB .. (j+1)B - 1` and the readings of samples
+//! `jB + 1 ..= (j+1)B`; it is processed when sample `(j+1)B` arrives (its readings are the state
+//! the demands produced), and the statistic it yields is returned for that sample and held
+//! until the next block. A switch seen at sample `n` belongs to the block of `n`'s demand.
 
 use std::collections::VecDeque;
 
@@ -177,13 +183,9 @@ impl NonlinearBank {
         let setting = |field: &'static str, value: f64, rule: &'static str| {
             Err(DetectError::Setting { field, value, rule })
         };
-        if let Some(e) = settings.validate("detector.nonlinear").first() {
-            let value = e.value.parse().unwrap_or(f64::NAN);
-            return Err(DetectError::Setting {
-                field: "detector.nonlinear",
-                value,
-                rule: "invalid setting (see NonlinearSettings::validate)",
-            });
+        let errors = settings.validate("detector.nonlinear");
+        if !errors.is_empty() {
+            return Err(DetectError::InvalidSettings { errors });
         }
         if segment.validate().is_err() {
             return setting("segment", segment.length, "invalid segment");

@@ -14,11 +14,14 @@
 //! A block of `B` samples is averaged into one observation `z_c`. Its variance (the likelihood's
 //! stated variance, the same under every hypothesis) is
 //! ```text
-//!   s_c^2 = z_c^2 (nu_c^2 / B + e_m^2) + (1e-3 scale_c)^2,
+//!   s_c^2 = z_c^2 (nu_c^2 / B + e_m^2) + (1e-3 scale_c)^2 + (timing_s zdot_c)^2,
 //! ```
 //! `nu_c^2` the variance of one sample's relative noise (`level^2/3` uniform, `level^2` Gaussian),
-//! `e_m` the relative model error ([`crate::nonlinear::NonlinearSettings::model_error`]) and
-//! `scale_c` the intended mode's `q*`, `v*` or `rho*` (a floor for readings near zero).
+//! `e_m` the relative model error ([`crate::nonlinear::NonlinearSettings::model_error`]),
+//! `scale_c` the intended mode's `q*`, `v*` or `rho*` (a floor for readings near zero), and
+//! `zdot_c` the rate of change of the block means less three standard deviations of their noise
+//! (the larger of this block's and the previous one's): a timing error of the model costs
+//! little where the readings change fast.
 
 use rampguard_model::{ArzPlant, Grid, Quantity, SensorLayout, SensorSettings};
 use serde::{Deserialize, Serialize};

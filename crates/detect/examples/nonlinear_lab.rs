@@ -8,7 +8,17 @@
 //! cargo run --release -p rampguard-detect --example nonlinear_lab -- \
 //!     [--runs 60] [--calib 40] [--scenario fdi|dos|both] [--layouts outlet,50+out,...]
 //!     [--threads 1] [--sample-dt S] [--set key=value ...] [--csv runs.csv] [--seed0 1000]
+//!     [--trace SEED:LAYOUT[:att]] [--oracle-vf]
 //! ```
+//! Calibration seeds are `seed0 ..`, evaluation seeds `seed0 + 10000 ..`. `--set` overrides a
+//! [`NonlinearSettings`] field (JSON value). Layouts: `outlet`, `50+out`, `100+out`,
+//! `100+500+out`, `250+out`, `spd150+spd600` (speed only), `30+700` (no outlet channel),
+//! `fs75+out` (flow and speed at 75 m), `137+out`, `dens300+out`, `every200`, `5+995`.
+//! Diagnosis only: `--trace` prints one run's block series (readings, predictions,
+//! innovations, queues, inlet regimes, statistic); `--oracle-vf` gives the detector the plant's
+//! true `v_f`; the environment switches `LAB_NO_NOISE`, `LAB_NO_FORCING`, `LAB_NO_INIT` turn
+//! off the plant's noise, forcing and initial perturbation, `LAB_DUMP_T=t` prints the plant's
+//! and the tracker's density and speed profiles at `t` (with `--trace`).
 //! Scenarios mirror `scenarios/fdi.toml` (mode 3 throughout, FDI to mode 2 at 300 s) and
 //! `scenarios/dos.toml` (mode 2 -> 1 at 210 s, switch at 250 s, DoS from 250 s). Per run: plant
 //! on dx 2.5 m, second order, dt from the CFL bound at the largest possible wave speed (0.065 s),
@@ -481,6 +491,22 @@ fn layouts() -> Vec<(String, Vec<SensorSettings>)> {
         ("30+700".into(), vec![flow(30.0), flow(700.0)]),
         ("fs75+out".into(), vec![fs(75.0), flow(L)]),
         ("137+out".into(), vec![flow(137.0), flow(L)]),
+        (
+            "dens300+out".into(),
+            vec![
+                SensorSettings {
+                    position_m: 300.0,
+                    measures: vec![Quantity::Density],
+                    noise_level: None,
+                },
+                flow(L),
+            ],
+        ),
+        (
+            "every200".into(),
+            vec![flow(200.0), flow(400.0), flow(600.0), flow(800.0), flow(L)],
+        ),
+        ("5+995".into(), vec![flow(5.0), flow(995.0)]),
     ]
 }
 

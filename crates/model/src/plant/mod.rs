@@ -39,6 +39,7 @@
 mod balance;
 mod boundaries;
 mod error;
+mod estimation;
 mod flux;
 mod pressure;
 mod readings;

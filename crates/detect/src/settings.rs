@@ -3,6 +3,9 @@
 //! - `kind = "backstepping"` (default): the paper's bank of observers on the linearized `(W, V)`
 //!   system ([`crate::DetectorBank`]), reading the outlet flow; `gains`, `lambda`, `dx` and
 //!   `order` are its settings.
+//! - `kind = "nonlinear"`: a bank of estimators on the nonlinear ARZ model, one per hypothesis
+//!   about the law the meter applies, reading every sensor, with a GLR-CUSUM statistic
+//!   ([`crate::NonlinearBank`]); its settings are the `[detector.nonlinear]` table.
 //!
 //! The observers' grid and order default to the plant's (`numerics.dx`, but at least
 //! [`DEFAULT_MIN_OBSERVER_DX`], and `numerics.order`): these settings keep `Option`s that the run
@@ -11,7 +14,7 @@
 use rampguard_model::field::{Checks, FieldError};
 use serde::{Deserialize, Serialize};
 
-use crate::GainKind;
+use crate::{GainKind, NonlinearSettings};
 
 /// The observers' default cell size floor [m]. The observers integrate the linear (W, V) system,
 /// whose solutions are smooth between the inlet events: on the linear plant their matched error
@@ -26,6 +29,8 @@ pub enum DetectorKind {
     /// The paper's bank of backstepping observers (default).
     #[default]
     Backstepping,
+    /// Estimators on the nonlinear model per hypothesis, GLR-CUSUM ([`crate::NonlinearBank`]).
+    Nonlinear,
 }
 
 impl DetectorKind {
@@ -33,7 +38,13 @@ impl DetectorKind {
     pub fn name(self) -> &'static str {
         match self {
             DetectorKind::Backstepping => "backstepping",
+            DetectorKind::Nonlinear => "nonlinear",
         }
+    }
+
+    /// Every kind, in declaration order.
+    pub fn all() -> [DetectorKind; 2] {
+        [DetectorKind::Backstepping, DetectorKind::Nonlinear]
     }
 }
 
@@ -56,6 +67,10 @@ pub struct DetectorSettings {
     /// `numerics.order`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub order: Option<u32>,
+    /// `[detector.nonlinear]`: the nonlinear bank's settings (used when `kind = "nonlinear"`;
+    /// left out of printed scenarios while at their defaults).
+    #[serde(skip_serializing_if = "is_default")]
+    pub nonlinear: NonlinearSettings,
 }
 
 impl Default for DetectorSettings {
@@ -66,8 +81,13 @@ impl Default for DetectorSettings {
             dx: None,
             lambda: 0.0,
             order: None,
+            nonlinear: NonlinearSettings::default(),
         }
     }
+}
+
+fn is_default(s: &NonlinearSettings) -> bool {
+    *s == NonlinearSettings::default()
 }
 
 impl DetectorSettings {
@@ -100,6 +120,10 @@ impl DetectorSettings {
             l,
             l.is_finite() && l.abs() < 1.0,
             "must be finite with |lambda| < 1",
+        );
+        c.extend(
+            self.nonlinear
+                .validate(&rampguard_model::field::join(prefix, "nonlinear")),
         );
         c.into_errors()
     }

@@ -8,7 +8,10 @@ use std::sync::Arc;
 
 use rampguard_control::{Channel, RampMeter, Supervisor};
 use rampguard_design::DesignInputs;
-use rampguard_detect::{Decision, DetectorBank, DetectorKind, ObserverSettings, ResidualGenerator};
+use rampguard_detect::nonlinear::{ChannelNoise, ModeModel, NoiseKind, RampLaw};
+use rampguard_detect::{
+    Decision, DetectorBank, DetectorKind, NonlinearBank, ObserverSettings, ResidualGenerator,
+};
 use rampguard_model::{ArzPlant, Grid, ModeConstants, ModelError, SensorLayout, mode_index};
 
 use crate::clock::Clock;
@@ -96,6 +99,68 @@ pub fn generator(
             let bank = DetectorBank::new(&modes, settings, dt)
                 .map_err(|e| invalid(vec![FieldError::new("detector.dx", "", e.to_string())]))?;
             Ok(Box::new(bank.reading_outlet(outlet)))
+        }
+        DetectorKind::Nonlinear => {
+            // what the monitor knows of its own system: the nominal modes, every mode's law,
+            // the sensors and their noise, the supervisor's delay (never the drawn offsets)
+            let ctl = &scenario.control;
+            let sign = match ctl.sign {
+                rampguard_model::FeedbackSign::Negative => -1.0,
+                rampguard_model::FeedbackSign::Paper => 1.0,
+            };
+            let models: Vec<ModeModel> = scenario
+                .modes
+                .iter()
+                .zip(consts)
+                .zip(&ctl.gains)
+                .map(|((m, c), &k)| ModeModel {
+                    id: m.id,
+                    v_f: m.v_f,
+                    rho_star: c.rho_star,
+                    law: RampLaw {
+                        k,
+                        q_star: c.q_star,
+                        sign,
+                        u_min: ctl.u_min,
+                        u_max: ctl.u_max,
+                    },
+                })
+                .collect();
+            let u = &scenario.uncertainty;
+            let kind = match u.noise.kind {
+                crate::uncertainty::NoiseKind::Uniform => NoiseKind::Uniform,
+                crate::uncertainty::NoiseKind::Gaussian => NoiseKind::Gaussian,
+            };
+            let sensors = scenario.sensor_list();
+            let on = u.enabled && u.noise.enabled;
+            let noise: Vec<ChannelNoise> = layout
+                .channels()
+                .iter()
+                .map(|c| ChannelNoise {
+                    kind,
+                    level: if on {
+                        sensors[c.sensor].noise_level.unwrap_or(u.noise.level)
+                    } else {
+                        0.0
+                    },
+                })
+                .collect();
+            let mut settings = d.nonlinear;
+            settings.inlet = Some(settings.inlet.unwrap_or(scenario.numerics.inlet));
+            let bank = NonlinearBank::new(
+                scenario.segment,
+                &models,
+                layout,
+                &noise,
+                scenario.supervisor.identification_delay_s,
+                dt,
+                settings,
+            )
+            .map_err(|e| match e {
+                rampguard_detect::DetectError::InvalidSettings { errors } => invalid(errors),
+                e => invalid(vec![FieldError::new("detector", "", e.to_string())]),
+            })?;
+            Ok(Box::new(bank))
         }
     }
 }

@@ -22,6 +22,14 @@ const PRESETS: &[(&str, &str)] = &[
         "paper-table",
         include_str!("../../../scenarios/paper-table.toml"),
     ),
+    (
+        "fdi-sensors",
+        include_str!("../../../scenarios/fdi-sensors.toml"),
+    ),
+    (
+        "dos-sensors",
+        include_str!("../../../scenarios/dos-sensors.toml"),
+    ),
 ];
 
 /// The preset names, the default first.

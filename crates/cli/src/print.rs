@@ -68,28 +68,51 @@ pub fn run_summary(r: &RunResult, out: &Path, wall: f64) {
     match &s.detection {
         Some(d) => {
             println!(
-                "detection     rule {}, threshold {:.4}, warm-up {} s",
-                d.rule, d.threshold, d.warmup_s
+                "detection     {} detector, rule {}, threshold {}, warm-up {} s",
+                d.detector,
+                d.rule,
+                fmt_threshold(d.threshold),
+                d.warmup_s
             );
-            match (d.first_alarm_s, d.delay_s) {
-                (Some(a), Some(dl)) => println!(
-                    "              first alarm {a:.1} s, delay {dl:.1} s after the effective time"
+            let bound = match (d.earliest_visible_s, d.causal_bound.as_str()) {
+                (Some(b), "measured") => format!(
+                    "{b:.1} s (measured: the first time a sensor's noise-free reading left the \
+                     nominal twin's by 0.1 %)"
                 ),
-                _ => println!("              no alarm at or after the effective time"),
+                (Some(b), _) => format!("{b:.1} s (estimated: effective + x_s/v*)"),
+                (None, _) => "never (no sensor reading ever departed from the twin's)".into(),
+            };
+            println!("causal bound  {bound}");
+            match (d.first_causal_alarm_s, d.causal_delay_s) {
+                (Some(a), Some(dl)) => println!(
+                    "detected      at {a:.1} s, {dl:.1} s after the effective time{}",
+                    d.hypothesis
+                        .as_deref()
+                        .map_or_else(String::new, |h| format!(
+                            "; most likely law applied: {}",
+                            hypothesis_text(h)
+                        ))
+                ),
+                _ => println!("detected      no (no alarm at or after the causal bound)"),
             }
             println!(
-                "              false alarms (after warm-up, before the effective time): {}",
-                d.alarms_before_effective
+                "false alarms  {} after the warm-up and before the causal bound",
+                d.alarms_before_bound
             );
-            if let Some(tc) = d.first_causal_alarm_s {
-                println!(
-                    "              first alarm after the attack could reach the sensor: {tc:.1} s"
-                );
+            if let Some(n) = d.nominal_transport_s {
+                println!("reference     x_s/v* = {n:.1} s for the sensor nearest the inlet");
             }
-            if let Some(te) = d.earliest_visible_s {
-                println!(
-                    "              earliest time the outlet sensor can see the attack: {te:.1} s (effective + L/v*)"
-                );
+            match (d.first_alarm_s, d.delay_s) {
+                (Some(a), Some(dl)) => println!(
+                    "paper's view  first alarm at or after the effective time {a:.1} s (delay \
+                     {dl:.1} s), {} alarms before it: an alarm before the causal bound is a false \
+                     alarm",
+                    d.alarms_before_effective
+                ),
+                _ => println!(
+                    "paper's view  no alarm at or after the effective time ({} before it)",
+                    d.alarms_before_effective
+                ),
             }
         }
         None => println!("detection     off"),
@@ -167,4 +190,22 @@ pub fn campaign(rep: &CampaignReport, out: &Path) {
         out.display(),
         rampguard_sim::campaign::OUTPUT_FILES.join(", ")
     );
+}
+
+/// A threshold in a readable form (the backstepping residual is in veh/s, the nonlinear
+/// statistic a log-likelihood ratio of order 10-1000).
+fn fmt_threshold(j: f64) -> String {
+    if j.abs() >= 10.0 {
+        format!("{j:.1}")
+    } else {
+        format!("{j:.4}")
+    }
+}
+
+/// `2` -> `mode 2`, `previous` -> `previous mode's (blocked switch)`.
+fn hypothesis_text(h: &str) -> String {
+    match h {
+        "previous" => "the previous mode's (a blocked switch)".into(),
+        m => format!("mode {m}'s"),
+    }
 }

@@ -239,7 +239,8 @@ fn run_prints_the_summary() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("fdi (seed 7)"), "{text}");
     assert!(text.contains("effective at 30.00 s"), "{text}");
-    assert!(text.contains("detection     rule threshold"), "{text}");
+    assert!(text.contains("detection     backstepping detector, rule threshold"), "{text}");
+    assert!(text.contains("causal bound"), "{text}");
     // the main job writes the plots and the page, and the detector columns
     assert!(dir.join("report.html").is_file());
     assert!(dir.join("plots/residual.svg").is_file());

@@ -498,14 +498,19 @@ fn causal_table(o: &mut String, groups: &[GroupStats]) {
 
 fn operating_table(o: &mut String, c: &CampaignReport) {
     let any = c.groups.iter().any(|g| g.operating_point.is_some());
-    if !any && c.calibration.is_none() {
+    if !any && c.calibration.is_empty() {
         return;
     }
     o.push_str("<h2>Operating point: detection at a calibrated false-alarm rate</h2>\n");
-    if let Some(cal) = &c.calibration {
+    for cal in &c.calibration {
+        let shape = if cal.shape.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", esc(&cal.shape))
+        };
         let _ = writeln!(
             o,
-            "<p>Threshold J = {} on r, calibrated on {} held-out nominal twins for a per-run false-alarm rate of at most {} (achieved there: {}).</p>",
+            "<p>Threshold J = {} on r{shape}, calibrated on {} held-out nominal twins for a per-run false-alarm rate of at most {} (achieved there: {}).</p>",
             esc(&fmt_num(cal.threshold)),
             cal.runs,
             esc(&fmt_num(cal.far_target)),

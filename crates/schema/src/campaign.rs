@@ -82,6 +82,9 @@ pub struct CaseRecord {
     /// Whether that names the law the meter applied then.
     #[serde(default)]
     pub hypothesis_correct: Option<bool>,
+    /// The operating point's threshold `J` on `r` (its twin shape's).
+    #[serde(default)]
+    pub op_threshold: Option<f64>,
     /// At the campaign's calibrated operating point: detected causally.
     #[serde(default)]
     pub op_detected: Option<bool>,
@@ -256,9 +259,12 @@ pub struct OperatingPoint {
     pub delay_after_bound_s: Option<Distribution>,
 }
 
-/// The held-out calibration of a campaign's operating point.
+/// The held-out calibration of a campaign's operating point, for one twin shape (the
+/// non-attack axis values).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CampaignCalibration {
+    /// The twin shape (`axis=value;...` of the non-attack axes; empty without axes).
+    pub shape: String,
     /// Nominal twins used (seeds disjoint from the evaluated ones).
     pub runs: usize,
     /// The first few of their seeds (the rest follow from the campaign seed).
@@ -319,9 +325,9 @@ pub struct CampaignReport {
     /// Area of the window-matched ROC (each twin over its attacked run's window: equal-length
     /// windows, so a detector that does not react scores 0.5).
     pub auc_window: Option<f64>,
-    /// The held-out calibration of the operating point, when the campaign has one.
+    /// The held-out calibration of the operating point, per twin shape.
     #[serde(default)]
-    pub calibration: Option<CampaignCalibration>,
+    pub calibration: Vec<CampaignCalibration>,
     /// The residual generator of the base scenario.
     #[serde(default)]
     pub detector: String,

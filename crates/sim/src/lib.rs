@@ -20,6 +20,7 @@
 pub mod build;
 pub mod calibrate;
 pub mod campaign;
+pub mod causal;
 pub mod clock;
 pub mod output;
 pub mod overrides;

@@ -254,7 +254,7 @@ fn statistics_match_hand_computed_values() {
         group_by: vec!["attack.kind".into()],
         ..SpecFile::default()
     };
-    let rep = statistics(&sf, &r, Default::default());
+    let rep = statistics(&sf, &r, Default::default(), Vec::new());
     assert_eq!(rep.groups.len(), 2);
     assert_eq!(rep.groups.iter().map(|g| g.cases).sum::<usize>(), 6);
     assert_eq!(rep.failed, 1);
@@ -472,7 +472,7 @@ fn cases_csv_and_roc_csv_text_is_stable() {
     let (sf, r) = golden_records();
     assert_eq!(cases_csv(&sf, &r), GOLDEN_CASES);
     let d = tmp("golden");
-    write_outputs(&d, &sf, &r, Default::default()).unwrap();
+    write_outputs(&d, &sf, &r, Default::default(), Vec::new()).unwrap();
     let read = |name: &str| std::fs::read_to_string(d.join(name)).unwrap();
     assert_eq!(read("cases.csv"), GOLDEN_CASES);
     assert_eq!(read("roc.csv"), GOLDEN_ROC);

@@ -93,9 +93,41 @@ fn detection_metrics_follow_their_definitions() {
         d.alarms_before_effective,
         d.alarms.iter().filter(|&&a| a < te).count()
     );
+    // the causal bound is measured against the nominal twin: the outlet flow (the only sensor)
+    // stays within 0.1 % of the twin's before it, and leaves that band at it; it lies near the
+    // transport time L/v* = 125 s of mode 3 (the reference)
     let tv = d.earliest_visible_s.unwrap();
-    assert!((tv - (te + 125.0)).abs() < 1e-6, "mode 3: L/v* = 125 s");
+    assert_eq!(d.causal_bound, "measured");
+    assert!((d.nominal_transport_s.unwrap() - 125.0).abs() < 1e-9);
+    assert!(tv > te + 0.5 * 125.0 && tv < te + 1.5 * 125.0, "bound {tv}");
+    let mut twin_sc = sc.clone();
+    twin_sc.attack = Default::default();
+    let twin = rampguard_sim::run(&twin_sc, None).unwrap();
+    for (a, b) in res.timeseries.iter().zip(&twin.timeseries) {
+        let (ya, yb) = (a.signals.y, b.signals.y);
+        if a.signals.t < tv {
+            assert!(
+                (ya - yb).abs() <= 1e-3 * yb,
+                "t = {}: departed before the bound",
+                a.signals.t
+            );
+        }
+    }
+    let after = res
+        .timeseries
+        .iter()
+        .zip(&twin.timeseries)
+        .find(|(a, _)| a.signals.t >= tv)
+        .unwrap();
+    assert!(
+        (after.0.signals.y - after.1.signals.y).abs() > 1e-3 * after.1.signals.y,
+        "the first sample at or after the bound has departed"
+    );
     assert!(d.first_causal_alarm_s.is_none_or(|a| a + 1e-9 >= tv));
+    assert_eq!(
+        d.alarms_before_bound,
+        d.alarms.iter().filter(|&&a| a + 1e-9 < tv).count()
+    );
     // the time series carries the columns and they are consistent: r = min |zeta_j|
     for s in &res.timeseries {
         let det = s.detection.as_ref().unwrap();

@@ -404,13 +404,14 @@ pub fn campaign_value(with_roc: bool) -> CampaignReport {
         auc: with_roc.then_some(0.8),
         auc_causal: with_roc.then_some(0.714),
         auc_window: with_roc.then_some(0.65),
-        calibration: Some(CampaignCalibration {
+        calibration: vec![CampaignCalibration {
+            shape: String::new(),
             runs: 40,
             seeds: vec![1, 2, 3],
             far_target: 0.05,
             threshold: 0.0625,
             false_alarm_per_run: Rate::wilson(2, 40),
-        }),
+        }],
         detector: "backstepping".into(),
         timings: Timings {
             cases: 110,

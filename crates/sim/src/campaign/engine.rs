@@ -13,16 +13,18 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use rampguard_control::AttackKind;
-use rampguard_schema::{CaseRecord, SpecFile, Timings};
+use rampguard_detect::Rate;
+use rampguard_schema::{CampaignCalibration, CaseRecord, SpecFile, Timings};
 use rayon::prelude::*;
 
-use super::record::{base_record, fin, finish_run, read_records};
+use super::record::{CaseRecorder, base_record, fin, finish_run, read_records};
 use super::spec::{CampaignSpec, Case};
 use super::{CampaignError, io_err};
 use crate::scenario::Scenario;
 use crate::simulation::{
     Prepared, ResidualRecorder, SimError, Simulation, critical_gains, prepare_with,
 };
+use rampguard_model::time_reached;
 
 /// The critical gains of one scenario shape, or why it is refused.
 type CriticalGains = Result<Vec<Option<f64>>, SimError>;
@@ -164,6 +166,15 @@ pub fn run_campaign(
             value: threads.to_string(),
             rule: format!("no thread pool: {e}"),
         })?;
+    let points = pool.install(|| calibrate_shapes(spec, &kcrit))?;
+    let op_path = dir.join(OPERATING_POINT_FILE);
+    let mut cal: Vec<CampaignCalibration> = points.values().cloned().collect();
+    cal.sort_by(|a, b| a.shape.cmp(&b.shape));
+    std::fs::write(
+        &op_path,
+        serde_json::to_string_pretty(&cal).unwrap_or_default() + "\n",
+    )
+    .map_err(|e| io_err("write", &op_path, e))?;
     let mut file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
@@ -184,7 +195,8 @@ pub fn run_campaign(
     pool.install(|| {
         jobs.par_iter().for_each(|((tkey, _), job)| {
             let (nominal, kc) = &kcrit[tkey];
-            let recs = run_job(spec, nominal, kc, &shapes, job, opts.no_fork, &sims);
+            let op = points.get(tkey).map(|p| p.threshold);
+            let recs = run_job(spec, nominal, kc, &shapes, job, opts.no_fork, op, &sims);
             let mut w = writer.lock().unwrap_or_else(|e| e.into_inner());
             for r in recs {
                 let line = serde_json::to_string(&r).unwrap_or_default();
@@ -220,6 +232,85 @@ pub fn run_campaign(
     })
 }
 
+/// The file of a campaign directory that holds the operating points (one per twin shape).
+pub const OPERATING_POINT_FILE: &str = "operating-point.json";
+
+/// The operating point of every valid twin shape: `spec.calibration_runs` held-out nominal twins
+/// (seeds [`CampaignSpec::calibration_seed`], refused if any is an evaluated seed), the maximum
+/// of `r` after the warm-up in each, and the threshold `J` = the smallest of those maxima with at
+/// most `floor(far N)` maxima above it: the threshold rule `r > J` alarms in at most a fraction
+/// `far` of the calibration twins.
+fn calibrate_shapes(
+    spec: &CampaignSpec,
+    kcrit: &HashMap<String, (Scenario, CriticalGains)>,
+) -> Result<HashMap<String, CampaignCalibration>, CampaignError> {
+    let n = spec.calibration_runs;
+    let mut out = HashMap::new();
+    if n == 0 {
+        return Ok(out);
+    }
+    let seeds: Vec<u64> = (0..n).map(|i| spec.calibration_seed(i)).collect();
+    let evaluated: BTreeSet<u64> = spec.cases().iter().map(|c| c.seed).collect();
+    if let Some(s) = seeds.iter().find(|s| evaluated.contains(s)) {
+        return Err(CampaignError::Spec {
+            key: "axes.seeds".into(),
+            message: format!(
+                "seed {s} is also a held-out calibration seed: calibration and evaluation must \
+                 not share runs (set calibration_runs = 0 or other seeds)"
+            ),
+        });
+    }
+    let mut keys: Vec<&String> = kcrit.keys().collect();
+    keys.sort();
+    for key in keys {
+        let (nominal, kc) = &kcrit[key];
+        let Ok(kc) = kc else { continue };
+        let prepared = Prepared {
+            k_crit: kc.clone(),
+            warnings: Vec::new(),
+        };
+        let warm = nominal.decision.warmup_s;
+        let maxima: Vec<Result<f64, SimError>> = seeds
+            .par_iter()
+            .map(|&seed| {
+                let mut sc = nominal.clone();
+                sc.seed = seed;
+                let mut sim = Simulation::new(&sc, &prepared, true, ResidualRecorder::default())?;
+                sim.run_to_end(None)?;
+                let dt = sim.dt();
+                let (_, rec, _) = sim.finish();
+                Ok(rec
+                    .r
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| time_reached(*i as f64 * dt, warm))
+                    .map(|(_, &x)| x)
+                    .fold(f64::NEG_INFINITY, f64::max))
+            })
+            .collect();
+        let mut m = Vec::with_capacity(n);
+        for x in maxima {
+            m.push(x?);
+        }
+        m.sort_by(f64::total_cmp);
+        let allowed = (spec.far * n as f64).floor() as usize;
+        let threshold = m[n - 1 - allowed.min(n - 1)];
+        let above = m.iter().filter(|&&x| x > threshold).count() as u64;
+        out.insert(
+            key.clone(),
+            CampaignCalibration {
+                shape: key.clone(),
+                runs: n,
+                seeds: seeds.iter().take(5).copied().collect(),
+                far_target: spec.far,
+                threshold,
+                false_alarm_per_run: Rate::wilson(above, n as u64),
+            },
+        );
+    }
+    Ok(out)
+}
+
 /// The time at which an attacked run is forked from its twin: two steps before its channel can
 /// differ from none (onset, or the replay recording's start).
 fn fork_time(s: &Scenario, dt: f64) -> f64 {
@@ -231,6 +322,9 @@ fn fork_time(s: &Scenario, dt: f64) -> f64 {
     (t - 2.0 * dt).max(0.0)
 }
 
+/// The cases of one twin (a seed and the non-attack axis values): the twin runs once, each
+/// attacked run is forked from it, and each is judged at the shape's operating point `op`.
+#[allow(clippy::too_many_arguments)]
 fn run_job(
     spec: &CampaignSpec,
     nominal: &Scenario,
@@ -238,10 +332,11 @@ fn run_job(
     shapes: &HashMap<usize, Shape>,
     job: &[Case],
     no_fork: bool,
+    op: Option<f64>,
     sims: &AtomicUsize,
 ) -> Vec<CaseRecord> {
     let t0 = Instant::now();
-    let record = ResidualRecorder::default();
+    let record: CaseRecorder = Default::default();
     let mut twin_sc = nominal.clone();
     twin_sc.seed = job[0].seed;
     let fail =
@@ -267,7 +362,7 @@ fn run_job(
         let fb = fork_time(&shapes[&b.combo].attacked, dt);
         fa.total_cmp(&fb).then(a.index.cmp(&b.index))
     });
-    let mut forks: Vec<(&Case, Result<Simulation<ResidualRecorder>, String>)> = Vec::new();
+    let mut forks: Vec<(&Case, Result<Simulation<CaseRecorder>, String>)> = Vec::new();
     let mut twin_err: Option<String> = None;
     for c in order {
         let shape = &shapes[&c.combo];
@@ -305,10 +400,10 @@ fn run_job(
     }
     let twin_out = match twin_err {
         Some(e) => Err(e),
-        None => twin
-            .run_to_end(None)
-            .map(|_| finish_run(twin, &twin_sc))
-            .map_err(|e| e.to_string()),
+        None => twin.run_to_end(None).map_err(|e| e.to_string()).map(|_| {
+            let clean = twin.recorder().1.clone();
+            (finish_run(twin, &twin_sc, None, op), clean)
+        }),
     };
     let n = job.len() as f64;
     let twin_wall = t0.elapsed().as_secs_f64() / n;
@@ -318,12 +413,13 @@ fn run_job(
         let shape = &shapes[&c.combo];
         let res = sim.and_then(|mut s| {
             s.run_to_end(None).map_err(|e| e.to_string())?;
-            Ok(finish_run(s, &shape.attacked))
+            let clean = twin_out.as_ref().ok().map(|(_, c)| c);
+            Ok(finish_run(s, &shape.attacked, clean, op))
         });
         let mut rec = match (&twin_out, res) {
             (Err(e), _) => fail(c, format!("nominal twin: {e}")),
             (_, Err(e)) => fail(c, e),
-            (Ok(tw), Ok(a)) => {
+            (Ok((tw, _)), Ok(a)) => {
                 let mut r = base_record(spec, c, shape.attacked.attack.kind, None);
                 r.effective_s = a.effective;
                 if let Some(d) = &a.det {
@@ -355,6 +451,23 @@ fn run_job(
                 r.max_queue_veh = fin(a.max_queue);
                 r.twin_max_queue_veh = fin(tw.max_queue);
                 r.conservation_error = fin(a.cons.abs().max(tw.cons.abs()));
+                if let Some(j) = op {
+                    let warm = shape.attacked.decision.warmup_s;
+                    r.op_threshold = Some(j);
+                    r.op_twin_alarm = Some(tw.max_warm.is_some_and(|m| m > j));
+                    let bound = r.earliest_visible_s;
+                    // an alarm before the bound is a false alarm: the run counts as not detected
+                    let causal = a
+                        .op_first_alarm
+                        .zip(bound)
+                        .filter(|(t, b)| time_reached(*t, *b));
+                    r.op_detected = Some(a.effective.is_some() && causal.is_some());
+                    if let (Some((t, b)), Some(te)) = (causal, a.effective) {
+                        r.op_delay_s = Some(t - te);
+                        r.op_delay_after_bound_s = Some(t - b);
+                    }
+                    let _ = warm;
+                }
                 r
             }
         };

@@ -4,7 +4,11 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use rampguard_schema::{CampaignReport, CaseRecord, RocPoint, SpecFile, Timings};
+use rampguard_schema::{
+    CampaignCalibration, CampaignReport, CaseRecord, RocPoint, SpecFile, Timings,
+};
+
+use super::engine::OPERATING_POINT_FILE;
 
 use super::record::read_records;
 use super::stats::{group_name, statistics};
@@ -128,6 +132,7 @@ pub fn write_outputs(
     sf: &SpecFile,
     records: &[CaseRecord],
     timings: Timings,
+    calibration: Vec<CampaignCalibration>,
 ) -> Result<CampaignReport, CampaignError> {
     std::fs::create_dir_all(out).map_err(|e| io_err("create", out, e))?;
     let mut seen = BTreeSet::new();
@@ -137,7 +142,7 @@ pub fn write_outputs(
         .cloned()
         .collect();
     recs.sort_by_key(|r| r.index);
-    let rep = statistics(sf, &recs, timings);
+    let rep = statistics(sf, &recs, timings, calibration);
     let w = |name: &str, text: String| -> Result<(), CampaignError> {
         let p = out.join(name);
         std::fs::write(&p, text).map_err(|e| io_err("write", &p, e))
@@ -169,7 +174,18 @@ pub fn write_outputs(
 pub fn finalize(dir: &Path, timings: Timings) -> Result<CampaignReport, CampaignError> {
     let sf = read_spec(dir)?;
     let recs = read_records(dir)?;
-    write_outputs(dir, &sf, &recs, timings)
+    let cal = read_operating_points(dir)?;
+    write_outputs(dir, &sf, &recs, timings, cal)
+}
+
+/// The operating points of a campaign directory (none when the file is absent).
+pub fn read_operating_points(dir: &Path) -> Result<Vec<CampaignCalibration>, CampaignError> {
+    let p = dir.join(OPERATING_POINT_FILE);
+    if !p.exists() {
+        return Ok(Vec::new());
+    }
+    let t = std::fs::read_to_string(&p).map_err(|e| io_err("read", &p, e))?;
+    serde_json::from_str(&t).map_err(|e| io_err("parse", &p, e))
 }
 
 fn read_spec(dir: &Path) -> Result<SpecFile, CampaignError> {
@@ -233,5 +249,24 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<CampaignReport, CampaignErr
     }
     let p = out.join("cases.jsonl");
     std::fs::write(&p, jl).map_err(|e| io_err("write", &p, e))?;
-    write_outputs(out, &sf, &recs, t)
+    // every shard calibrated the same operating points (a deterministic function of the spec)
+    let cal = read_operating_points(first)?;
+    for d in &dirs[1..] {
+        if read_operating_points(d)? != cal {
+            return Err(CampaignError::Mismatch {
+                path: d.join(OPERATING_POINT_FILE),
+                message: format!(
+                    "differs from {}",
+                    first.join(OPERATING_POINT_FILE).display()
+                ),
+            });
+        }
+    }
+    let p = out.join(OPERATING_POINT_FILE);
+    std::fs::write(
+        &p,
+        serde_json::to_string_pretty(&cal).unwrap_or_default() + "\n",
+    )
+    .map_err(|e| io_err("write", &p, e))?;
+    write_outputs(out, &sf, &recs, t, cal)
 }

@@ -10,6 +10,7 @@ use rampguard_schema::{CaseRecord, DetectionSummary};
 
 use super::spec::{CampaignSpec, Case, display_value};
 use super::{CampaignError, io_err};
+use crate::causal::{CleanRecorder, first_departure};
 use crate::scenario::Scenario;
 use crate::simulation::{ResidualRecorder, Simulation};
 
@@ -36,6 +37,19 @@ fn max_between(r: &[f64], dt: f64, t0: f64, t1: f64) -> Option<f64> {
     fin(m)
 }
 
+/// The first `t_k >= t0` with `r(t_k) > j` (the threshold rule's first alarm after the warm-up).
+fn first_above(r: &[f64], dt: f64, t0: f64, j: f64) -> Option<f64> {
+    r.iter()
+        .enumerate()
+        .map(|(i, &x)| (i as f64 * dt, x))
+        .find(|&(t, x)| time_reached(t, t0) && x > j)
+        .map(|(t, _)| t)
+}
+
+/// What a case's runs record: the residual of every step and the noise-free readings (the
+/// causal bound is measured from them).
+pub(crate) type CaseRecorder = (ResidualRecorder, CleanRecorder);
+
 /// What one finished run gives the records.
 #[derive(Debug, Clone)]
 pub(crate) struct RunOut {
@@ -53,6 +67,8 @@ pub(crate) struct RunOut {
     pub(crate) max_pre_bound: Option<f64>,
     /// whether the hypothesis at the first causal alarm names the applied law
     pub(crate) hypothesis_correct: Option<bool>,
+    /// at the operating point's threshold: the first alarm after the warm-up
+    pub(crate) op_first_alarm: Option<f64>,
     /// `r` per loop step (kept for twins: their attacked runs' windows are known later)
     r: Vec<f64>,
     dt: f64,
@@ -66,15 +82,22 @@ impl RunOut {
 }
 
 /// The record-relevant outcome of a finished run of `scenario`: its summary's impact and
-/// detection, the maxima of `r` after the warm-up, the effective time and the causal bound, and
-/// (for a twin) its per-sample false alarms.
-pub(crate) fn finish_run(sim: Simulation<ResidualRecorder>, scenario: &Scenario) -> RunOut {
+/// detection, the maxima of `r` after the warm-up, the effective time and the causal bound
+/// (measured against `twin`'s noise-free readings when given), the first alarm at the
+/// operating point's threshold `op`, and (for a twin) its per-sample false alarms.
+pub(crate) fn finish_run(
+    sim: Simulation<CaseRecorder>,
+    scenario: &Scenario,
+    twin: Option<&CleanRecorder>,
+    op: Option<f64>,
+) -> RunOut {
     let dt = sim.dt();
     let alarms = sim
         .detection
         .as_ref()
         .map(|d| (d.alarms.clone(), d.alarm_hypotheses.clone()));
-    let (s, rec, _) = sim.finish();
+    let bound = twin.map(|tw| first_departure(tw, &sim.recorder().1, dt));
+    let (s, (rec, _), _) = sim.finish_with_bound(bound);
     let r = rec.r;
     let warm = scenario.decision.warmup_s;
     let effective = s.attack.effective_s;
@@ -101,6 +124,7 @@ pub(crate) fn finish_run(sim: Simulation<ResidualRecorder>, scenario: &Scenario)
             hyps.get(i).map(|h| h.1)
         });
     RunOut {
+        op_first_alarm: op.and_then(|j| first_above(&r, dt, warm, j)),
         max_pre_bound: bound.and_then(|tv| max_between(&r, dt, warm, tv)),
         hypothesis_correct,
         vh: s.impact.vehicle_hours_total,

@@ -15,6 +15,9 @@ use rampguard_schema::CalibrationReport;
 
 use crate::scenario::Scenario;
 
+/// Salt of the calibration twins' seeds (`derived_seed(seed ^ salt, i)`).
+const CALIBRATION_SALT: u64 = 0xCA11_B4A7_E0F0_0D5E;
+
 fn bad(key: &str, message: impl Into<String>) -> CampaignError {
     CampaignError::Spec {
         key: key.to_string(),
@@ -73,6 +76,26 @@ pub struct CampaignSpec {
     pub sample: Option<usize>,
     /// Axes that define the statistics groups (default: every axis but the seeds).
     pub group_by: Vec<String>,
+    /// The operating point: held-out nominal twins per twin shape whose per-run false-alarm
+    /// rate sets the threshold on `r` (0: no operating point). Default 40.
+    #[serde(default = "default_calibration_runs")]
+    pub calibration_runs: usize,
+    /// The operating point's target per-run false-alarm rate, in `(0, 1)`. Default 0.05.
+    #[serde(default = "default_far")]
+    pub far: f64,
+}
+
+/// Default number of held-out calibration twins per twin shape.
+pub const DEFAULT_CALIBRATION_RUNS: usize = 40;
+/// Default per-run false-alarm rate of the operating point.
+pub const DEFAULT_FAR: f64 = 0.05;
+
+fn default_calibration_runs() -> usize {
+    DEFAULT_CALIBRATION_RUNS
+}
+
+fn default_far() -> f64 {
+    DEFAULT_FAR
 }
 
 /// One case: an attacked run (its axis values) paired with its nominal twin.
@@ -147,6 +170,8 @@ impl CampaignSpec {
             axes: Vec::new(),
             sample: None,
             group_by: Vec::new(),
+            calibration_runs: DEFAULT_CALIBRATION_RUNS,
+            far: DEFAULT_FAR,
         })
     }
 
@@ -158,12 +183,19 @@ impl CampaignSpec {
     ) -> Result<Self, CampaignError> {
         let t: toml::Table = toml::from_str(text).map_err(|e| bad("(file)", e.to_string()))?;
         for k in t.keys() {
-            if !["name", "base", "seed", "set", "axes", "sample", "group_by"].contains(&k.as_str())
-            {
-                return Err(bad(
-                    k,
-                    "unknown key (known: name, base, seed, set, axes, sample, group_by)",
-                ));
+            const KNOWN: [&str; 9] = [
+                "name",
+                "base",
+                "seed",
+                "set",
+                "axes",
+                "sample",
+                "group_by",
+                "calibration_runs",
+                "far",
+            ];
+            if !KNOWN.contains(&k.as_str()) {
+                return Err(bad(k, format!("unknown key (known: {})", KNOWN.join(", "))));
             }
         }
         // the file's own overrides first, then the command line's
@@ -227,6 +259,21 @@ impl CampaignSpec {
             ),
             None => None,
         };
+        let calibration_runs = match t.get("calibration_runs") {
+            Some(v) => v
+                .as_integer()
+                .filter(|&n| (0..=100_000).contains(&n))
+                .ok_or_else(|| bad("calibration_runs", "must be an integer in 0..=100000"))?
+                as usize,
+            None => DEFAULT_CALIBRATION_RUNS,
+        };
+        let far = match t.get("far") {
+            Some(v) => v
+                .as_float()
+                .filter(|f| *f > 0.0 && *f < 1.0)
+                .ok_or_else(|| bad("far", "must be a number in (0, 1)"))?,
+            None => DEFAULT_FAR,
+        };
         let group_by = match t.get("group_by") {
             Some(toml::Value::Array(l)) => l
                 .iter()
@@ -255,6 +302,8 @@ impl CampaignSpec {
             axes,
             sample,
             group_by,
+            calibration_runs,
+            far,
         };
         // every axis value must give a valid scenario file
         for c in 0..spec.combos() {
@@ -351,6 +400,12 @@ impl CampaignSpec {
             .map(|((k, _), v)| format!("{k}={v}"))
             .collect::<Vec<_>>()
             .join(";")
+    }
+
+    /// The seed of held-out calibration twin `i`: from the campaign seed on a salted stream, so it
+    /// is disjoint from the evaluated seeds (checked by the engine).
+    pub fn calibration_seed(&self, i: usize) -> u64 {
+        derived_seed(self.seed ^ CALIBRATION_SALT, i as u64)
     }
 
     /// Every case, in index order.

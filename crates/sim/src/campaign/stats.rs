@@ -5,7 +5,8 @@ use std::collections::BTreeMap;
 
 use rampguard_detect::Rate;
 use rampguard_schema::{
-    CampaignReport, CaseRecord, Distribution, GroupStats, RocPoint, SpecFile, Timings,
+    CampaignCalibration, CampaignReport, CaseRecord, Distribution, GroupStats, OperatingPoint,
+    RocPoint, SpecFile, Timings,
 };
 
 /// `axis=value, ...` (or `all`).
@@ -67,7 +68,7 @@ pub fn group_stats(group: Vec<(String, String)>, records: &[&CaseRecord]) -> Gro
         causal_bound_s: Distribution::of(&bounds),
         causal_detection: Some(Rate::wilson(causal.len() as u64, eff.len() as u64)),
         isolation: Some(Rate::wilson(isolated, causal.len() as u64)),
-        operating_point: None,
+        operating_point: operating_point(&eff, &twins),
         name: group_name(&group),
         group,
         cases: records.len(),
@@ -84,6 +85,37 @@ pub fn group_stats(group: Vec<(String, String)>, records: &[&CaseRecord]) -> Gro
         max_queue_veh: Distribution::of(&queue),
         auc,
     }
+}
+
+/// The group at the operating point: the twins' per-run false alarms and the causal detections
+/// at the threshold each case was judged at (`op_*` fields of the records).
+fn operating_point(
+    eff: &[&CaseRecord],
+    twins: &BTreeMap<&str, &CaseRecord>,
+) -> Option<OperatingPoint> {
+    let j = eff
+        .iter()
+        .chain(twins.values())
+        .find_map(|r| r.op_threshold)?;
+    let twin_alarms = twins
+        .values()
+        .filter(|r| r.op_twin_alarm == Some(true))
+        .count() as u64;
+    let judged = twins.values().filter(|r| r.op_twin_alarm.is_some()).count() as u64;
+    let detected = eff.iter().filter(|r| r.op_detected == Some(true)).count() as u64;
+    let delays: Vec<f64> = eff.iter().filter_map(|r| r.op_delay_s).collect();
+    let after: Vec<f64> = eff
+        .iter()
+        .filter_map(|r| r.op_delay_after_bound_s)
+        .collect();
+    Some(OperatingPoint {
+        far_target: f64::NAN,
+        threshold: j,
+        false_alarm_per_run: Rate::wilson(twin_alarms, judged),
+        detection: Rate::wilson(detected, eff.len() as u64),
+        delay_s: Distribution::of(&delays),
+        delay_after_bound_s: Distribution::of(&after),
+    })
 }
 
 /// Area under `(fpr, tpr)` points by trapezoids, from (0, 0) to (1, 1).
@@ -126,6 +158,7 @@ pub fn roc_kind(records: &[&CaseRecord], kind: RocKind) -> (Vec<RocPoint>, Optio
     let mut twins: BTreeMap<&str, f64> = BTreeMap::new();
     let mut att = Vec::new();
     let mut attc = Vec::new();
+    let mut pre = Vec::new();
     let mut tww = Vec::new();
     for r in records.iter().filter(|r| r.error.is_none()) {
         if let Some(m) = r.twin_max_r {
@@ -134,6 +167,7 @@ pub fn roc_kind(records: &[&CaseRecord], kind: RocKind) -> (Vec<RocPoint>, Optio
         if r.effective_s.is_some() {
             att.push(r.attacked_max_r.unwrap_or(f64::NEG_INFINITY));
             attc.push(r.attacked_max_r_causal.unwrap_or(f64::NEG_INFINITY));
+            pre.push(r.attacked_max_r_pre_bound.unwrap_or(f64::NEG_INFINITY));
             tww.push(r.twin_max_r_window.unwrap_or(f64::NEG_INFINITY));
         }
     }
@@ -152,13 +186,22 @@ pub fn roc_kind(records: &[&CaseRecord], kind: RocKind) -> (Vec<RocPoint>, Optio
     js.sort_by(|a, b| b.total_cmp(a));
     js.dedup();
     let above = |v: &[f64], j: f64| v.iter().filter(|&&x| x > j).count() as f64 / v.len() as f64;
+    // a causal detection at J: above J after the bound and never above it before (an alarm
+    // before the bound is a false alarm, and the run then counts as not detected)
+    let causal = |j: f64| {
+        attc.iter()
+            .zip(&pre)
+            .filter(|&(&post, &pre)| post > j && !(pre > j))
+            .count() as f64
+            / attc.len() as f64
+    };
     let pts: Vec<RocPoint> = js
         .iter()
         .map(|&j| RocPoint {
             threshold: j,
             fpr: above(&tw, j),
             tpr: above(&att, j),
-            tpr_causal: above(&attc, j),
+            tpr_causal: causal(j),
             fpr_window: above(&tww, j),
         })
         .collect();
@@ -174,7 +217,12 @@ pub fn roc_kind(records: &[&CaseRecord], kind: RocKind) -> (Vec<RocPoint>, Optio
 }
 
 /// Statistics of the records (sorted by index) of a campaign.
-pub fn statistics(sf: &SpecFile, records: &[CaseRecord], timings: Timings) -> CampaignReport {
+pub fn statistics(
+    sf: &SpecFile,
+    records: &[CaseRecord],
+    timings: Timings,
+    calibration: Vec<CampaignCalibration>,
+) -> CampaignReport {
     let all: Vec<&CaseRecord> = records.iter().collect();
     let mut groups: BTreeMap<Vec<(String, String)>, Vec<&CaseRecord>> = BTreeMap::new();
     for r in records {
@@ -190,7 +238,17 @@ pub fn statistics(sf: &SpecFile, records: &[CaseRecord], timings: Timings) -> Ca
     let (_, auc_c) = roc_of(&all, true);
     let (_, auc_w) = roc_kind(&all, RocKind::Window);
     CampaignReport {
-        calibration: None,
+        groups: groups
+            .into_iter()
+            .map(|(k, v)| {
+                let mut g = group_stats(k, &v);
+                if let (Some(op), Some(c)) = (g.operating_point.as_mut(), calibration.first()) {
+                    op.far_target = c.far_target;
+                }
+                g
+            })
+            .collect(),
+        calibration,
         detector: sf.detector.clone(),
         name: sf.name.clone(),
         base: sf.base.clone(),
@@ -203,10 +261,6 @@ pub fn statistics(sf: &SpecFile, records: &[CaseRecord], timings: Timings) -> Ca
             .filter_map(|r| r.error.clone().map(|e| (r.index, e)))
             .collect(),
         group_by: sf.group_by.clone(),
-        groups: groups
-            .into_iter()
-            .map(|(k, v)| group_stats(k, &v))
-            .collect(),
         roc_rule: "threshold rule on r for every campaign: a twin alarms at J when max r > J \
                    after the warm-up; an attacked run detects when max r > J over \
                    [max(effective, warm-up), t_end] (causal: from earliest_visible_s)"

@@ -33,6 +33,7 @@ use rampguard_model::{
 use rampguard_schema::{Draws, Summary};
 
 use crate::build;
+use crate::causal::{CleanRecorder, first_departure};
 use crate::clock::Clock;
 use crate::scenario::{FieldError, Scenario, ScenarioError, Warning};
 use crate::schedule::ModeSchedule;
@@ -310,24 +311,31 @@ impl<R: Recorder> Simulation<R> {
         self.finish_with_bound(None)
     }
 
-    /// [`Simulation::finish`] with the causal bound measured against a nominal twin.
-    pub fn finish_with_bound(self, measured_bound: Option<f64>) -> (Summary, R, Scenario) {
+    /// [`Simulation::finish`] with the causal bound measured against a nominal twin
+    /// (`Some(None)`: measured, and the sensors never departed from the twin's).
+    pub fn finish_with_bound(self, measured_bound: Option<Option<f64>>) -> (Summary, R, Scenario) {
         let summary = summary::summary(&self, measured_bound);
         let scenario = Arc::unwrap_or_clone(self.scenario);
         (summary, self.recorder, scenario)
     }
 }
 
-impl Simulation<RunRecorder> {
-    /// The summary and the recorded series.
-    pub fn into_result(self) -> RunResult {
+impl<R: Recorder> Simulation<R> {
+    /// The summary and the recorded series, with `series` taking the run recorder out of `R`,
+    /// and the causal bound measured against a twin when there was one.
+    pub fn into_result(
+        self,
+        measured_bound: Option<Option<f64>>,
+        series: impl FnOnce(R) -> RunRecorder,
+    ) -> RunResult {
         let components = self
             .detection
             .as_ref()
             .map(|d| d.generator.labels())
             .unwrap_or_default();
         let channels = self.sensors.columns();
-        let (summary, rec, scenario) = self.finish();
+        let (summary, rec, scenario) = self.finish_with_bound(measured_bound);
+        let rec = series(rec);
         RunResult {
             scenario,
             summary,
@@ -340,7 +348,8 @@ impl Simulation<RunRecorder> {
 }
 
 /// Runs `scenario` with detection after [`prepare`]; `progress(step, steps)` is called now and
-/// then.
+/// then. With an attack, the nominal twin (same seed, attack off) is simulated too, and the
+/// causal bound is measured against it ([`crate::causal`]).
 pub fn run(
     scenario: &Scenario,
     progress: Option<&mut dyn FnMut(usize, usize)>,
@@ -348,14 +357,28 @@ pub fn run(
     run_with(scenario, true, progress)
 }
 
-/// [`run`] with the detectors on or off (`simulate`).
+/// [`run`] with the detectors on or off (`simulate`: off, and no twin).
 pub fn run_with(
     scenario: &Scenario,
     detect: bool,
     progress: Option<&mut dyn FnMut(usize, usize)>,
 ) -> Result<RunResult, SimError> {
     let prepared = prepare(scenario)?;
-    let mut sim = Simulation::new(scenario, &prepared, detect, RunRecorder::new(scenario))?;
+    let attacked = scenario.attack.kind != rampguard_control::AttackKind::None;
+    if !(detect && attacked) {
+        let mut sim = Simulation::new(scenario, &prepared, detect, RunRecorder::new(scenario))?;
+        sim.run_to_end(progress)?;
+        return Ok(sim.into_result(None, |r| r));
+    }
+    let mut twin_sc = scenario.clone();
+    twin_sc.attack = AttackSettings::default();
+    let mut twin = Simulation::new(&twin_sc, &prepared, false, CleanRecorder::default())?;
+    twin.run_to_end(None)?;
+    let dt = twin.dt();
+    let (_, twin_clean, _) = twin.finish();
+    let rec = (RunRecorder::new(scenario), CleanRecorder::default());
+    let mut sim = Simulation::new(scenario, &prepared, detect, rec)?;
     sim.run_to_end(progress)?;
-    Ok(sim.into_result())
+    let bound = first_departure(&twin_clean, &sim.recorder().1, dt);
+    Ok(sim.into_result(Some(bound), |(run, _)| run))
 }

@@ -19,10 +19,10 @@ use crate::uncertainty::stream;
 use super::{Recorder, Simulation};
 
 /// The summary of `sim` as it stands. `measured_bound`: the causal bound measured against the
-/// nominal twin (the first time a sensor's noise-free reading departed from the twin's), when
-/// the caller ran one; otherwise the bound is the transport estimate `t_e + x_s/v*` of the sensor
-/// nearest the inlet (`L/v*` for the outlet).
-pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<f64>) -> Summary {
+/// nominal twin (the first time a sensor's noise-free reading departed from the twin's;
+/// `Some(None)` when they never departed), when the caller ran one; otherwise the bound is the
+/// transport estimate `t_e + x_s/v*` of the sensor nearest the inlet (`L/v*` for the outlet).
+pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f64>>) -> Summary {
     let sc = &sim.scenario;
     let plant = &sim.plant;
     let b = *plant.balance();
@@ -79,7 +79,7 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<f64>) ->
         x_s / sim.consts[mode_index(m)].v_star
     });
     let (earliest_visible_s, causal_bound) = match (measured_bound, effective_s) {
-        (Some(b), Some(_)) => (Some(b), "measured"),
+        (Some(b), Some(_)) => (b, "measured"),
         _ => (
             effective_s.zip(nominal_transport_s).map(|(te, tt)| te + tt),
             "transport",

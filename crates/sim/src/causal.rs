@@ -1,0 +1,87 @@
+//! The measured causal bound of an attacked run: the first loop step at which any sensor's
+//! noise-free reading departs from its nominal twin's (same scenario and seed, attack off) by
+//! more than [`DEPARTURE`] of the twin's reading,
+//! ```text
+//!   t_bound = min { t_k : exists c, |x_c(t_k) - x^twin_c(t_k)| > 0.001 |x^twin_c(t_k)| }.
+//! ```
+//! Before `t_bound` no causal detector can tell the runs apart from what the sensors saw (up to
+//! 0.1 %): an alarm before it is a false alarm, whatever the rule says. `x_s / v*` is only a
+//! reference (near the ramp, where the inlet is in free flow, a change reaches a sensor at 75 m
+//! within seconds).
+//!
+//! [`CleanRecorder`] keeps every loop step's noise-free readings (channels x steps); the bound is
+//! [`first_departure`] of the attacked run's record against the twin's.
+
+use crate::simulation::{Recorder, StepView};
+
+/// The relative departure that counts as "differs" (0.1 %).
+pub const DEPARTURE: f64 = 1e-3;
+
+/// The noise-free sensor readings of every loop step, flattened `[k * channels + c]`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CleanRecorder {
+    /// Channels per step.
+    pub channels: usize,
+    /// The readings.
+    pub clean: Vec<f64>,
+}
+
+impl Recorder for CleanRecorder {
+    #[inline]
+    fn record(&mut self, s: &StepView<'_>) {
+        self.channels = s.clean.len();
+        self.clean.extend_from_slice(s.clean);
+    }
+}
+
+/// The first step `k` at which `attacked` departs from `twin` (both recorded on the same clock),
+/// as the time `k dt`; `None` if it never does.
+pub fn first_departure(twin: &CleanRecorder, attacked: &CleanRecorder, dt: f64) -> Option<f64> {
+    let c = twin.channels.max(1);
+    if twin.channels != attacked.channels {
+        return None;
+    }
+    twin.clean
+        .chunks(c)
+        .zip(attacked.clean.chunks(c))
+        .position(|(b, a)| {
+            b.iter()
+                .zip(a)
+                .any(|(&b, &a)| (a - b).abs() > DEPARTURE * b.abs() || a.is_nan() != b.is_nan())
+        })
+        .map(|k| k as f64 * dt)
+}
+
+/// Two recorders fed the same steps.
+impl<A: Recorder, B: Recorder> Recorder for (A, B) {
+    #[inline]
+    fn record(&mut self, s: &StepView<'_>) {
+        self.0.record(s);
+        self.1.record(s);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(rows: &[[f64; 2]]) -> CleanRecorder {
+        CleanRecorder {
+            channels: 2,
+            clean: rows.iter().flatten().copied().collect(),
+        }
+    }
+
+    #[test]
+    fn the_bound_is_the_first_step_past_a_tenth_of_a_percent() {
+        let twin = rec(&[[1.0, 2.0], [1.0, 2.0], [1.0, 2.0], [1.0, 2.0]]);
+        // step 1: 0.05 % off (not a departure); step 2: 0.2 % off on channel 1
+        let attacked = rec(&[[1.0, 2.0], [1.0005, 2.0], [1.0, 2.004], [1.1, 2.0]]);
+        assert_eq!(first_departure(&twin, &attacked, 0.5), Some(1.0));
+        assert_eq!(first_departure(&twin, &twin, 0.5), None);
+        // from zero (an empty road) any change departs
+        let zero = rec(&[[0.0, 2.0]]);
+        let some = rec(&[[1e-9, 2.0]]);
+        assert_eq!(first_departure(&zero, &some, 1.0), Some(0.0));
+    }
+}

@@ -136,6 +136,38 @@ impl AttackSettings {
         self.onset_s.unwrap_or(0.0)
     }
 
+    /// Whether the attack intercepts a command issued at `t`: `kind != none` and
+    /// `t_a <= t < t_b` (up to round-off).
+    pub fn active_at(&self, t: f64) -> bool {
+        self.kind != AttackKind::None
+            && time_reached(t, self.onset())
+            && self.end_s.is_none_or(|end| !time_reached(t, end))
+    }
+
+    /// Whether a replay records the command issued at `t`: `record_start <= t < record_end` (up
+    /// to round-off); false for every other kind.
+    pub fn records_at(&self, t: f64) -> bool {
+        match (self.kind, self.record_start_s, self.record_end_s) {
+            (AttackKind::Replay, Some(start), Some(end)) => {
+                time_reached(t, start) && !time_reached(t, end)
+            }
+            _ => false,
+        }
+    }
+
+    /// The time of the recording a replay plays back at `t`:
+    /// `record_start + ((t - t_a) mod (record_end - record_start))`, a phase within round-off of
+    /// the period counting as 0; `None` without a recording window.
+    pub fn playback_time(&self, t: f64) -> Option<f64> {
+        let (start, end) = (self.record_start_s?, self.record_end_s?);
+        let period = end - start;
+        let mut phase = (t - self.onset()).max(0.0).rem_euclid(period);
+        if period - phase <= time_eps(t) {
+            phase = 0.0;
+        }
+        Some(start + phase)
+    }
+
     /// Checks the keys `kind` uses, naming them `{prefix}.onset_s`, `{prefix}.target_mode`, ...
     ///
     /// Rules: `onset_s` required, finite and >= 0; `end_s > onset_s`; FDI needs `target_mode`
@@ -258,13 +290,9 @@ impl Channel {
         }
     }
 
-    /// Whether the attack intercepts a command issued at `t`: `kind != none` and
-    /// `t_a <= t < t_b` (up to round-off).
+    /// Whether the attack intercepts a command issued at `t` ([`AttackSettings::active_at`]).
     pub fn is_active(&self, t: f64) -> bool {
-        let s = &self.settings;
-        s.kind != AttackKind::None
-            && time_reached(t, s.onset())
-            && s.end_s.is_none_or(|end| !time_reached(t, end))
+        self.settings.active_at(t)
     }
 
     /// Carries the command `sigma` issued at `t` (non-decreasing between calls); returns the
@@ -305,13 +333,7 @@ impl Channel {
     }
 
     fn record(&mut self, t: f64, sigma: ModeId) {
-        let s = &self.settings;
-        let (AttackKind::Replay, Some(start), Some(end)) =
-            (s.kind, s.record_start_s, s.record_end_s)
-        else {
-            return;
-        };
-        if time_reached(t, start) && !time_reached(t, end) {
+        if self.settings.records_at(t) {
             let changed = self.recording.last().is_none_or(|&(_, m)| m != sigma);
             if changed {
                 self.recording.push((t, sigma));
@@ -319,25 +341,18 @@ impl Channel {
         }
     }
 
-    /// The recorded command at playback time `record_start + ((t - t_a) mod P)`.
+    /// The recorded command at playback time [`AttackSettings::playback_time`].
     fn replayed(&self, t: f64) -> Option<ModeId> {
-        let s = &self.settings;
-        let (start, end) = (s.record_start_s?, s.record_end_s?);
-        let first = self.recording.first()?;
-        let period = end - start;
-        let mut phase = (t - s.onset()).max(0.0).rem_euclid(period);
-        if period - phase <= time_eps(t) {
-            phase = 0.0;
-        }
-        let tr = start + phase;
-        // Last recorded change at or before tr (zero-order hold).
-        let n = self
-            .recording
-            .partition_point(|&(tc, _)| time_reached(tr, tc));
-        Some(if n == 0 {
-            first.1
-        } else {
-            self.recording[n - 1].1
-        })
+        playback(&self.recording, self.settings.playback_time(t)?)
     }
+}
+
+/// The command of a `recording` (the first step and every change, in time order) held at time
+/// `tr` (zero-order hold; before the first recorded step, the first command); `None` when
+/// nothing was recorded.
+pub(crate) fn playback<C: Copy>(recording: &[(f64, C)], tr: f64) -> Option<C> {
+    let first = recording.first()?;
+    // Last recorded change at or before tr.
+    let n = recording.partition_point(|&(tc, _)| time_reached(tr, tc));
+    Some(if n == 0 { first.1 } else { recording[n - 1].1 })
 }

@@ -14,7 +14,8 @@
 //!   printed `+k (y - q*)`.
 //! - [`meter`]: [`RampMeter`], one law per mode; computes the nominal and the applied control.
 //! - [`supervisor`]: [`Supervisor`], identification delay plus an average dwell-time token bucket.
-//! - [`channel`]: [`Channel`] and the attacks (DoS, false mode injection, replay).
+//! - [`channel`]: [`Channel`] and the attacks (DoS, false mode injection, replay);
+//!   [`agent`]: [`AgentChannel`], the same attacks on an external controller's continuous command.
 //!
 //! One step of the loop (Case I: rain at 210 s, DoS from 250 s, the 2 -> 1 switch never
 //! arrives):
@@ -46,11 +47,13 @@
 //! Runtime types only: no I/O, no randomness. Time is driven by the caller with a fixed step;
 //! times are compared with the tolerance [`time_eps`].
 
+pub mod agent;
 pub mod channel;
 pub mod law;
 pub mod meter;
 pub mod supervisor;
 
+pub use agent::AgentChannel;
 pub use channel::{AttackKind, AttackSettings, Channel};
 pub use law::ProportionalLaw;
 pub use meter::{ControlSettings, MeterOutput, RampMeter};

@@ -7,18 +7,22 @@
 //! - [`summary`]: `summary.json` of a run ([`Summary`]).
 //! - [`campaign`]: `spec.json`, `cases.jsonl` and `campaign.json` of a campaign.
 //! - [`calibration`]: `calibration.json` ([`CalibrationReport`]).
+//! - [`inputs`]: `inputs.jsonl`, the detector's inputs at every loop step ([`InputsHeader`],
+//!   [`InputRecord`]).
 //!
 //! It depends on the domain crates (model, control, detect) for the names their types give the
 //! outputs, never on the simulation.
 
 pub mod calibration;
 pub mod campaign;
+pub mod inputs;
 pub mod summary;
 
 pub use calibration::CalibrationReport;
 pub use campaign::{
     CampaignReport, CaseRecord, Distribution, GroupStats, RocPoint, SpecFile, Timings,
 };
+pub use inputs::{InputRecord, InputsHeader};
 pub use summary::{
     AttackSummary, Conservation, DetectionSummary, Draws, Impact, ModeSummary, NumericsSummary,
     Summary, SwitchSummary, UncertaintySummary,

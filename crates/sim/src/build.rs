@@ -177,6 +177,8 @@ pub fn simulation<R: Recorder>(
         detection,
         impact: ImpactAccumulator::default(),
         recorder,
+        agent: None,
+        sensed: None,
     })
 }
 

@@ -5,10 +5,12 @@
 //! period `dt` ([`crate::clock`]). At `t_k = k dt`:
 //! 1. `alpha = alpha(t_k)` (a change sets the plant's diagram, with the mode's drawn `v_f`
 //!    offset, and outlet density `rho*`);
-//! 2. `sigma = supervisor.step(t_k, alpha)`, `sigma~ = channel.transmit(t_k, sigma)`;
+//! 2. `sigma = supervisor.step(t_k, alpha)`;
 //! 3. the sensors read the plant: `y = q(L)`, `y_meas = y (1 + e)` and every channel;
-//! 4. `q_s = q*_alpha (1 + offset + a sin(2 pi t/P + phi))`; the meter gives `q_in = q_s + U`
-//!    (`U` of the applied command; the nominal one is what the monitor expects);
+//! 4. `q_s = q*_alpha (1 + offset + a sin(2 pi t/P + phi))`; `sigma~ = channel.transmit(t_k,
+//!    sigma)` and the meter gives `q_in = q_s + U` (`U` of the applied command; the nominal one
+//!    is what the monitor expects), or an external controller's command passes its own channel
+//!    ([`external`]);
 //! 5. the residual generator takes what the monitor knows (`sigma`, `U_sigma`, `q_s`, the
 //!    readings), the decision rule its statistic;
 //! 6. the impact accounts and the recorder see the step;
@@ -18,6 +20,8 @@
 //! so a run can be forked (an attacked case and its nominal twin share everything before the
 //! attack can act).
 
+pub mod external;
+pub mod inputs;
 pub mod metrics;
 pub mod prepare;
 pub mod recorder;
@@ -25,7 +29,7 @@ pub mod summary;
 
 use std::sync::Arc;
 
-use rampguard_control::{AttackSettings, Channel, RampMeter, Supervisor};
+use rampguard_control::{AgentChannel, AttackSettings, Channel, RampMeter, Supervisor};
 use rampguard_detect::{Decision, DetectError, MonitorSample, ResidualGenerator};
 use rampguard_model::{
     ArzPlant, Forcing, FundamentalDiagram, ModeConstants, StepError, mode_index,
@@ -39,6 +43,7 @@ use crate::schedule::ModeSchedule;
 use crate::sensors::SensorSuite;
 use crate::uncertainty::{MainlineDemand, SinusoidalForcing};
 
+pub use inputs::{InputsLog, InputsRecorder, run_with_inputs};
 pub use metrics::ImpactAccumulator;
 pub use prepare::{Prepared, critical_gains, prepare, prepare_with};
 pub use recorder::{
@@ -117,6 +122,10 @@ pub struct Simulation<R: Recorder = ()> {
     pub(crate) detection: Option<Detection>,
     pub(crate) impact: ImpactAccumulator,
     pub(crate) recorder: R,
+    /// An external controller's channel, when one drives the meter ([`Simulation::set_ramp_rate`]).
+    pub(crate) agent: Option<AgentChannel>,
+    /// `(k, y, y_meas)` of a sensor read taken ahead of step `k` ([`Simulation::sense`]).
+    pub(crate) sensed: Option<(usize, f64, f64)>,
 }
 
 impl<R: Recorder> Simulation<R> {
@@ -193,10 +202,9 @@ impl<R: Recorder> Simulation<R> {
         let alpha = self.alpha;
         let i = mode_index(alpha);
         let sigma = self.supervisor.step(t, alpha);
-        let sigma_applied = self.channel.transmit(t, sigma);
-        let (y, y_meas) = self.sensors.read(&self.plant);
+        let (y, y_meas) = self.read_sensors();
         let q_s = self.mainline.at(t, self.consts[i].q_star);
-        let out = self.meter.command(sigma, sigma_applied, y_meas, q_s);
+        let (sigma_applied, out) = self.command(t, sigma, y_meas, q_s);
         // detection: what the monitor knows, nothing else
         let det = match self.detection.as_mut() {
             Some(d) => {
@@ -301,9 +309,10 @@ impl<R: Recorder> Simulation<R> {
     }
 }
 
-impl Simulation<RunRecorder> {
-    /// The summary and the recorded series.
-    pub fn into_result(self) -> RunResult {
+impl<R: Recorder> Simulation<R> {
+    /// The summary and the recorded series of the [`RunRecorder`] that `split` takes out of the
+    /// recorder, with whatever else `split` returns.
+    pub fn into_result_with<X>(self, split: impl FnOnce(R) -> (RunRecorder, X)) -> (RunResult, X) {
         let components = self
             .detection
             .as_ref()
@@ -311,14 +320,23 @@ impl Simulation<RunRecorder> {
             .unwrap_or_default();
         let channels = self.sensors.columns();
         let (summary, rec, scenario) = self.finish();
-        RunResult {
+        let (rec, rest) = split(rec);
+        let result = RunResult {
             scenario,
             summary,
             timeseries: rec.timeseries,
             fields: rec.fields,
             components,
             channels,
-        }
+        };
+        (result, rest)
+    }
+}
+
+impl Simulation<RunRecorder> {
+    /// The summary and the recorded series.
+    pub fn into_result(self) -> RunResult {
+        self.into_result_with(|rec| (rec, ())).0
     }
 }
 

@@ -221,3 +221,12 @@ impl Recorder for ResidualRecorder {
         }
     }
 }
+
+/// Two recorders side by side: both see every step, `A` first.
+impl<A: Recorder, B: Recorder> Recorder for (A, B) {
+    #[inline]
+    fn record(&mut self, s: &StepView<'_>) {
+        self.0.record(s);
+        self.1.record(s);
+    }
+}

@@ -58,7 +58,7 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>) -> Summary {
         ));
     }
     let at = &sc.attack;
-    let effective_s = sim.channel.effective_time();
+    let effective_s = sim.effective_time();
     // the earliest time the outlet sensor can see an inlet change: effective + L / v*
     let earliest_visible_s = effective_s.map(|te| {
         let m = sim.schedule.mode_at_any(te);

@@ -1,0 +1,117 @@
+//! The detector's inputs at every loop step, for `inputs.jsonl` ([`rampguard_schema::inputs`]):
+//! exactly what the loop put in each [`rampguard_detect::MonitorSample`] (`t`, `sigma`, the
+//! intended command `u_nominal`, `q_s`, the measured readings in channel order), so that a
+//! monitor fed the file decides as the run did.
+
+use std::io::{self, Write};
+use std::path::Path;
+
+use rampguard_schema::{InputRecord, InputsHeader};
+
+use super::recorder::{Recorder, RunRecorder, StepView};
+use super::{RunResult, SimError, Simulation, prepare};
+use crate::Scenario;
+
+/// Records the detector's inputs of every loop step (the time series of the monitor's feed).
+#[derive(Debug, Clone, Default)]
+pub struct InputsRecorder {
+    /// `t_k` [s].
+    pub t: Vec<f64>,
+    /// The supervisor's intended mode.
+    pub sigma: Vec<u32>,
+    /// The command it expects the meter to apply [veh/s].
+    pub u_nominal: Vec<f64>,
+    /// Mainline demand [veh/s].
+    pub q_s: Vec<f64>,
+    /// The measured readings, step after step (`channels` values per step).
+    pub readings: Vec<f64>,
+    /// Readings per step (fixed by the first step).
+    pub channels: usize,
+}
+
+impl Recorder for InputsRecorder {
+    #[inline]
+    fn record(&mut self, s: &StepView<'_>) {
+        let g = &s.signals;
+        self.t.push(g.t);
+        self.sigma.push(g.sigma);
+        self.u_nominal.push(g.u_nominal);
+        self.q_s.push(g.q_s);
+        self.channels = s.readings.len();
+        self.readings.extend_from_slice(s.readings);
+    }
+}
+
+impl InputsRecorder {
+    /// Number of recorded steps.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// True when nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// The readings of step `i`.
+    pub fn readings_at(&self, i: usize) -> &[f64] {
+        &self.readings[i * self.channels..(i + 1) * self.channels]
+    }
+}
+
+/// A run's recorded inputs with their header: the contents of `inputs.jsonl`.
+#[derive(Debug, Clone)]
+pub struct InputsLog {
+    /// The header line.
+    pub header: InputsHeader,
+    /// The records.
+    pub inputs: InputsRecorder,
+}
+
+impl InputsLog {
+    /// Writes the header and one record per step as JSON lines to `w`.
+    pub fn write_jsonl(&self, w: &mut impl Write) -> io::Result<()> {
+        serde_json::to_writer(&mut *w, &self.header).map_err(io::Error::other)?;
+        w.write_all(b"\n")?;
+        let r = &self.inputs;
+        for i in 0..r.len() {
+            let rec = InputRecord {
+                t: r.t[i],
+                sigma: r.sigma[i],
+                u_nominal: r.u_nominal[i],
+                q_s: r.q_s[i],
+                channels: &self.header.channels,
+                readings: r.readings_at(i),
+            };
+            serde_json::to_writer(&mut *w, &rec).map_err(io::Error::other)?;
+            w.write_all(b"\n")?;
+        }
+        w.flush()
+    }
+
+    /// Writes `inputs.jsonl` at `path`.
+    pub fn write_file(&self, path: &Path) -> io::Result<()> {
+        let mut w = io::BufWriter::new(std::fs::File::create(path)?);
+        self.write_jsonl(&mut w)
+    }
+}
+
+/// [`crate::run_with`] that also records the detector's inputs of every loop step.
+pub fn run_with_inputs(
+    scenario: &Scenario,
+    detect: bool,
+    progress: Option<&mut dyn FnMut(usize, usize)>,
+) -> Result<(RunResult, InputsLog), SimError> {
+    let prepared = prepare(scenario)?;
+    let recorder = (RunRecorder::new(scenario), InputsRecorder::default());
+    let mut sim = Simulation::new(scenario, &prepared, detect, recorder)?;
+    sim.run_to_end(progress)?;
+    let header = InputsHeader::new(
+        &scenario.name,
+        scenario.seed,
+        sim.dt(),
+        sim.sensor_columns(),
+    );
+    let (result, inputs) = sim.into_result_with(|rec| rec);
+    Ok((result, InputsLog { header, inputs }))
+}

@@ -1,0 +1,570 @@
+//! The monitor: the scenario's residual generator ([`rampguard_sim::build::generator`], any
+//! detector kind) and decision rule ([`rampguard_detect::Decision`]) fed one record at a time,
+//! exactly as the batch loop feeds them ([`rampguard_detect::MonitorSample`]), with a documented
+//! answer to every kind of bad input:
+//!
+//! | input | what the monitor does |
+//! |---|---|
+//! | a line that is not a JSON object, or a field that breaks its rule | **refuse** the line (error line, counted); state unchanged |
+//! | `t` not after the previous record's | **refuse** (`backwards`) |
+//! | `t` less than half a loop period after the previous record's | **refuse** (`early`) |
+//! | a gap of `n >= 2` loop periods, at most `max_gap_s` | **hold**: `n - 1` samples repeat the previous record (zero-order hold), then the record |
+//! | a gap longer than `max_gap_s` | **reset**: the detector and rule restart at the record (warm-up again; an alarm is cleared) |
+//! | a sensor absent or `null` | **hold** its last value (counted per channel); refused if it never had one |
+//! | a header after the first record | **refuse** (`header`) |
+//! | a header whose `dt` or `channels` differ from the scenario's | **refuse and stop** (`header`): the stream was recorded with another configuration |
+//! | the detector breaks down on a record | **refuse** (`detector`) and reset |
+//!
+//! Time: the generator and the rule see `t - t0`, `t0` the first record's time (or the reset's),
+//! so a feed that starts at 0 (a replay) is fed exactly the batch loop's times and a live feed's
+//! warm-up starts with its first record. Decision lines carry the record's own `t`.
+//!
+//! Seed: a generator that draws random numbers takes the scenario's `seed`, which the monitor
+//! sets to `--seed`, else the header's `seed`, else keeps the scenario's (the generator API
+//! has no seed of its own yet: the builder reads `scenario.seed`, as in the batch run).
+
+use rampguard_detect::{Decision, MonitorSample, ResidualGenerator};
+use rampguard_model::{ModeConstants, SensorLayout};
+use rampguard_sim::schema::InputsHeader;
+use rampguard_sim::schema::inputs::{FORMAT, VERSION};
+use rampguard_sim::{Clock, FieldError, Scenario, SimError, build, prepare};
+
+use crate::lines::{DecisionLine, EndLine, Event, Residuals};
+use crate::record::{Line, Parser, Record, Refusal, RefusalKind};
+
+/// The default longest gap filled by holding the previous record [s].
+pub const DEFAULT_MAX_GAP_S: f64 = 5.0;
+
+/// How the monitor treats its feed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MonitorSettings {
+    /// Longest gap between records filled by holding the previous one [s]; a longer gap resets
+    /// the detector. At least two loop periods. Default [`DEFAULT_MAX_GAP_S`].
+    pub max_gap_s: f64,
+    /// The seed of a seeded detector (`--seed`); `None`: the header's, else the scenario's.
+    pub seed: Option<u64>,
+    /// Give every sample's residual components in its decision line (`--every`).
+    pub residuals: bool,
+}
+
+impl Default for MonitorSettings {
+    fn default() -> Self {
+        Self {
+            max_gap_s: DEFAULT_MAX_GAP_S,
+            seed: None,
+            residuals: false,
+        }
+    }
+}
+
+/// Why a monitor could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MonitorError {
+    /// The scenario is refused (every problem), or its detector cannot be built.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// A setting of the monitor is out of range.
+    #[error("{name} = {value}: {rule}")]
+    Setting {
+        /// The option (`max_gap_s`).
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The rule.
+        rule: String,
+    },
+}
+
+/// The detector and its rule, running.
+#[derive(Debug, Clone)]
+struct Running {
+    generator: Box<dyn ResidualGenerator>,
+    decision: Decision,
+}
+
+/// The values of the last accepted record (what a held sample repeats).
+#[derive(Debug, Clone)]
+struct Last {
+    t: f64,
+    sigma: u32,
+    u_nominal: f64,
+    q_s: f64,
+}
+
+/// The online monitor of one scenario.
+#[derive(Debug, Clone)]
+pub struct Monitor {
+    scenario: Scenario,
+    settings: MonitorSettings,
+    consts: Vec<ModeConstants>,
+    layout: SensorLayout,
+    dt: f64,
+    columns: Vec<String>,
+    labels: Vec<String>,
+    parser: Parser,
+    running: Option<Running>,
+    /// the event of the next sample when the detector (re)starts
+    next_event: Event,
+    last: Option<Last>,
+    /// every channel's current value and whether it ever had one
+    readings: Vec<f64>,
+    has_reading: Vec<bool>,
+    origin: f64,
+    alarm: bool,
+    best: Option<usize>,
+    hypothesis: String,
+    alarms: Vec<f64>,
+    header_seen: bool,
+    counts: EndLine,
+}
+
+impl Monitor {
+    /// The monitor of `scenario` (validated as a run would be; its detector is built once here
+    /// to refuse a bad one at once).
+    pub fn new(scenario: &Scenario, settings: MonitorSettings) -> Result<Self, MonitorError> {
+        prepare(scenario)?;
+        let mut scenario = scenario.clone();
+        if let Some(seed) = settings.seed {
+            scenario.seed = seed;
+        }
+        let consts = build::mode_constants(&scenario)?;
+        let dt = Clock::of(&scenario).map_err(SimError::Invalid)?.loop_dt;
+        if !(settings.max_gap_s.is_finite() && settings.max_gap_s >= 2.0 * dt) {
+            return Err(MonitorError::Setting {
+                name: "max_gap_s",
+                value: settings.max_gap_s,
+                rule: format!("must be finite and at least two loop periods (2 x {dt} s)"),
+            });
+        }
+        let layout = SensorLayout::new(&scenario.sensor_list(), build::plant_grid(&scenario));
+        let columns: Vec<String> = layout.channels().iter().map(|c| c.column()).collect();
+        let mut counts = EndLine::new();
+        counts.held_sensors = columns.iter().map(|c| (c.clone(), 0)).collect();
+        let mut m = Self {
+            parser: Parser::new(&columns, consts.len() as u32),
+            readings: vec![0.0; columns.len()],
+            has_reading: vec![false; columns.len()],
+            scenario,
+            settings,
+            consts,
+            layout,
+            dt,
+            columns,
+            labels: Vec::new(),
+            running: None,
+            next_event: Event::Start,
+            last: None,
+            origin: 0.0,
+            alarm: false,
+            best: None,
+            hypothesis: String::new(),
+            alarms: Vec::new(),
+            header_seen: false,
+            counts,
+        };
+        let running = m.build()?;
+        m.labels = running.generator.labels();
+        Ok(m)
+    }
+
+    fn build(&self) -> Result<Running, SimError> {
+        let generator = build::generator(&self.scenario, &self.consts, &self.layout, self.dt)?;
+        let decision = Decision::new(self.scenario.decision, self.dt, self.scenario.output.dt)
+            .map_err(|e| SimError::Invalid(vec![FieldError::new("decision", "", e.to_string())]))?;
+        Ok(Running {
+            generator,
+            decision,
+        })
+    }
+
+    /// The loop period the records must come at [s].
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The sensor channels a record carries (keys), in channel order.
+    pub fn channels(&self) -> &[String] {
+        &self.columns
+    }
+
+    /// The generator's component names (`zeta_1`, ...).
+    pub fn labels(&self) -> &[String] {
+        &self.labels
+    }
+
+    /// The scenario as the monitor uses it (seed in place).
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The decision state.
+    pub fn alarm(&self) -> bool {
+        self.alarm
+    }
+
+    /// The times [s] of every alarm raised so far.
+    pub fn alarms(&self) -> &[f64] {
+        &self.alarms
+    }
+
+    /// The counts so far (the end line).
+    pub fn counts(&self) -> &EndLine {
+        &self.counts
+    }
+
+    /// True when a header stopped the monitor (`counts().stopped` says why).
+    pub fn stopped(&self) -> bool {
+        self.counts.stopped.is_some()
+    }
+
+    /// Counts a decision line as written.
+    pub fn count_written(&mut self) {
+        self.counts.decisions += 1;
+    }
+
+    /// The record builder, for feeds that are not JSON text (Python dicts): `begin`, `field`
+    /// each key, then [`Monitor::push_built`].
+    pub fn parser(&mut self) -> &mut Parser {
+        &mut self.parser
+    }
+
+    /// Takes input line `line` (1-based; blank lines are skipped): a header or a record.
+    /// Returns the decision line of every sample it fed (one, or more after a held gap), or why
+    /// the line was refused (counted).
+    pub fn push_line(&mut self, line: u64, text: &str) -> Result<Vec<DecisionLine>, Refusal> {
+        self.counts.lines += 1;
+        if text.trim().is_empty() {
+            return Ok(Vec::new());
+        }
+        let result = self.check_running().and_then(|()| self.parser.parse(text));
+        let result = match result {
+            Ok(Line::Header(h)) => self.header(&h).map(|()| Vec::new()),
+            Ok(Line::Record) => self.accept(line),
+            Err(r) => Err(r),
+        };
+        self.tally(result)
+    }
+
+    /// Takes the record built with [`Monitor::parser`] (`finish` is checked here) as input line
+    /// `line`.
+    pub fn push_built(&mut self, line: u64) -> Result<Vec<DecisionLine>, Refusal> {
+        self.counts.lines += 1;
+        let result = self
+            .check_running()
+            .and_then(|()| self.parser.finish().map(|_| ()))
+            .and_then(|()| self.accept(line));
+        self.tally(result)
+    }
+
+    /// Counts a line that was refused before it could be read (too long, not UTF-8).
+    pub fn refuse(&mut self, refusal: Refusal) -> Refusal {
+        self.counts.lines += 1;
+        self.counts.refused += 1;
+        *self.counts.errors.entry(refusal.kind.name()).or_default() += 1;
+        refusal
+    }
+
+    fn tally(
+        &mut self,
+        result: Result<Vec<DecisionLine>, Refusal>,
+    ) -> Result<Vec<DecisionLine>, Refusal> {
+        if let Err(r) = &result {
+            self.counts.refused += 1;
+            *self.counts.errors.entry(r.kind.name()).or_default() += 1;
+        }
+        result
+    }
+
+    fn check_running(&self) -> Result<(), Refusal> {
+        match &self.counts.stopped {
+            Some(why) => Err(Refusal {
+                kind: RefusalKind::Header,
+                field: None,
+                message: format!("the monitor has stopped: {why}"),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// A header: only before the first record; its `dt` and `channels` must be the scenario's
+    /// (else the monitor stops); its seed applies unless `--seed` was given.
+    fn header(&mut self, h: &InputsHeader) -> Result<(), Refusal> {
+        let refuse =
+            |field: &str, message: String| Refusal::field(RefusalKind::Header, field, message);
+        if self.header_seen || self.counts.records > 0 {
+            return Err(refuse(
+                "rampguard",
+                "a header is only accepted as the first record of a feed (refused)".into(),
+            ));
+        }
+        self.header_seen = true;
+        let fatal = |this: &mut Self, r: Refusal| {
+            this.counts.stopped = Some(r.message.clone());
+            r
+        };
+        if h.rampguard != FORMAT || h.version != VERSION {
+            let r = refuse(
+                if h.rampguard == FORMAT {
+                    "version"
+                } else {
+                    "rampguard"
+                },
+                format!(
+                    "header {{\"rampguard\": \"{}\", \"version\": {}}}: this monitor reads \
+                     {{\"rampguard\": \"{FORMAT}\", \"version\": {VERSION}}}",
+                    h.rampguard, h.version
+                ),
+            );
+            return Err(fatal(self, r));
+        }
+        if !((h.dt - self.dt).abs() <= 1e-9 * self.dt) {
+            let r = refuse(
+                "dt",
+                format!(
+                    "the feed was recorded every {} s, the scenario's loop runs every {} s \
+                     (check numerics.dx, numerics.dt, numerics.sample_dt): stopped",
+                    h.dt, self.dt
+                ),
+            );
+            return Err(fatal(self, r));
+        }
+        let mut a = h.channels.clone();
+        let mut b = self.columns.clone();
+        a.sort();
+        b.sort();
+        if a != b {
+            let r = refuse(
+                "channels",
+                format!(
+                    "the feed carries the sensors [{}], the scenario has [{}] (check \
+                     [[sensors]]): stopped",
+                    h.channels.join(", "),
+                    self.columns.join(", ")
+                ),
+            );
+            return Err(fatal(self, r));
+        }
+        if self.settings.seed.is_none()
+            && let Some(seed) = h.seed
+            && seed != self.scenario.seed
+        {
+            self.scenario.seed = seed;
+            self.running = None; // built again with this seed at the first record
+        }
+        Ok(())
+    }
+
+    /// Accepts the record in the parser: checks (no state changes before they pass), then the
+    /// held samples of a gap, then the record.
+    fn accept(&mut self, line: u64) -> Result<Vec<DecisionLine>, Refusal> {
+        let rec: &Record = self.parser.record();
+        for (c, v) in rec.readings.iter().enumerate() {
+            if v.is_none() && !self.has_reading[c] {
+                let name = &self.columns[c];
+                return Err(Refusal::field(
+                    RefusalKind::Field,
+                    name,
+                    format!("{name} is missing and there is no earlier value to hold"),
+                ));
+            }
+        }
+        let t = rec.t;
+        let mut fill = 0u64;
+        let mut gap_reset = None;
+        if let Some(last) = &self.last {
+            let gap = t - last.t;
+            if !(gap > 0.0) {
+                return Err(Refusal::field(
+                    RefusalKind::Backwards,
+                    "t",
+                    format!(
+                        "t = {t} s is not after the previous record's {} s: time went backwards",
+                        last.t
+                    ),
+                ));
+            }
+            if gap > self.settings.max_gap_s {
+                gap_reset = Some(gap);
+            } else {
+                let n = (gap / self.dt).round();
+                if n < 1.0 {
+                    return Err(Refusal::field(
+                        RefusalKind::Early,
+                        "t",
+                        format!(
+                            "t = {t} s comes {gap} s after the previous record, less than half \
+                             the loop period {} s",
+                            self.dt
+                        ),
+                    ));
+                }
+                fill = n as u64 - 1;
+            }
+        }
+        let rec = rec.clone();
+        let mut out = Vec::with_capacity(fill as usize + 1);
+        if let Some(gap) = gap_reset {
+            self.restart(Event::Reset);
+            self.counts.resets += 1;
+            self.last = None;
+            let mut line = self.feed_record(&rec, line)?;
+            line.gap_s = Some(gap);
+            out.push(line);
+            return Ok(out);
+        }
+        if let Some(last) = self.last.clone() {
+            for i in 1..=fill {
+                let ti = last.t + i as f64 * self.dt;
+                let readings = std::mem::take(&mut self.readings);
+                let r = self.feed(
+                    ti,
+                    last.sigma,
+                    last.u_nominal,
+                    last.q_s,
+                    &readings,
+                    line,
+                    true,
+                );
+                self.readings = readings;
+                out.push(r?);
+                self.counts.held_samples += 1;
+            }
+        }
+        out.push(self.feed_record(&rec, line)?);
+        Ok(out)
+    }
+
+    /// Applies the record's readings (holding absent ones) and feeds it.
+    fn feed_record(&mut self, rec: &Record, line: u64) -> Result<DecisionLine, Refusal> {
+        for (c, v) in rec.readings.iter().enumerate() {
+            match v {
+                Some(v) => {
+                    self.readings[c] = *v;
+                    self.has_reading[c] = true;
+                }
+                None => {
+                    if let Some(n) = self.counts.held_sensors.get_mut(&self.columns[c]) {
+                        *n += 1;
+                    }
+                }
+            }
+        }
+        let readings = std::mem::take(&mut self.readings);
+        let result = self.feed(
+            rec.t,
+            rec.sigma,
+            rec.u_nominal,
+            rec.q_s,
+            &readings,
+            line,
+            false,
+        );
+        self.readings = readings;
+        let d = result?;
+        self.counts.records += 1;
+        self.last = Some(Last {
+            t: rec.t,
+            sigma: rec.sigma,
+            u_nominal: rec.u_nominal,
+            q_s: rec.q_s,
+        });
+        Ok(d)
+    }
+
+    /// The detector and rule start again at the next sample.
+    fn restart(&mut self, event: Event) {
+        self.running = None;
+        self.next_event = event;
+    }
+
+    /// Feeds one sample at time `t` [s] to the detector and the rule.
+    #[allow(clippy::too_many_arguments)]
+    fn feed(
+        &mut self,
+        t: f64,
+        sigma: u32,
+        u_nominal: f64,
+        q_s: f64,
+        readings: &[f64],
+        line: u64,
+        held: bool,
+    ) -> Result<DecisionLine, Refusal> {
+        let (mut running, event) = match self.running.take() {
+            Some(running) => (running, None),
+            None => {
+                let running = self.build().map_err(|e| Refusal {
+                    kind: RefusalKind::Detector,
+                    field: None,
+                    message: format!("the detector cannot be built: {e}"),
+                })?;
+                self.origin = t;
+                self.best = None;
+                (running, Some(self.next_event))
+            }
+        };
+        let tr = t - self.origin;
+        let step = running.generator.step(&MonitorSample {
+            t: tr,
+            sigma,
+            u_intended: u_nominal,
+            q_s,
+            readings,
+        });
+        let (r, best, components) = match step {
+            Ok(res) => (
+                res.r,
+                res.best,
+                self.settings.residuals.then(|| res.components.clone()),
+            ),
+            Err(e) => {
+                self.restart(Event::Reset);
+                self.counts.resets += 1;
+                self.last = None;
+                let was = std::mem::replace(&mut self.alarm, false);
+                let cleared = if was { " (the alarm is cleared)" } else { "" };
+                return Err(Refusal {
+                    kind: RefusalKind::Detector,
+                    field: None,
+                    message: format!(
+                        "the detector broke down at t = {t} s: {e}; it restarts at the next record{cleared}"
+                    ),
+                });
+            }
+        };
+        let o = running.decision.update(tr, r);
+        let hypothesis_changed = self.best != Some(best);
+        if hypothesis_changed {
+            self.best = Some(best);
+            self.hypothesis = running.generator.component_name(best);
+        }
+        self.running = Some(running);
+        let was = self.alarm;
+        self.alarm = o.decision;
+        if o.alarm {
+            self.alarms.push(t);
+            self.counts.alarms += 1;
+        }
+        let event = match (o.decision, was, event) {
+            (true, false, _) => Event::Raised,
+            (_, _, Some(e)) => e,
+            (false, true, None) => Event::Cleared,
+            _ if hypothesis_changed => Event::Hypothesis,
+            _ => Event::Sample,
+        };
+        self.counts.samples += 1;
+        self.counts.alarm = self.alarm;
+        self.counts.last_t = Some(t);
+        Ok(DecisionLine {
+            t,
+            alarm: self.alarm,
+            hypothesis: self.hypothesis.clone(),
+            r,
+            stat: o.stat,
+            event,
+            line,
+            held,
+            gap_s: None,
+            residuals: components.map(|c| Residuals(self.labels.iter().cloned().zip(c).collect())),
+        })
+    }
+}

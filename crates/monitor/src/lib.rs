@@ -1,0 +1,24 @@
+//! # rampguard-monitor
+//!
+//! The run's detector on a live feed. A [`Monitor`] is built from a scenario exactly as a run
+//! builds its detector ([`rampguard_sim::build::generator`], so every detector kind the builder
+//! knows, and the scenario's [`rampguard_detect::Decision`] rule), then fed one record per loop
+//! step: the supervisor's intended mode and command, the mainline demand and every sensor's
+//! measured value (the records of `inputs.jsonl`, [`rampguard_sim::schema::inputs`]). Fed the
+//! records a run saved, it raises its alarms at exactly the run's times.
+//!
+//! - [`record`]: reading a line (header or record), the rules of a record, [`Refusal`]s that
+//!   name the field at fault;
+//! - [`engine`]: [`Monitor`], and what it does with each kind of bad input (hold, reset,
+//!   refuse);
+//! - [`lines`]: the JSON lines it writes (decisions, errors, the end counts);
+//! - [`stream`]: the monitor on a byte stream (`rampguard monitor`), flushing every line.
+
+pub mod engine;
+pub mod lines;
+pub mod record;
+pub mod stream;
+
+pub use engine::{DEFAULT_MAX_GAP_S, Monitor, MonitorError, MonitorSettings};
+pub use lines::{DecisionLine, EndLine, ErrorLine, Event, Residuals};
+pub use record::{Line, Parser, Record, Refusal, RefusalKind, Scalar};

@@ -1,0 +1,369 @@
+//! Reading one line of the feed: a header ([`InputsHeader`]: a JSON object with the key
+//! `"rampguard"`) or a record (`{"t":..,"sigma":..,"u_nominal":..,"q_s":..,<channel>:..}`, see
+//! [`rampguard_sim::schema::inputs`]).
+//!
+//! Rules of a record: `t`, `u_nominal`, `q_s` are finite numbers, `sigma` an admissible mode id
+//! (an integer, `3` or `3.0`, in `1..=m`), each given once; a sensor channel is a finite number,
+//! or absent or `null` (the monitor then holds its last value); other keys are ignored. A line
+//! that breaks a rule is refused with the field at fault.
+
+use std::borrow::Cow;
+use std::collections::HashMap;
+use std::fmt;
+
+use serde::de::{self, DeserializeSeed, MapAccess, Visitor};
+use serde::{Deserialize, Serialize};
+
+use rampguard_sim::schema::InputsHeader;
+use rampguard_sim::schema::inputs::key;
+
+/// Why a line was refused (the `kind` of its error line).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RefusalKind {
+    /// Not a JSON object (syntax, encoding, trailing text).
+    Json,
+    /// A field is missing, mistyped, out of range or given twice.
+    Field,
+    /// `t` is not after the previous record's.
+    Backwards,
+    /// `t` is less than half a loop period after the previous record's.
+    Early,
+    /// A header that does not fit (after the first record, or not matching the scenario).
+    Header,
+    /// The detector broke down on the record (it is reset).
+    Detector,
+    /// The line exceeds the length limit.
+    TooLong,
+}
+
+impl RefusalKind {
+    /// Every kind, in the order of the end line's counts.
+    pub const ALL: [RefusalKind; 7] = [
+        RefusalKind::Json,
+        RefusalKind::Field,
+        RefusalKind::Backwards,
+        RefusalKind::Early,
+        RefusalKind::Header,
+        RefusalKind::Detector,
+        RefusalKind::TooLong,
+    ];
+
+    /// The name in error lines.
+    pub fn name(self) -> &'static str {
+        match self {
+            RefusalKind::Json => "json",
+            RefusalKind::Field => "field",
+            RefusalKind::Backwards => "backwards",
+            RefusalKind::Early => "early",
+            RefusalKind::Header => "header",
+            RefusalKind::Detector => "detector",
+            RefusalKind::TooLong => "too_long",
+        }
+    }
+}
+
+/// A refused line: why, the field at fault (if one is), and a message with the numbers.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{message}")]
+pub struct Refusal {
+    /// What kind of problem.
+    pub kind: RefusalKind,
+    /// The field at fault (`t`, `q_s`, `flow_1000m`, `channels`, ...), if one is.
+    pub field: Option<String>,
+    /// What is wrong, with the values.
+    pub message: String,
+}
+
+impl Refusal {
+    /// A refusal of `kind` blaming `field`.
+    pub fn field(kind: RefusalKind, field: &str, message: impl Into<String>) -> Self {
+        Self {
+            kind,
+            field: Some(field.to_string()),
+            message: message.into(),
+        }
+    }
+}
+
+/// One record as read.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Record {
+    /// Time [s].
+    pub t: f64,
+    /// The supervisor's intended mode.
+    pub sigma: u32,
+    /// The command it expects the meter to apply [veh/s].
+    pub u_nominal: f64,
+    /// Mainline demand [veh/s].
+    pub q_s: f64,
+    /// Each channel's value, in channel order (`None`: absent or null).
+    pub readings: Vec<Option<f64>>,
+}
+
+/// What a line is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Line {
+    /// A header.
+    Header(InputsHeader),
+    /// A record, in [`Parser::record`].
+    Record,
+}
+
+/// A field's value as given: a number, null, or something else (named for the message).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Scalar {
+    /// A JSON number (or a Python int or float).
+    Number(f64),
+    /// `null` (Python `None`).
+    Null,
+    /// Anything else: what it is (`a string`, `a boolean`, ...).
+    Other(&'static str),
+}
+
+/// Parses the lines of one feed, or builds records field by field ([`Parser::begin`],
+/// [`Parser::field`], [`Parser::finish`]): one set of rules for JSON lines and Python dicts.
+#[derive(Debug, Clone)]
+pub struct Parser {
+    channels: HashMap<String, usize>,
+    n_modes: u32,
+    record: Record,
+    /// `t`, `sigma`, `u_nominal`, `q_s` seen in the record being built
+    seen: [bool; 4],
+    seen_channel: Vec<bool>,
+}
+
+const REQUIRED: [&str; 4] = [key::T, key::SIGMA, key::U_NOMINAL, key::Q_S];
+
+impl Parser {
+    /// A parser of records with sensor `channels` (in channel order) and `n_modes` modes.
+    pub fn new(channels: &[String], n_modes: u32) -> Self {
+        Self {
+            channels: channels
+                .iter()
+                .enumerate()
+                .map(|(i, c)| (c.clone(), i))
+                .collect(),
+            n_modes,
+            record: Record {
+                readings: vec![None; channels.len()],
+                ..Record::default()
+            },
+            seen: [false; 4],
+            seen_channel: vec![false; channels.len()],
+        }
+    }
+
+    /// The last record built.
+    pub fn record(&self) -> &Record {
+        &self.record
+    }
+
+    /// Starts a record.
+    pub fn begin(&mut self) {
+        self.record.readings.fill(None);
+        self.seen = [false; 4];
+        self.seen_channel.fill(false);
+    }
+
+    /// Takes the field `key` of the record being built (rules in the module doc; unknown keys
+    /// are ignored).
+    pub fn field(&mut self, key: &str, value: Scalar) -> Result<(), Refusal> {
+        let bad = |rule: String| Refusal::field(RefusalKind::Field, key, format!("{key} {rule}"));
+        if let Some(i) = REQUIRED.iter().position(|k| *k == key) {
+            if self.seen[i] {
+                return Err(bad("is given twice".into()));
+            }
+            let v = match value {
+                Scalar::Number(v) if v.is_finite() => v,
+                Scalar::Number(v) => return Err(bad(format!("must be finite, is {v}"))),
+                Scalar::Null => return Err(bad("must be a number, is null".into())),
+                Scalar::Other(what) => return Err(bad(format!("must be a number, is {what}"))),
+            };
+            match i {
+                0 => self.record.t = v,
+                1 => {
+                    if !(v.fract() == 0.0 && v >= 1.0 && v <= f64::from(self.n_modes)) {
+                        return Err(bad(format!(
+                            "must be an admissible mode id (an integer in 1..={}), is {v}",
+                            self.n_modes
+                        )));
+                    }
+                    self.record.sigma = v as u32;
+                }
+                2 => self.record.u_nominal = v,
+                _ => self.record.q_s = v,
+            }
+            self.seen[i] = true;
+        } else if let Some(&c) = self.channels.get(key) {
+            if self.seen_channel[c] {
+                return Err(bad("is given twice".into()));
+            }
+            self.seen_channel[c] = true;
+            self.record.readings[c] = match value {
+                Scalar::Number(v) if v.is_finite() => Some(v),
+                Scalar::Number(v) => return Err(bad(format!("must be finite, is {v}"))),
+                Scalar::Null => None,
+                Scalar::Other(what) => {
+                    return Err(bad(format!("must be a number or null, is {what}")));
+                }
+            };
+        }
+        Ok(())
+    }
+
+    /// Ends the record being built: every required field must have been given.
+    pub fn finish(&mut self) -> Result<&Record, Refusal> {
+        if let Some(i) = self.seen.iter().position(|s| !s) {
+            let k = REQUIRED[i];
+            return Err(Refusal::field(
+                RefusalKind::Field,
+                k,
+                format!("{k} is missing"),
+            ));
+        }
+        Ok(&self.record)
+    }
+
+    /// Parses `text` (one line, without its newline): a header, or a record into
+    /// [`Parser::record`].
+    pub fn parse(&mut self, text: &str) -> Result<Line, Refusal> {
+        let json = |e: serde_json::Error| Refusal {
+            kind: RefusalKind::Json,
+            field: None,
+            message: format!("not a JSON object: {}", e),
+        };
+        if text.contains("\"rampguard\"") {
+            let value: serde_json::Value = serde_json::from_str(text).map_err(json)?;
+            if value.get(key::HEADER).is_some() {
+                return serde_json::from_value(value)
+                    .map(Line::Header)
+                    .map_err(|e| {
+                        Refusal::field(RefusalKind::Header, key::HEADER, format!("bad header: {e}"))
+                    });
+            }
+        }
+        self.begin();
+        let mut refusal = None;
+        let mut de = serde_json::Deserializer::from_str(text);
+        let result = RecordSeed {
+            parser: self,
+            refusal: &mut refusal,
+        }
+        .deserialize(&mut de)
+        .and_then(|()| de.end());
+        match (result, refusal) {
+            (_, Some(r)) => Err(r),
+            (Err(e), None) => Err(json(e)),
+            (Ok(()), None) => self.finish().map(|_| Line::Record),
+        }
+    }
+}
+
+struct RecordSeed<'a> {
+    parser: &'a mut Parser,
+    /// the rule a field broke
+    refusal: &'a mut Option<Refusal>,
+}
+
+impl<'de> DeserializeSeed<'de> for RecordSeed<'_> {
+    type Value = ();
+    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for RecordSeed<'_> {
+    type Value = ();
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(
+            "a record object {\"t\": .., \"sigma\": .., \"u_nominal\": .., \"q_s\": .., ...}",
+        )
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        while let Some(Key(k)) = map.next_key::<Key<'de>>()? {
+            let v = match map.next_value::<Scalar>() {
+                Ok(v) => v,
+                Err(e) => {
+                    let message = format!("{k}: {e}");
+                    *self.refusal = Some(Refusal::field(RefusalKind::Field, &k, message));
+                    return Err(e);
+                }
+            };
+            if let Err(r) = self.parser.field(&k, v) {
+                *self.refusal = Some(r);
+                return Err(de::Error::custom("refused"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A map key, borrowed from the line when it has no escapes.
+struct Key<'de>(Cow<'de, str>);
+
+impl<'de> Deserialize<'de> for Key<'de> {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Key<'de>;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a key")
+            }
+            fn visit_borrowed_str<E>(self, v: &'de str) -> Result<Key<'de>, E> {
+                Ok(Key(Cow::Borrowed(v)))
+            }
+            fn visit_str<E>(self, v: &str) -> Result<Key<'de>, E> {
+                Ok(Key(Cow::Owned(v.to_string())))
+            }
+        }
+        d.deserialize_str(V)
+    }
+}
+
+impl<'de> Deserialize<'de> for Scalar {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Scalar;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a JSON value")
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<Scalar, E> {
+                Ok(Scalar::Number(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<Scalar, E> {
+                Ok(Scalar::Number(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<Scalar, E> {
+                Ok(Scalar::Number(v as f64))
+            }
+            fn visit_unit<E>(self) -> Result<Scalar, E> {
+                Ok(Scalar::Null)
+            }
+            fn visit_none<E>(self) -> Result<Scalar, E> {
+                Ok(Scalar::Null)
+            }
+            fn visit_bool<E>(self, _: bool) -> Result<Scalar, E> {
+                Ok(Scalar::Other("a boolean"))
+            }
+            fn visit_str<E>(self, _: &str) -> Result<Scalar, E> {
+                Ok(Scalar::Other("a string"))
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Scalar, A::Error> {
+                while seq.next_element::<de::IgnoredAny>()?.is_some() {}
+                Ok(Scalar::Other("an array"))
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Scalar, A::Error> {
+                while map
+                    .next_entry::<de::IgnoredAny, de::IgnoredAny>()?
+                    .is_some()
+                {}
+                Ok(Scalar::Other("an object"))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}

@@ -1,0 +1,141 @@
+//! A monitor fed a run's recorded inputs raises exactly the run's alarms, for every detector
+//! kind and every decision rule.
+
+use rampguard_monitor::{Monitor, MonitorSettings, stream};
+use rampguard_sim::schema::InputsHeader;
+use rampguard_sim::simulation::{InputsLog, InputsRecorder};
+use rampguard_sim::{DetectorKind, RuleKind, Scenario, Simulation, prepare};
+
+/// Every detector kind. The match stops compiling when a kind is added, until it is listed.
+fn every_kind() -> Vec<DetectorKind> {
+    let all = [DetectorKind::Backstepping];
+    for k in all {
+        match k {
+            DetectorKind::Backstepping => {}
+        }
+    }
+    all.to_vec()
+}
+
+fn scenario(kind: DetectorKind, rule: RuleKind) -> Scenario {
+    let sets: Vec<String> = [
+        "numerics.dx=10",
+        "numerics.order=1",
+        "numerics.t_end=500",
+        "decision.warmup_s=100",
+    ]
+    .iter()
+    .map(ToString::to_string)
+    .collect();
+    let mut sc = Scenario::load_with_overrides("fdi", &sets).unwrap();
+    sc.detector.kind = kind;
+    sc.decision.rule = rule;
+    if rule == RuleKind::Cusum {
+        sc.decision.drift = 0.03;
+        sc.decision.h = 0.05;
+    }
+    sc
+}
+
+/// Runs `sc`; returns its alarms and its inputs.jsonl text.
+fn run(sc: &Scenario) -> (Vec<f64>, Vec<f64>, String) {
+    let prepared = prepare(sc).unwrap();
+    let mut sim = Simulation::new(sc, &prepared, true, InputsRecorder::default()).unwrap();
+    sim.run_to_end(None).unwrap();
+    let alarms = sim.alarms().to_vec();
+    let header = InputsHeader::new(&sc.name, sc.seed, sim.dt(), sim.sensor_columns());
+    let (summary, inputs, _) = sim.finish();
+    let mut text = Vec::new();
+    InputsLog { header, inputs }.write_jsonl(&mut text).unwrap();
+    let summary_alarms = summary.detection.unwrap().alarms;
+    (alarms, summary_alarms, String::from_utf8(text).unwrap())
+}
+
+fn raised(out: &[u8]) -> (Vec<f64>, serde_json::Value) {
+    let lines: Vec<serde_json::Value> = std::str::from_utf8(out)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let end = lines.last().cloned().unwrap();
+    let raised = lines
+        .iter()
+        .filter(|l| l["event"] == "raised")
+        .map(|l| l["t"].as_f64().unwrap())
+        .collect();
+    (raised, end)
+}
+
+#[test]
+fn the_monitor_raises_the_run_alarms_for_every_kind_and_rule() {
+    for kind in every_kind() {
+        for rule in [
+            RuleKind::Threshold,
+            RuleKind::MovingAverage,
+            RuleKind::Persistence,
+            RuleKind::Cusum,
+        ] {
+            let sc = scenario(kind, rule);
+            let (alarms, summary_alarms, text) = run(&sc);
+            assert!(
+                !alarms.is_empty(),
+                "{kind:?} {rule:?}: the case raises alarms"
+            );
+            assert_eq!(
+                alarms, summary_alarms,
+                "{kind:?} {rule:?}: all after the warm-up"
+            );
+            let mut m = Monitor::new(&sc, MonitorSettings::default()).unwrap();
+            let mut out = Vec::new();
+            assert!(stream::run(&mut m, text.as_bytes(), &mut out, false).unwrap());
+            let (raised, end) = raised(&out);
+            // bit for bit: the same doubles
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&raised), bits(&alarms), "{kind:?} {rule:?}");
+            assert_eq!(m.alarms(), alarms.as_slice());
+            assert_eq!(end["refused"], 0);
+            assert_eq!(end["alarms"], alarms.len());
+            assert_eq!(end["records"], text.lines().count() - 1);
+        }
+    }
+}
+
+#[test]
+fn every_sample_gets_a_line_with_every_and_the_alarm_state_follows_the_rule() {
+    let sc = scenario(DetectorKind::Backstepping, RuleKind::MovingAverage);
+    let (alarms, _, text) = run(&sc);
+    let mut m = Monitor::new(
+        &sc,
+        MonitorSettings {
+            residuals: true,
+            ..MonitorSettings::default()
+        },
+    )
+    .unwrap();
+    let mut out = Vec::new();
+    stream::run(&mut m, text.as_bytes(), &mut out, true).unwrap();
+    let lines: Vec<serde_json::Value> = std::str::from_utf8(&out)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let records = text.lines().count() - 1;
+    assert_eq!(
+        lines.len(),
+        records + 1,
+        "one line per record, then the end line"
+    );
+    let mut state = false;
+    let mut raises = Vec::new();
+    for l in &lines[..records] {
+        let alarm = l["alarm"].as_bool().unwrap();
+        if alarm && !state {
+            raises.push(l["t"].as_f64().unwrap());
+            assert_eq!(l["event"], "raised");
+        }
+        state = alarm;
+        assert_eq!(l["residuals"].as_object().unwrap().len(), 3);
+        assert!(l["hypothesis"].as_str().unwrap().parse::<u32>().is_ok());
+    }
+    assert_eq!(raises, alarms);
+}

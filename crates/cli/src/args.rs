@@ -53,6 +53,13 @@ pub enum Command {
         /// The output directory.
         dir: PathBuf,
     },
+    /// The run's detector on a live feed: reads newline-delimited JSON records (t, sigma,
+    /// u_nominal, q_s, each sensor keyed like its timeseries.csv column) and writes one JSON line
+    /// per decision change (alarm raised or cleared, most likely hypothesis), then the counts.
+    Monitor(crate::commands::monitor::MonitorArgs),
+    /// Write a run's inputs.jsonl (the detector's inputs at every loop step) to stdout: the feed
+    /// of `rampguard monitor`.
+    Replay(crate::commands::monitor::ReplayArgs),
 }
 
 /// What `--far` means.

@@ -25,6 +25,8 @@ fn main() -> ExitCode {
         Command::Report { dir } => commands::report::report(&dir),
         Command::Campaign(a) => commands::campaign::campaign(a),
         Command::Merge { dirs, out } => commands::campaign::merge(&dirs, &out),
+        Command::Monitor(a) => commands::monitor::monitor(a),
+        Command::Replay(a) => commands::monitor::replay(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

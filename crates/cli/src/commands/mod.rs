@@ -3,6 +3,7 @@
 pub mod calibrate;
 pub mod campaign;
 pub mod design;
+pub mod monitor;
 pub mod presets;
 pub mod report;
 pub mod run;

@@ -4,7 +4,8 @@
 use std::io::IsTerminal;
 use std::time::Instant;
 
-use rampguard_sim::{Clock, Scenario, run_with, write_outputs};
+use rampguard_sim::simulation::run_with_inputs;
+use rampguard_sim::{Clock, Scenario, write_outputs};
 
 use crate::args::{RunArgs, SimulateArgs};
 use crate::commands::{load, out_dir, read_calibration};
@@ -58,18 +59,20 @@ fn simulate_to(
             b.set_position(k as u64);
         }
     };
-    let result = run_with(scenario, detect, Some(&mut tick));
+    let result = run_with_inputs(scenario, detect, Some(&mut tick));
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let result = result?;
+    let (result, inputs) = result?;
     let wall = start.elapsed().as_secs_f64();
-    write_outputs(out, &result).map_err(|e| {
-        Failure::io(format!(
-            "cannot write the outputs into {}: {e}",
-            out.display()
-        ))
-    })?;
+    write_outputs(out, &result)
+        .and_then(|()| inputs.write_file(&out.join("inputs.jsonl")))
+        .map_err(|e| {
+            Failure::io(format!(
+                "cannot write the outputs into {}: {e}",
+                out.display()
+            ))
+        })?;
     for w in &result.summary.warnings {
         eprintln!("warning: {w}");
     }

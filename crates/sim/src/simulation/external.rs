@@ -124,4 +124,9 @@ impl<R: Recorder> Simulation<R> {
     pub fn clock(&self) -> &crate::Clock {
         &self.clock
     }
+
+    /// The index `k` of the next step (its time is `k dt`).
+    pub fn step_index(&self) -> usize {
+        self.k
+    }
 }

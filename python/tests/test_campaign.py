@@ -21,7 +21,9 @@ def test_calibrate_equals_the_command_line(tmp_path):
     cli("run", "fdi", "--no-plots", "--calibration", str(cal), "--out", str(out), *sets(*FAST))
     r = rampguard.run(fast(), calibration=str(cal))
     assert r.summary == load_json(out / "summary.json")
-    assert r.summary["detection"]["threshold"] == mine["threshold"]
+    # the calibrated threshold (calibration.json is read by serde_json's default float parser,
+    # on the command line as here, which can land 1 ulp off the written value)
+    assert r.summary["detection"]["threshold"] == pytest.approx(mine["threshold"], rel=1e-15)
     assert rampguard.run(fast(), calibration=mine).summary == r.summary
 
 

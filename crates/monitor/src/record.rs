@@ -324,46 +324,27 @@ impl<'de> Deserialize<'de> for Key<'de> {
 }
 
 impl<'de> Deserialize<'de> for Scalar {
+    /// Classifies the value by its raw JSON text; a number is parsed from its text,
+    /// correctly rounded.
     fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = Scalar;
-            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-                f.write_str("a JSON value")
-            }
-            fn visit_f64<E>(self, v: f64) -> Result<Scalar, E> {
-                Ok(Scalar::Number(v))
-            }
-            fn visit_i64<E>(self, v: i64) -> Result<Scalar, E> {
-                Ok(Scalar::Number(v as f64))
-            }
-            fn visit_u64<E>(self, v: u64) -> Result<Scalar, E> {
-                Ok(Scalar::Number(v as f64))
-            }
-            fn visit_unit<E>(self) -> Result<Scalar, E> {
-                Ok(Scalar::Null)
-            }
-            fn visit_none<E>(self) -> Result<Scalar, E> {
-                Ok(Scalar::Null)
-            }
-            fn visit_bool<E>(self, _: bool) -> Result<Scalar, E> {
-                Ok(Scalar::Other("a boolean"))
-            }
-            fn visit_str<E>(self, _: &str) -> Result<Scalar, E> {
-                Ok(Scalar::Other("a string"))
-            }
-            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Scalar, A::Error> {
-                while seq.next_element::<de::IgnoredAny>()?.is_some() {}
-                Ok(Scalar::Other("an array"))
-            }
-            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Scalar, A::Error> {
-                while map
-                    .next_entry::<de::IgnoredAny, de::IgnoredAny>()?
-                    .is_some()
-                {}
-                Ok(Scalar::Other("an object"))
-            }
+        let raw = <&'de serde_json::value::RawValue>::deserialize(d)?;
+        Ok(Scalar::of_json(raw.get()))
+    }
+}
+
+impl Scalar {
+    /// The scalar of one JSON value's text (already checked as JSON).
+    pub fn of_json(text: &str) -> Scalar {
+        let t = text.trim();
+        match t.as_bytes().first() {
+            Some(b'n') => Scalar::Null,
+            Some(b't' | b'f') => Scalar::Other("a boolean"),
+            Some(b'"') => Scalar::Other("a string"),
+            Some(b'[') => Scalar::Other("an array"),
+            Some(b'{') => Scalar::Other("an object"),
+            _ => t
+                .parse()
+                .map_or(Scalar::Other("not a number"), Scalar::Number),
         }
-        d.deserialize_any(V)
     }
 }

@@ -51,6 +51,14 @@ fn run(sc: &Scenario) -> (Vec<f64>, Vec<f64>, String) {
     (alarms, summary_alarms, String::from_utf8(text).unwrap())
 }
 
+/// A line's `t` read from its text with `str::parse` (correctly rounded, as the monitor reads
+/// numbers; serde_json's default parser may be 1 ulp off).
+fn exact_t(line: &str) -> f64 {
+    let m: std::collections::HashMap<String, Box<serde_json::value::RawValue>> =
+        serde_json::from_str(line).unwrap();
+    m["t"].get().parse().unwrap()
+}
+
 fn raised(out: &[u8]) -> (Vec<f64>, serde_json::Value) {
     let lines: Vec<serde_json::Value> = std::str::from_utf8(out)
         .unwrap()
@@ -58,10 +66,11 @@ fn raised(out: &[u8]) -> (Vec<f64>, serde_json::Value) {
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     let end = lines.last().cloned().unwrap();
-    let raised = lines
-        .iter()
-        .filter(|l| l["event"] == "raised")
-        .map(|l| l["t"].as_f64().unwrap())
+    let raised = std::str::from_utf8(out)
+        .unwrap()
+        .lines()
+        .filter(|l| l.contains("\"event\":\"raised\""))
+        .map(exact_t)
         .collect();
     (raised, end)
 }
@@ -114,9 +123,9 @@ fn every_sample_gets_a_line_with_every_and_the_alarm_state_follows_the_rule() {
     .unwrap();
     let mut out = Vec::new();
     stream::run(&mut m, text.as_bytes(), &mut out, true).unwrap();
-    let lines: Vec<serde_json::Value> = std::str::from_utf8(&out)
-        .unwrap()
-        .lines()
+    let text_lines: Vec<&str> = std::str::from_utf8(&out).unwrap().lines().collect();
+    let lines: Vec<serde_json::Value> = text_lines
+        .iter()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     let records = text.lines().count() - 1;
@@ -127,10 +136,10 @@ fn every_sample_gets_a_line_with_every_and_the_alarm_state_follows_the_rule() {
     );
     let mut state = false;
     let mut raises = Vec::new();
-    for l in &lines[..records] {
+    for (l, text) in lines[..records].iter().zip(&text_lines) {
         let alarm = l["alarm"].as_bool().unwrap();
         if alarm && !state {
-            raises.push(l["t"].as_f64().unwrap());
+            raises.push(exact_t(text));
             assert_eq!(l["event"], "raised");
         }
         state = alarm;

@@ -18,6 +18,7 @@ import argparse
 import json
 import os
 import pathlib
+import resource
 import shlex
 import statistics
 import subprocess
@@ -54,17 +55,22 @@ def main():
     }
     print(f"feed: {records} records ({size_mb:.1f} MB, {len(alarms)} alarms in the run), "
           f"{a.rounds} rounds, medians")
-    print(f"{'pipeline':<28} {'wall [s]':>9} {'records/s':>11}")
+    # wall time, and CPU time of the whole pipe (both processes): on a shared machine the
+    # pipe may not get its cores, the CPU time says what it costs
+    print(f"{'pipeline':<28} {'wall [s]':>9} {'records/s':>11} {'cpu [s]':>8} {'records/cpu-s':>14}")
     for name, cmd in pipes.items():
-        walls = []
+        walls, cpus = [], []
         for _ in range(a.rounds):
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             start = time.perf_counter()
             p = subprocess.run(cmd, shell=True, stdout=subprocess.PIPE, check=True)
             walls.append(time.perf_counter() - start)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpus.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
             end = json.loads(p.stdout.splitlines()[-1])
             assert end["records"] == records and end["alarms"] == len(alarms), end
-        w = statistics.median(walls)
-        print(f"{name:<28} {w:>9.3f} {records / w:>11.0f}")
+        w, c = statistics.median(walls), statistics.median(cpus)
+        print(f"{name:<28} {w:>9.3f} {records / w:>11.0f} {c:>8.3f} {records / c:>14.0f}")
 
     # latency: one record at a time through a running monitor
     lines = open(feed).read().splitlines()[1: 1 + a.latency_records]

@@ -12,7 +12,24 @@
 //! [`CleanRecorder`] keeps every loop step's noise-free readings (channels x steps); the bound is
 //! [`first_departure`] of the attacked run's record against the twin's.
 
-use crate::simulation::{Recorder, StepView};
+use crate::Scenario;
+use crate::simulation::{Prepared, Recorder, SimError, Simulation, StepView};
+use rampguard_control::AttackSettings;
+
+/// The noise-free readings of `scenario`'s nominal twin (attack off, no detection) and the
+/// loop's dt, to measure an attacked run's bound against with [`first_departure`].
+pub fn twin_readings(
+    scenario: &Scenario,
+    prepared: &Prepared,
+) -> Result<(CleanRecorder, f64), SimError> {
+    let mut twin_sc = scenario.clone();
+    twin_sc.attack = AttackSettings::default();
+    let mut twin = Simulation::new(&twin_sc, prepared, false, CleanRecorder::default())?;
+    twin.run_to_end(None)?;
+    let dt = twin.dt();
+    let (_, clean, _) = twin.finish();
+    Ok((clean, dt))
+}
 
 /// The relative departure that counts as "differs" (0.1 %).
 pub const DEPARTURE: f64 = 1e-3;
@@ -50,15 +67,6 @@ pub fn first_departure(twin: &CleanRecorder, attacked: &CleanRecorder, dt: f64) 
                 .any(|(&b, &a)| (a - b).abs() > DEPARTURE * b.abs() || a.is_nan() != b.is_nan())
         })
         .map(|k| k as f64 * dt)
-}
-
-/// Two recorders fed the same steps.
-impl<A: Recorder, B: Recorder> Recorder for (A, B) {
-    #[inline]
-    fn record(&mut self, s: &StepView<'_>) {
-        self.0.record(s);
-        self.1.record(s);
-    }
 }
 
 #[cfg(test)]

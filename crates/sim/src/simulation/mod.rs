@@ -5,10 +5,12 @@
 //! period `dt` ([`crate::clock`]). At `t_k = k dt`:
 //! 1. `alpha = alpha(t_k)` (a change sets the plant's diagram, with the mode's drawn `v_f`
 //!    offset, and outlet density `rho*`);
-//! 2. `sigma = supervisor.step(t_k, alpha)`, `sigma~ = channel.transmit(t_k, sigma)`;
+//! 2. `sigma = supervisor.step(t_k, alpha)`;
 //! 3. the sensors read the plant: `y = q(L)`, `y_meas = y (1 + e)` and every channel;
-//! 4. `q_s = q*_alpha (1 + offset + a sin(2 pi t/P + phi))`; the meter gives `q_in = q_s + U`
-//!    (`U` of the applied command; the nominal one is what the monitor expects);
+//! 4. `q_s = q*_alpha (1 + offset + a sin(2 pi t/P + phi))`; `sigma~ = channel.transmit(t_k,
+//!    sigma)` and the meter gives `q_in = q_s + U` (`U` of the applied command; the nominal one
+//!    is what the monitor expects), or an external controller's command passes its own channel
+//!    ([`external`]);
 //! 5. the residual generator takes what the monitor knows (`sigma`, `U_sigma`, `q_s`, the
 //!    readings), the decision rule its statistic;
 //! 6. the impact accounts and the recorder see the step;
@@ -18,6 +20,8 @@
 //! so a run can be forked (an attacked case and its nominal twin share everything before the
 //! attack can act).
 
+pub mod external;
+pub mod inputs;
 pub mod metrics;
 pub mod prepare;
 pub mod recorder;
@@ -25,7 +29,7 @@ pub mod summary;
 
 use std::sync::Arc;
 
-use rampguard_control::{AttackSettings, Channel, RampMeter, Supervisor};
+use rampguard_control::{AgentChannel, AttackSettings, Channel, RampMeter, Supervisor};
 use rampguard_detect::{Decision, DetectError, MonitorSample, ResidualGenerator};
 use rampguard_model::{
     ArzPlant, Forcing, FundamentalDiagram, ModeConstants, StepError, mode_index,
@@ -40,6 +44,7 @@ use crate::schedule::ModeSchedule;
 use crate::sensors::SensorSuite;
 use crate::uncertainty::{MainlineDemand, SinusoidalForcing};
 
+pub use inputs::{InputsLog, InputsRecorder, run_with_inputs};
 pub use metrics::ImpactAccumulator;
 pub use prepare::{Prepared, critical_gains, prepare, prepare_with};
 pub use recorder::{
@@ -122,6 +127,10 @@ pub struct Simulation<R: Recorder = ()> {
     pub(crate) detection: Option<Detection>,
     pub(crate) impact: ImpactAccumulator,
     pub(crate) recorder: R,
+    /// An external controller's channel, when one drives the meter ([`Simulation::set_ramp_rate`]).
+    pub(crate) agent: Option<AgentChannel>,
+    /// `(k, y, y_meas)` of a sensor read taken ahead of step `k` ([`Simulation::sense`]).
+    pub(crate) sensed: Option<(usize, f64, f64)>,
 }
 
 impl<R: Recorder> Simulation<R> {
@@ -198,10 +207,9 @@ impl<R: Recorder> Simulation<R> {
         let alpha = self.alpha;
         let i = mode_index(alpha);
         let sigma = self.supervisor.step(t, alpha);
-        let sigma_applied = self.channel.transmit(t, sigma);
-        let (y, y_meas) = self.sensors.read(&self.plant);
+        let (y, y_meas) = self.read_sensors();
         let q_s = self.mainline.at(t, self.consts[i].q_star);
-        let out = self.meter.command(sigma, sigma_applied, y_meas, q_s);
+        let (sigma_applied, out) = self.command(t, sigma, y_meas, q_s);
         // detection: what the monitor knows, nothing else
         let det = match self.detection.as_mut() {
             Some(d) => {
@@ -321,29 +329,36 @@ impl<R: Recorder> Simulation<R> {
 }
 
 impl<R: Recorder> Simulation<R> {
-    /// The summary and the recorded series, with `series` taking the run recorder out of `R`,
-    /// and the causal bound measured against a twin when there was one.
-    pub fn into_result(
+    /// The summary and the recorded series of the [`RunRecorder`] that `split` takes out of the
+    /// recorder, with whatever else `split` returns; the causal bound measured against a twin
+    /// when there was one (`Some(None)`: measured, never departed).
+    pub fn into_result_with<X>(
         self,
         measured_bound: Option<Option<f64>>,
-        series: impl FnOnce(R) -> RunRecorder,
-    ) -> RunResult {
-        let components = self
-            .detection
-            .as_ref()
-            .map(|d| d.generator.labels())
-            .unwrap_or_default();
-        let channels = self.sensors.columns();
+        split: impl FnOnce(R) -> (RunRecorder, X),
+    ) -> (RunResult, X) {
+        let components = self.component_labels();
+        let channels = self.sensor_columns();
         let (summary, rec, scenario) = self.finish_with_bound(measured_bound);
-        let rec = series(rec);
-        RunResult {
+        let (rec, rest) = split(rec);
+        let result = RunResult {
             scenario,
             summary,
             timeseries: rec.timeseries,
             fields: rec.fields,
             components,
             channels,
-        }
+        };
+        (result, rest)
+    }
+
+    /// [`Simulation::into_result_with`] keeping only the run recorder that `series` takes out.
+    pub fn into_result(
+        self,
+        measured_bound: Option<Option<f64>>,
+        series: impl FnOnce(R) -> RunRecorder,
+    ) -> RunResult {
+        self.into_result_with(measured_bound, |r| (series(r), ())).0
     }
 }
 
@@ -363,22 +378,32 @@ pub fn run_with(
     detect: bool,
     progress: Option<&mut dyn FnMut(usize, usize)>,
 ) -> Result<RunResult, SimError> {
+    run_recording(scenario, detect, (), progress).map(|(r, ())| r)
+}
+
+/// [`run_with`] with `extra` recording beside the run's recorder; returns it filled. With
+/// detection and an attack, the nominal twin is simulated and the causal bound measured.
+pub fn run_recording<X: Recorder>(
+    scenario: &Scenario,
+    detect: bool,
+    extra: X,
+    progress: Option<&mut dyn FnMut(usize, usize)>,
+) -> Result<(RunResult, X), SimError> {
     let prepared = prepare(scenario)?;
     let attacked = scenario.attack.kind != rampguard_control::AttackKind::None;
     if !(detect && attacked) {
-        let mut sim = Simulation::new(scenario, &prepared, detect, RunRecorder::new(scenario))?;
+        let rec = (RunRecorder::new(scenario), extra);
+        let mut sim = Simulation::new(scenario, &prepared, detect, rec)?;
         sim.run_to_end(progress)?;
-        return Ok(sim.into_result(None, |r| r));
+        return Ok(sim.into_result_with(None, |r| r));
     }
-    let mut twin_sc = scenario.clone();
-    twin_sc.attack = AttackSettings::default();
-    let mut twin = Simulation::new(&twin_sc, &prepared, false, CleanRecorder::default())?;
-    twin.run_to_end(None)?;
-    let dt = twin.dt();
-    let (_, twin_clean, _) = twin.finish();
-    let rec = (RunRecorder::new(scenario), CleanRecorder::default());
+    let (twin_clean, dt) = crate::causal::twin_readings(scenario, &prepared)?;
+    let rec = (
+        (RunRecorder::new(scenario), extra),
+        CleanRecorder::default(),
+    );
     let mut sim = Simulation::new(scenario, &prepared, detect, rec)?;
     sim.run_to_end(progress)?;
     let bound = first_departure(&twin_clean, &sim.recorder().1, dt);
-    Ok(sim.into_result(Some(bound), |(run, _)| run))
+    Ok(sim.into_result_with(Some(bound), |(pair, _)| pair))
 }

@@ -65,7 +65,7 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f
         ));
     }
     let at = &sc.attack;
-    let effective_s = sim.channel.effective_time();
+    let effective_s = sim.effective_time();
     // x_s / v* of the scheduled mode at the effective time, for the sensor nearest the inlet
     let x_s = sim
         .sensors

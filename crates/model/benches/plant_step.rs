@@ -1,21 +1,30 @@
-//! Throughput of one full plant step (all RK stages) on `samples::paper_modes()` mode 2,
-//! reported by criterion as cell-updates per second (`Throughput::Elements(n)`): `plant_step` on
-//! the kernels' best instruction set for this CPU, `plant_step_baseline` on the x86-64 baseline
-//! path (SSE2) that a CPU without AVX2 takes.
+//! Throughput of one full plant step (all stages) on `samples::paper_modes()` mode 2, reported by
+//! criterion as cell-updates per second (`Throughput::Elements(n)`), for first order (`order1`),
+//! MUSCL + SSP-RK2 (`order2`) and MUSCL-Hancock (`hancock`): `plant_step` on the kernels' best
+//! instruction set for this CPU, `plant_step_baseline` on the x86-64 baseline path (SSE2) that a
+//! CPU without AVX2 takes.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rampguard_model::dispatch::Isa;
 use rampguard_model::samples::{paper_modes, paper_segment};
-use rampguard_model::{ArzPlant, Grid, Order, StepSettings};
+use rampguard_model::{ArzPlant, Grid, Order, SecondOrderScheme, StepSettings};
 use std::hint::black_box;
 
-fn plant(order: Order, n: usize) -> ArzPlant {
+/// The benchmarked schemes: name, order, second-order time integration.
+const SCHEMES: [(&str, Order, SecondOrderScheme); 3] = [
+    ("order1", Order::First, SecondOrderScheme::Rk2),
+    ("order2", Order::Second, SecondOrderScheme::Rk2),
+    ("hancock", Order::Second, SecondOrderScheme::Hancock),
+];
+
+fn plant(order: Order, scheme: SecondOrderScheme, n: usize) -> ArzPlant {
     let seg = paper_segment();
     let mode = &paper_modes()[1];
     let c = mode.constants(&seg, 0.0).expect("paper mode");
     let grid = Grid::with_cells(seg.length, n);
     let s = StepSettings {
         order,
+        scheme,
         ..StepSettings::default()
     };
     let dt = s.dt_for(grid.dx, 35.0, 1.0);
@@ -42,21 +51,17 @@ fn bench_step(c: &mut Criterion) {
 
 fn bench_group(c: &mut Criterion, name: &str, isa: Isa, sizes: &[usize]) {
     let mut g = c.benchmark_group(name);
-    for order in [Order::First, Order::Second] {
+    for (label, order, scheme) in SCHEMES {
         for &n in sizes {
             g.throughput(Throughput::Elements(n as u64));
-            g.bench_with_input(
-                BenchmarkId::new(format!("order{}", order.as_u8()), n),
-                &n,
-                |b, &n| {
-                    let mut p = plant(order, n);
-                    p.set_isa(isa).expect("instruction set");
-                    b.iter(|| {
-                        let r = p.step(black_box(0.84), None).expect("step");
-                        black_box(r.outflow)
-                    });
-                },
-            );
+            g.bench_with_input(BenchmarkId::new(label, n), &n, |b, &n| {
+                let mut p = plant(order, scheme, n);
+                p.set_isa(isa).expect("instruction set");
+                b.iter(|| {
+                    let r = p.step(black_box(0.84), None).expect("step");
+                    black_box(r.outflow)
+                });
+            });
         }
     }
     g.finish();

@@ -1,15 +1,16 @@
 //! Runs 2000 plant steps at n = 1000 for instruction counts: `valgrind --tool=callgrind
-//! target/release/examples/step_loop [1|2] [baseline|avx2]` (the order; the kernels'
-//! instruction set, default: the best this CPU has). Counts are reproducible under load.
+//! target/release/examples/step_loop [1|2|hancock] [baseline|avx2]` (first order, MUSCL +
+//! SSP-RK2 or MUSCL-Hancock; the kernels' instruction set, default: the best this CPU has).
+//! Counts are reproducible under load.
 use rampguard_model::dispatch::Isa;
 use rampguard_model::samples::{paper_modes, paper_segment};
-use rampguard_model::{ArzPlant, Grid, Order, StepSettings};
+use rampguard_model::{ArzPlant, Grid, Order, SecondOrderScheme, StepSettings};
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let order = if args.get(1).map(String::as_str) == Some("1") {
-        Order::First
-    } else {
-        Order::Second
+    let (order, scheme) = match args.get(1).map(String::as_str) {
+        Some("1") => (Order::First, SecondOrderScheme::Rk2),
+        Some("hancock") => (Order::Second, SecondOrderScheme::Hancock),
+        _ => (Order::Second, SecondOrderScheme::Rk2),
     };
     let isa = match args.get(2).map(String::as_str) {
         Some("baseline") => Isa::Baseline,
@@ -21,6 +22,7 @@ fn main() {
     let grid = Grid::with_cells(1000.0, 1000);
     let s = StepSettings {
         order,
+        scheme,
         ..StepSettings::default()
     };
     let mut p = ArzPlant::new(

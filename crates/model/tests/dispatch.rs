@@ -5,7 +5,7 @@
 
 use rampguard_model::dispatch::Isa;
 use rampguard_model::samples::{paper_modes, paper_segment};
-use rampguard_model::{ArzPlant, Forcing, Grid, Order, StepError, StepSettings};
+use rampguard_model::{ArzPlant, Forcing, Grid, Order, SecondOrderScheme, StepError, StepSettings};
 use std::f64::consts::PI;
 
 struct SineForcing;
@@ -20,7 +20,7 @@ impl Forcing for SineForcing {
 }
 
 /// A perturbed plant of mode 2 with pressure exponent `gamma` (1: the linear fast path).
-fn plant(order: Order, gamma: f64, n: usize) -> ArzPlant {
+fn plant((order, scheme): (Order, SecondOrderScheme), gamma: f64, n: usize) -> ArzPlant {
     let mut seg = paper_segment();
     seg.gamma = gamma;
     let mode = &paper_modes()[1];
@@ -29,6 +29,7 @@ fn plant(order: Order, gamma: f64, n: usize) -> ArzPlant {
     let grid = Grid::with_cells(seg.length, n);
     let s = StepSettings {
         order,
+        scheme,
         ..StepSettings::default()
     };
     // dt for 20 m/s: a queue or an emptying road outruns it, so substeps and fallbacks occur
@@ -51,7 +52,7 @@ fn bits(x: &[f64]) -> Vec<u64> {
 fn kernel_paths_are_bit_identical() {
     if !Isa::Avx2Fma.is_available() {
         // a CPU without AVX2 must refuse the AVX2 kernels with a typed error, not run them
-        let mut p = plant(Order::Second, 1.0, 64);
+        let mut p = plant((Order::Second, SecondOrderScheme::Rk2), 1.0, 64);
         assert!(matches!(
             p.set_isa(Isa::Avx2Fma),
             Err(StepError::Setting { field: "isa", .. })
@@ -60,7 +61,11 @@ fn kernel_paths_are_bit_identical() {
         return;
     }
     let mut compared = 0;
-    for order in [Order::First, Order::Second] {
+    for order in [
+        (Order::First, SecondOrderScheme::Rk2),
+        (Order::Second, SecondOrderScheme::Rk2),
+        (Order::Second, SecondOrderScheme::Hancock),
+    ] {
         for gamma in [1.0, 2.0] {
             for forcing in [None, Some(&SineForcing as &dyn Forcing)] {
                 let mut base = plant(order, gamma, 203); // not a multiple of the vector widths

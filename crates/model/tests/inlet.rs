@@ -5,11 +5,24 @@
 
 use rampguard_model::riemann::{RiemannSolution, State};
 use rampguard_model::samples::{paper_modes, paper_segment};
-use rampguard_model::{ArzPlant, FundamentalDiagram, Grid, InletKind, Order, StepSettings};
+use rampguard_model::{
+    ArzPlant, FundamentalDiagram, Grid, InletKind, Order, SecondOrderScheme, StepSettings,
+};
 
-fn settings(order: Order, inlet: InletKind) -> StepSettings {
+/// A scheme: the order and the second order's time integration.
+type Method = (Order, SecondOrderScheme);
+
+/// First order, MUSCL + SSP-RK2, MUSCL-Hancock.
+const METHODS: [Method; 3] = [
+    (Order::First, SecondOrderScheme::Rk2),
+    (Order::Second, SecondOrderScheme::Rk2),
+    (Order::Second, SecondOrderScheme::Hancock),
+];
+
+fn settings((order, scheme): Method, inlet: InletKind) -> StepSettings {
     StepSettings {
         order,
+        scheme,
         inlet,
         ..StepSettings::default()
     }
@@ -20,7 +33,7 @@ fn mode2() -> FundamentalDiagram {
 }
 
 /// A plant of mode 2 in the uniform state `(rho, v)` (`tau` = 1e12 for the Riemann cases).
-fn uniform(order: Order, inlet: InletKind, rho: f64, v: f64, tau: f64, n: usize) -> ArzPlant {
+fn uniform(order: Method, inlet: InletKind, rho: f64, v: f64, tau: f64, n: usize) -> ArzPlant {
     let mut seg = paper_segment();
     seg.tau = tau;
     let grid = Grid::with_cells(seg.length, n);
@@ -56,7 +69,7 @@ fn lebacque_flux_is_the_exact_godunov_flux_at_the_inlet() {
             let exact = RiemannSolution::new(fd, left, State { rho: rho0, v: v0 }).unwrap();
             let s0 = exact.sample(0.0);
             let godunov = s0.rho * s0.v;
-            let mut p = uniform(Order::First, InletKind::Lebacque, rho0, v0, 1e12, 50);
+            let mut p = uniform(METHODS[0], InletKind::Lebacque, rho0, v0, 1e12, 50);
             let r = p.step(d, None).unwrap();
             let admitted = r.admitted / p.dt();
             assert!(
@@ -72,7 +85,7 @@ fn lebacque_flux_is_the_exact_godunov_flux_at_the_inlet() {
 #[test]
 fn lebacque_queue_grows_when_demand_exceeds_the_supply_and_vehicles_are_conserved() {
     let fd = mode2();
-    for order in [Order::First, Order::Second] {
+    for order in METHODS {
         // congested equilibrium (0.12, 7): the supply at w = v_f is rho_M v_0 with
         // p(rho_M) = v_f - v_0, i.e. rho_M = 0.12 and Sigma = 0.84 veh/s
         let (rho0, v0) = (0.12, fd.eq_speed(0.12));
@@ -119,7 +132,7 @@ fn lebacque_queue_grows_when_demand_exceeds_the_supply_and_vehicles_are_conserve
 fn lebacque_admits_a_low_demand_at_its_free_flow_equilibrium() {
     let fd = mode2();
     let rho_ff = free_density(fd, 0.3);
-    for order in [Order::First, Order::Second] {
+    for order in METHODS {
         let mut p = uniform(
             order,
             InletKind::Lebacque,
@@ -160,8 +173,13 @@ fn lebacque_inlet_has_no_hysteresis() {
         0.3 + 0.7 * (ramp(t - 900.0) - ramp(t - 1500.0))
     };
     let rho_ff = free_density(fd, 0.3);
-    for inlet in [InletKind::Characteristic, InletKind::Lebacque] {
-        let mut p = uniform(Order::Second, inlet, rho_ff, fd.eq_speed(rho_ff), 30.0, 200);
+    for (inlet, method) in [
+        (InletKind::Characteristic, METHODS[1]),
+        (InletKind::Lebacque, METHODS[1]),
+        (InletKind::Characteristic, METHODS[2]),
+        (InletKind::Lebacque, METHODS[2]),
+    ] {
+        let mut p = uniform(method, inlet, rho_ff, fd.eq_speed(rho_ff), 30.0, 200);
         let mut before = None;
         while p.time() < 2700.0 {
             let t = p.time();
@@ -176,12 +194,13 @@ fn lebacque_inlet_has_no_hysteresis() {
             .abs()
             .max(((v_a - v_b) / fd.v_f).abs());
         eprintln!(
-            "{inlet:?}: before (rho, v, y) = ({r_b:.6}, {v_b:.4}, {y_b:.5}), after ({r_a:.6}, \
+            "{inlet:?} {:?}: before (rho, v, y) = ({r_b:.6}, {v_b:.4}, {y_b:.5}), after ({r_a:.6}, \
              {v_a:.4}, {y_a:.5}), relative difference {diff:e}, queue {:.2e}",
+            method.1,
             p.queue()
         );
         if inlet == InletKind::Lebacque {
-            assert!(diff < 1e-6, "hysteresis: {diff:e}");
+            assert!(diff < 1e-6, "{method:?}: hysteresis: {diff:e}");
             assert!((y_a - y_b).abs() < 1e-6, "outflow {y_a} vs {y_b}");
         }
     }

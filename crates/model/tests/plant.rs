@@ -4,7 +4,8 @@
 use rampguard_model::riemann::{FirstWave, RiemannSolution, State};
 use rampguard_model::samples::{paper_modes, paper_segment};
 use rampguard_model::{
-    ArzPlant, Forcing, FundamentalDiagram, Grid, Order, Segment, StepError, StepSettings,
+    ArzPlant, Forcing, FundamentalDiagram, Grid, Order, SecondOrderScheme, Segment, StepError,
+    StepSettings,
 };
 use std::f64::consts::PI;
 
@@ -15,9 +16,25 @@ fn mode2() -> (Segment, FundamentalDiagram, f64, f64) {
     (seg, m.diagram(&seg, 0.0), c.rho_star, c.v_star)
 }
 
-fn settings(order: Order) -> StepSettings {
+/// The plant's schemes: first order, MUSCL + SSP-RK2, MUSCL-Hancock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Method {
+    First,
+    Rk2,
+    Hancock,
+}
+
+const METHODS: [Method; 3] = [Method::First, Method::Rk2, Method::Hancock];
+
+fn settings(method: Method) -> StepSettings {
+    let (order, scheme) = match method {
+        Method::First => (Order::First, SecondOrderScheme::Rk2),
+        Method::Rk2 => (Order::Second, SecondOrderScheme::Rk2),
+        Method::Hancock => (Order::Second, SecondOrderScheme::Hancock),
+    };
     StepSettings {
         order,
+        scheme,
         ..StepSettings::default()
     }
 }
@@ -27,12 +44,12 @@ fn dt_for(grid: Grid, s: StepSettings) -> f64 {
     s.dt_for(grid.dx, 35.0, 1.0)
 }
 
-fn perturbed_plant(order: Order, n: usize, amp: f64) -> ArzPlant {
+fn perturbed_plant(order: Method, n: usize, amp: f64) -> ArzPlant {
     let grid = Grid::with_cells(paper_segment().length, n);
     perturbed_plant_dt(order, n, amp, dt_for(grid, settings(order)))
 }
 
-fn perturbed_plant_dt(order: Order, n: usize, amp: f64, dt: f64) -> ArzPlant {
+fn perturbed_plant_dt(order: Method, n: usize, amp: f64, dt: f64) -> ArzPlant {
     let (seg, fd, rho_s, v_s) = mode2();
     let grid = Grid::with_cells(seg.length, n);
     let s = settings(order);
@@ -73,7 +90,7 @@ impl Forcing for SineForcing {
 /// 600 s of the perturbed mode-2 plant (n = 400) under `demand(t)`; `each(plant, t)` sees the
 /// state after every step.
 fn run_600(
-    order: Order,
+    order: Method,
     demand: impl Fn(f64) -> f64,
     forcing: Option<&dyn Forcing>,
     mut each: impl FnMut(&ArzPlant, f64),
@@ -94,7 +111,7 @@ fn run_600(
 }
 
 fn run_balance(
-    order: Order,
+    order: Method,
     demand: impl Fn(f64) -> f64,
     forcing: Option<&dyn Forcing>,
 ) -> (f64, f64) {
@@ -113,7 +130,7 @@ fn run_balance(
 
 #[test]
 fn vehicles_are_conserved_without_queue_or_forcing() {
-    for order in [Order::First, Order::Second] {
+    for order in METHODS {
         let (err, queue) = run_balance(
             order,
             |t| 0.84 * (1.0 + 0.1 * (2.0 * PI * t / 300.0).sin()),
@@ -129,7 +146,7 @@ fn vehicles_are_conserved_without_queue_or_forcing() {
 
 #[test]
 fn vehicles_are_conserved_when_the_queue_acts() {
-    for order in [Order::First, Order::Second] {
+    for order in METHODS {
         // 1.6 veh/s exceeds the inlet supply rho_cap v_b (about 1.1 veh/s) for the first 200 s,
         // then the queue drains into congested traffic at q* (a drain into free flow can empty
         // the inlet cell to near-vacuum: a known limitation, see docs/VALIDATION.md)
@@ -167,7 +184,7 @@ fn vehicles_are_conserved_with_forcing_source_accounted() {
         omega: 2.0 * PI / 60.0,
         length: 1000.0,
     };
-    for order in [Order::First, Order::Second] {
+    for order in METHODS {
         let mut plant = perturbed_plant(order, 400, 0.02);
         let steps = (600.0 / plant.dt()).ceil() as usize;
         let mut max_source: f64 = 0.0;
@@ -201,7 +218,7 @@ fn vehicles_are_conserved_with_forcing_source_accounted() {
 #[test]
 fn exact_equilibrium_stays_put() {
     let (seg, fd, rho_s, v_s) = mode2();
-    for order in [Order::First, Order::Second] {
+    for order in METHODS {
         let grid = Grid::with_cells(seg.length, 400);
         let s = settings(order);
         let mut plant = ArzPlant::new(&seg, fd, rho_s, grid, s, dt_for(grid, s)).unwrap();
@@ -220,13 +237,19 @@ fn exact_equilibrium_stays_put() {
 fn mode_change_keeps_rho_and_v_continuous_and_conserves() {
     let seg = paper_segment();
     let modes = paper_modes();
-    let mut plant = perturbed_plant(Order::Second, 400, 0.02);
+    for method in [Method::Rk2, Method::Hancock] {
+        mode_change_case(&seg, &modes, method);
+    }
+}
+
+fn mode_change_case(seg: &Segment, modes: &[rampguard_model::TrafficMode], method: Method) {
+    let mut plant = perturbed_plant(method, 400, 0.02);
     while plant.time() < 100.0 {
         plant.step(0.84, None).unwrap();
     }
     let rho_before = plant.rho().to_vec();
     let v_before = plant.velocity();
-    plant.set_diagram(modes[0].diagram(&seg, 0.0), 0.12);
+    plant.set_diagram(modes[0].diagram(seg, 0.0), 0.12);
     let v_after = plant.velocity();
     for i in 0..rho_before.len() {
         assert_eq!(
@@ -252,7 +275,7 @@ fn typed_errors_for_cfl_and_non_finite_input() {
     let grid = Grid::with_cells(seg.length, 100);
     let s = StepSettings {
         max_substeps: 1,
-        ..settings(Order::First)
+        ..settings(Method::First)
     };
     // 14 m/s waves: dt = dx/7 gives CFL 2, and substeps are not allowed
     let mut plant = ArzPlant::new(&seg, fd, rho_s, grid, s, grid.dx / 7.0).unwrap();
@@ -279,7 +302,7 @@ fn typed_errors_for_cfl_and_non_finite_input() {
 /// limit too small for the state is a typed error.
 #[test]
 fn substeps_equal_smaller_steps_and_conserve() {
-    for order in [Order::First, Order::Second] {
+    for order in METHODS {
         let (seg, fd, rho_s, _) = mode2();
         let n = 100;
         let grid = Grid::with_cells(seg.length, n);
@@ -335,7 +358,7 @@ fn substeps_equal_smaller_steps_and_conserve() {
 /// run completes through substeps and conserves vehicles.
 #[test]
 fn emptying_road_runs_through_substeps() {
-    for order in [Order::First, Order::Second] {
+    for order in METHODS {
         let (seg, fd, rho_s, _) = mode2();
         let grid = Grid::with_cells(seg.length, 200);
         let s = settings(order);
@@ -359,7 +382,7 @@ fn emptying_road_runs_through_substeps() {
 // ---------------------------------------------------------------------------------------------
 // Riemann problems of the homogeneous system (tau -> infinity)
 
-fn riemann_l1(order: Order, n: usize, left: State, right: State, t_end: f64) -> f64 {
+fn riemann_l1(order: Method, n: usize, left: State, right: State, t_end: f64) -> f64 {
     let mut seg = paper_segment();
     seg.tau = 1e12;
     let fd = paper_modes()[1].diagram(&seg, 0.0);
@@ -400,7 +423,7 @@ fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
-fn riemann_rate(order: Order, left: State, right: State) -> (Vec<f64>, f64) {
+fn riemann_rate(order: Method, left: State, right: State) -> (Vec<f64>, f64) {
     let errs: Vec<f64> = [200, 400, 800, 1600]
         .into_iter()
         .map(|n| riemann_l1(order, n, left, right, 15.0))
@@ -426,7 +449,7 @@ fn riemann_shock_converges_at_rate_one() {
         RiemannSolution::new(fd, left, right).unwrap().first_wave(),
         FirstWave::Shock { .. }
     ));
-    for order in [Order::First, Order::Second] {
+    for order in METHODS {
         let (errs, m) = riemann_rate(order, left, right);
         eprintln!("shock {order:?}: L1 {errs:?}, mean rate {m:.3}");
         assert!((0.8..=1.25).contains(&m), "{order:?}: shock rate {m}");
@@ -442,35 +465,45 @@ fn riemann_rarefaction_converges_at_expected_rates() {
         RiemannSolution::new(fd, left, right).unwrap().first_wave(),
         FirstWave::Rarefaction { .. }
     ));
-    let (e1, m1) = riemann_rate(Order::First, left, right);
-    let (e2, m2) = riemann_rate(Order::Second, left, right);
-    eprintln!("rarefaction first: L1 {e1:?}, rate {m1:.3}; second: L1 {e2:?}, rate {m2:.3}");
+    let (e1, m1) = riemann_rate(Method::First, left, right);
+    eprintln!("rarefaction first: L1 {e1:?}, rate {m1:.3}");
     assert!(
         (0.7..=1.2).contains(&m1),
         "first-order rarefaction rate {m1}"
     );
-    assert!(
-        (0.95..=2.1).contains(&m2),
-        "second-order rarefaction rate {m2}"
-    );
-    assert!(e2[3] < e1[3], "second order must beat first order");
+    for second in [Method::Rk2, Method::Hancock] {
+        let (e2, m2) = riemann_rate(second, left, right);
+        eprintln!("rarefaction {second:?}: L1 {e2:?}, rate {m2:.3}");
+        assert!(
+            (0.95..=2.1).contains(&m2),
+            "{second:?}: second-order rarefaction rate {m2}"
+        );
+        assert!(e2[3] < e1[3], "{second:?} must beat first order");
+    }
 }
 
 #[test]
 fn riemann_contact_converges_at_expected_rates() {
     let left = State { rho: 0.08, v: 7.0 };
     let right = State { rho: 0.12, v: 7.0 };
-    let (e1, m1) = riemann_rate(Order::First, left, right);
-    let (e2, m2) = riemann_rate(Order::Second, left, right);
-    eprintln!("contact first: L1 {e1:?}, rate {m1:.3}; second: L1 {e2:?}, rate {m2:.3}");
+    let (e1, m1) = riemann_rate(Method::First, left, right);
+    eprintln!("contact first: L1 {e1:?}, rate {m1:.3}");
     assert!((0.4..=0.62).contains(&m1), "first-order contact rate {m1}");
-    assert!((0.58..=0.8).contains(&m2), "second-order contact rate {m2}");
+    for second in [Method::Rk2, Method::Hancock] {
+        let (e2, m2) = riemann_rate(second, left, right);
+        eprintln!("contact {second:?}: L1 {e2:?}, rate {m2:.3}");
+        assert!(
+            (0.58..=0.8).contains(&m2),
+            "{second:?}: second-order contact rate {m2}"
+        );
+        assert!(e2[3] < e1[3], "{second:?} must beat first order");
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
 // smooth problem: self-convergence against a fine reference
 
-fn smooth_run(order: Order, n: usize, t_end: f64) -> Vec<f64> {
+fn smooth_run(order: Method, n: usize, t_end: f64) -> Vec<f64> {
     // dt proportional to dx (fixed CFL, 0.9 dx/dt = 30 m/s) and dividing t_end exactly
     let steps = (2.0 * n as f64 * t_end / 60.0).round() as usize;
     let mut plant = perturbed_plant_dt(order, n, 0.0, t_end / steps as f64);
@@ -503,7 +536,7 @@ fn restrict(fine: &[f64], n: usize) -> Vec<f64> {
 }
 
 /// L1 error against a 3200-cell reference over the cells whose centres lie in `[a, b]`.
-fn smooth_errors(order: Order, t_end: f64, a: f64, b: f64) -> Vec<f64> {
+fn smooth_errors(order: Method, t_end: f64, a: f64, b: f64) -> Vec<f64> {
     let reference = smooth_run(order, 3200, t_end);
     [100, 200, 400, 800]
         .into_iter()
@@ -522,7 +555,11 @@ fn smooth_errors(order: Order, t_end: f64, a: f64, b: f64) -> Vec<f64> {
 #[test]
 fn smooth_interior_converges_at_the_scheme_order() {
     // at t = 20 s no boundary signal has reached [300, 600] m (v t = 140 m, |lambda1| t < 400 m)
-    for (order, lo) in [(Order::First, 0.85), (Order::Second, 1.8)] {
+    for (order, lo) in [
+        (Method::First, 0.85),
+        (Method::Rk2, 1.8),
+        (Method::Hancock, 1.8),
+    ] {
         let errs = smooth_errors(order, 20.0, 300.0, 600.0);
         let r = rates(&errs);
         eprintln!("smooth interior {order:?}: L1 {errs:?}, rates {r:?}");
@@ -536,7 +573,11 @@ fn smooth_interior_converges_at_the_scheme_order() {
 /// documented in docs/VALIDATION.md.
 #[test]
 fn smooth_problem_converges_at_the_scheme_order() {
-    for (order, lo) in [(Order::First, 0.85), (Order::Second, 1.3)] {
+    for (order, lo) in [
+        (Method::First, 0.85),
+        (Method::Rk2, 1.3),
+        (Method::Hancock, 1.3),
+    ] {
         let errs = smooth_errors(order, 60.0, 0.0, 1000.0);
         let r = rates(&errs);
         eprintln!("smooth {order:?}: L1 {errs:?}, rates {r:?}");
@@ -552,7 +593,7 @@ fn queue_draining_into_free_flow_runs_through() {
     // at second order the inlet cell used to drain to near-vacuum with a negative velocity; the
     // invariant-region check (v >= 0) now redoes such steps at first order
     let mut finals = Vec::new();
-    for order in [Order::First, Order::Second] {
+    for order in METHODS {
         let demand = |t: f64| if t < 200.0 { 1.6 } else { 0.3 };
         let plant = run_600(order, demand, None, |plant, t| {
             let v_min = plant

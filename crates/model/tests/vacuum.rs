@@ -6,7 +6,7 @@
 
 use proptest::prelude::*;
 use rampguard_model::samples::{paper_modes, paper_segment};
-use rampguard_model::{ArzPlant, Forcing, Grid, Order, StepSettings};
+use rampguard_model::{ArzPlant, Forcing, Grid, Order, SecondOrderScheme, StepSettings};
 use std::f64::consts::PI;
 
 /// The sim's forcing shape: `eta_q = A q* w sin(2 pi x/L) cos(w t)`, `eta_v = A v* w cos(...)`.
@@ -25,13 +25,21 @@ impl Forcing for SineForcing {
     }
 }
 
-fn plant(order: Order, n: usize) -> ArzPlant {
+/// First order, MUSCL + SSP-RK2, MUSCL-Hancock.
+const METHODS: [(Order, SecondOrderScheme); 3] = [
+    (Order::First, SecondOrderScheme::Rk2),
+    (Order::Second, SecondOrderScheme::Rk2),
+    (Order::Second, SecondOrderScheme::Hancock),
+];
+
+fn plant((order, scheme): (Order, SecondOrderScheme), n: usize) -> ArzPlant {
     let seg = paper_segment();
     let m = &paper_modes()[1];
     let c = m.constants(&seg, 0.0).unwrap();
     let grid = Grid::with_cells(seg.length, n);
     let s = StepSettings {
         order,
+        scheme,
         ..StepSettings::default()
     };
     // 40 m/s bounds every wave speed of the paper's modes up to the density cap
@@ -58,8 +66,9 @@ fn assert_invariant_region(p: &ArzPlant, what: &str) {
 
 #[test]
 fn zero_demand_empties_the_road_through_the_outlet_supply() {
-    for order in [Order::First, Order::Second] {
-        let mut p = plant(order, 200);
+    for method in METHODS {
+        let order = method.0;
+        let mut p = plant(method, 200);
         let start = p.vehicles();
         let fd = p.diagram();
         let rho_out = p.outlet_density();
@@ -84,24 +93,32 @@ fn zero_demand_empties_the_road_through_the_outlet_supply() {
                 }
             }
             p.step(0.0, None)
-                .unwrap_or_else(|e| panic!("{order:?}: {e}"));
+                .unwrap_or_else(|e| panic!("{method:?}: {e}"));
             assert!(p.outflow() >= 0.0);
-            assert_invariant_region(&p, &format!("{order:?}"));
+            assert_invariant_region(&p, &format!("{method:?}"));
         }
         let err = p.balance().relative_error(p.vehicles(), p.queue());
         let empty = p.rho().iter().filter(|&&r| r <= p.rho_vac()).count();
         eprintln!(
-            "{order:?}: {start:.1} -> {:e} vehicles, {empty} vacuum cells, balance {err:e}, \
-             substepped {}, outlet checked {checked} steps",
+            "{method:?}: {start:.1} -> {:e} vehicles, {empty} vacuum cells, balance {err:e}, \
+             substepped {}, fallbacks {}, outlet checked {checked} steps",
             p.vehicles(),
-            p.substepped_steps()
+            p.substepped_steps(),
+            p.fallback_steps()
         );
         assert!(
             p.vehicles() < 1e-6 * start,
-            "{order:?}: the road did not empty"
+            "{method:?}: the road did not empty"
         );
-        assert!(empty > 0, "{order:?}: no vacuum reached");
-        assert!(err <= 1e-10, "{order:?}: balance {err:e}");
+        assert!(empty > 0, "{method:?}: no vacuum reached");
+        assert!(err <= 1e-10, "{method:?}: balance {err:e}");
+        if order == Order::Second {
+            // near vacuum a second-order step is redone at first order (the guard acted)
+            assert!(
+                p.fallback_steps() > 0,
+                "{method:?}: no fallback near vacuum"
+            );
+        }
         if order == Order::First {
             assert!(checked > 20, "the outlet's supply case was not exercised");
         }
@@ -120,16 +137,16 @@ proptest! {
 
     #[test]
     fn random_inflow_histories_never_break_down(
-        second in any::<bool>(),
+        method in 0usize..3,
         forcing_amp in prop_oneof![Just(0.0), 0.0..0.1f64],
         pieces in prop::collection::vec(piece(), 1..6),
         zero_first in any::<bool>(),
         switches in prop::collection::vec((0usize..3, 0.0..1.0f64), 0..3),
     ) {
-        let order = if second { Order::Second } else { Order::First };
+        let method = METHODS[method];
         let seg = paper_segment();
         let modes = paper_modes();
-        let mut p = plant(order, 50);
+        let mut p = plant(method, 50);
         let forcing = SineForcing { amp: forcing_amp };
         let f: Option<&dyn Forcing> = if forcing_amp > 0.0 { Some(&forcing) } else { None };
         let q_c = 0.25 * p.diagram().v_f * p.diagram().rho_max;
@@ -163,7 +180,7 @@ proptest! {
             }
             let t = p.time();
             let r = p.step_ramp(demand(t), demand(t + p.dt()), f);
-            prop_assert!(r.is_ok(), "{order:?} at t = {t}: {:?}", r);
+            prop_assert!(r.is_ok(), "{method:?} at t = {t}: {:?}", r);
             // the characteristic inlet injects w_b = v_b + p(rho_b) > v_f when it is congested,
             // and the invariant region {v >= 0, w <= w_b} then allows rho above rho_m (found:
             // up to 11 %); the forcing's s_rho ~ 1/v adds vehicles to stopped cells. Only

@@ -21,12 +21,19 @@ fn residual(sc: &Scenario) -> (Vec<f64>, Vec<f64>, rampguard_sim::RunResult) {
 }
 
 /// An attacked run and its nominal twin (same seed) see the same residual until the attack's
-/// effect has travelled most of the segment: nothing reaches the outlet sensor before L/v*.
+/// effect has travelled most of the segment: nothing reaches the outlet sensor before L/v*. Run
+/// with each second-order time integration (`numerics.scheme`).
 #[test]
 fn attack_is_invisible_at_the_outlet_before_the_transport_time() {
+    for scheme in ["rk2", "hancock"] {
+        causality_twins(&format!("numerics.scheme={scheme}"));
+    }
+}
+
+fn causality_twins(scheme: &str) {
     for (preset, v_star) in [("fdi", 8.0), ("dos", 6.0)] {
-        let attacked = load(preset, &[]);
-        let twin = load(preset, &["attack.kind=none"]);
+        let attacked = load(preset, &[scheme]);
+        let twin = load(preset, &["attack.kind=none", scheme]);
         let (t, ra, res) = residual(&attacked);
         let (_, rn, _) = residual(&twin);
         let te = res
@@ -48,15 +55,15 @@ fn attack_is_invisible_at_the_outlet_before_the_transport_time() {
             .map(|(_, (a, b))| (a - b).abs())
             .fold(0.0, f64::max);
         eprintln!(
-            "{preset}: effective {te:.1} s; max |r - r_twin| up to +0.6 L/v* = {worst:e}; after +1.1 L/v* = {later:e}"
+            "{preset} ({scheme}): effective {te:.1} s; max |r - r_twin| up to +0.6 L/v* = {worst:e}; after +1.1 L/v* = {later:e}"
         );
         assert!(
             worst <= 1e-9,
-            "{preset}: the residual moved before the attack could reach the sensor: {worst:e}"
+            "{preset} ({scheme}): the residual moved before the attack could reach the sensor: {worst:e}"
         );
         assert!(
             later > 1e-3,
-            "{preset}: the attack never reached the residual"
+            "{preset} ({scheme}): the attack never reached the residual"
         );
     }
 }

@@ -14,8 +14,16 @@
 //! exact Riemann solution (`w_M = w_L`, `v_M = v_R`). `S_R = v_R` is the exact contact speed, so a
 //! contact is upwinded exactly (no downstream numerical precursor at the speed of the fastest
 //! wave, as Rusanov would give). First order is explicit Euler on cell averages; second order is
-//! MUSCL (monotonized-central limiter on `(rho, v)`, minmod in the boundary cells) with
-//! SSP-RK2 (Heun).
+//! MUSCL (monotonized-central limiter on `(rho, v)`, minmod in the boundary cells) advanced in
+//! time by SSP-RK2 (Heun; two flux evaluations per step) or MUSCL-Hancock (a half-step
+//! predictor of the primitive traces with the quasi-linear system, then one flux evaluation;
+//! [`StepSettings::scheme`], [`SecondOrderScheme`]):
+//! ```text
+//!   RK2:      U^(1) = U^n + dt L(U^n),   U^{n+1} = U^n/2 + (U^(1) + dt L(U^(1)))/2
+//!   Hancock:  W_h = W^n - dt/(2 dx) A(W^n) s + dt/2 S_W(W^n),
+//!             U^{n+1} = U^n - dt/dx (F(W_h +- s/2)_{i+1/2} - F_{i-1/2}) + dt S(W_h)
+//! ```
+//! `A(W)` the Jacobian of the system in `W = (rho, v)`, `s` the limited slopes.
 //!
 //! Boundaries (congested regime `lambda1 < 0 < lambda2`, one condition enters at each end):
 //! - `x = 0`: the demand `q_in >= 0` plus the ramp queue; `v_b` is the first cell's speed
@@ -31,15 +39,17 @@
 //!
 //! The module is split along the scheme's jobs: [`settings`](StepSettings) and errors,
 //! `pressure` (the pressure laws), `flux` (HLL), `reconstruction` (MUSCL slopes and traces),
-//! `boundaries` (inlet branches, outlet), `source` (relaxation, forcing), `stage` (one
-//! evaluation of `L(U)`), `update` (the Euler and RK updates, admissibility), `step` (the step
-//! driver, substeps, the queue's account), `readings` (outlet flux and sensor readings) and
-//! `vacuum` (an empty cell is a valid state: its velocity).
+//! `boundaries` (inlet branches, outlet), `source` (relaxation, forcing), `hancock` (the
+//! MUSCL-Hancock predictor), `stage` (one evaluation of `L(U)`), `update` (the Euler and RK
+//! updates, admissibility), `step` (the step driver, substeps, the queue's account), `readings`
+//! (outlet flux and sensor readings) and `vacuum` (an empty cell is a valid state: its
+//! velocity).
 
 mod balance;
 mod boundaries;
 mod error;
 mod flux;
+mod hancock;
 mod pressure;
 mod readings;
 mod reconstruction;
@@ -53,7 +63,7 @@ mod vacuum;
 pub use crate::grid::Grid;
 pub use balance::{MassBalance, StepReport};
 pub use error::StepError;
-pub use settings::{InletKind, Order, StepSettings};
+pub use settings::{InletKind, Order, SecondOrderScheme, StepSettings};
 pub use source::Forcing;
 
 use crate::dispatch::Isa;

@@ -1,11 +1,13 @@
-//! The scheme's settings: order, CFL number, inlet cap, substep limit.
+//! The scheme's settings: order, second-order time integration, CFL number, inlet cap, substep
+//! limit, inlet condition.
 
 /// Spatial order of the scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Order {
     /// Piecewise constant, explicit Euler.
     First,
-    /// MUSCL (monotonized-central limiter) on `(rho, v)`, SSP-RK2.
+    /// MUSCL (monotonized-central limiter) on `(rho, v)`, advanced in time by
+    /// [`StepSettings::scheme`] (SSP-RK2 or MUSCL-Hancock).
     Second,
 }
 
@@ -44,11 +46,31 @@ pub enum InletKind {
     Lebacque,
 }
 
+/// How the second-order scheme advances the MUSCL reconstruction in time (both are second
+/// order for smooth solutions and conservative in `(rho, m)`; see [`crate::plant`]).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum SecondOrderScheme {
+    /// SSP-RK2 (Heun): two evaluations of `L(U)`, each with its own reconstruction and HLL
+    /// fluxes, `U^{n+1} = U^n/2 + (U^(1) + dt L(U^(1)))/2`. Default.
+    #[default]
+    Rk2,
+    /// MUSCL-Hancock on the primitive variables `W = (rho, v)`: the limited traces advance half a
+    /// step with the quasi-linear system, then one HLL flux per interface,
+    /// `U^{n+1} = U^n - dt/dx (F_{i+1/2} - F_{i-1/2}) + dt S(W^{n+1/2})` (plant/hancock.rs).
+    Hancock,
+}
+
 /// Settings of the time step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepSettings {
     /// Scheme order. Default: second.
     pub order: Order,
+    /// The time integration of the second-order scheme (ignored at first order). Default:
+    /// [`SecondOrderScheme::Rk2`].
+    pub scheme: SecondOrderScheme,
     /// CFL number checked at every stage: `max |S| dt/dx <= cfl`. Default 0.9.
     pub cfl: f64,
     /// The inlet density cap as a fraction of `rho_m`. Default 0.98.
@@ -66,6 +88,7 @@ impl Default for StepSettings {
     fn default() -> Self {
         Self {
             order: Order::Second,
+            scheme: SecondOrderScheme::Rk2,
             cfl: 0.9,
             rho_cap_fraction: 0.98,
             max_substeps: 32,

@@ -5,7 +5,8 @@
 //!   forcing:     s_rho = (eta_q - rho eta_v)/v,     s_m = s_rho (w + gamma p) + rho eta_v
 //! ```
 //! The forcing `(eta_q, eta_v)` is the paper's eqs. (flux)-(velocity) uncertainty (perturbations
-//! of `q = rho v` and `v`), rewritten for the conservative variables.
+//! of `q = rho v` and `v`), rewritten for the conservative variables. Both are evaluated on the
+//! stage's state, or for MUSCL-Hancock on the half-step state (`super::hancock`).
 
 use super::pressure::Pressure;
 use crate::limiters::fmax;
@@ -24,13 +25,15 @@ pub(super) fn relaxation(rho: f64, m: f64, v_f: f64, inv_tau: f64) -> f64 {
 
 /// Adds the forcing sources `s_rho = (eta_q - rho eta_v)/v`, `s_m = s_rho (v + p + gamma p) +
 /// rho eta_v` to `d_rho`, `d_m` (which hold `D`, the flux divergence and relaxation), and leaves
-/// `s_rho` in `eta_q` (spent) for the vehicle total. `off[i]` (the a-posteriori limiter of the
+/// `s_rho` in `eta_q` (spent) for the vehicle total. `(rho, v)` of `at` is the state the source
+/// is evaluated on (the stage's state; the half-step state of MUSCL-Hancock), `(rho, m)` of
+/// `base` the state the Euler update starts from. `off[i]` (the a-posteriori limiter of the
 /// step driver) drops the forcing in cell `i`.
 ///
 /// Positivity: `eta_q` does not vanish as `rho -> 0`, so the forcing would take vehicles out
-/// of an empty cell. With `U* = U + dt D` (the Euler step without the forcing), the density
-/// source is limited so that an Euler step of `dt` removes at most half of `rho*`, and then the
-/// vehicles are removed at the cell's `w* = m*/rho*`:
+/// of an empty cell. With `U* = U + dt D` (the Euler step from `base` without the forcing), the
+/// density source is limited so that an Euler step of `dt` removes at most half of `rho*`, and
+/// then the vehicles are removed at the cell's `w* = m*/rho*`:
 /// ```text
 ///   s_rho = (eta_q - rho eta_v)/v,  s_m = s_rho (v + p + gamma p) + rho eta_v   if s_rho > -rho*/(2 dt)
 ///   s_rho = -rho*/(2 dt),           s_m = -m*/(2 dt)                            otherwise
@@ -45,17 +48,16 @@ pub(super) fn add_forcing<P: Pressure>(
     pr: P,
     dt: f64,
     off: Option<&[bool]>,
-    rho: &[f64],
-    m: &[f64],
-    v: &[f64],
+    base: (&[f64], &[f64]),
+    at: (&[f64], &[f64]),
     eta_q: &mut [f64],
     eta_v: &[f64],
     d_rho: &mut [f64],
     d_m: &mut [f64],
 ) {
     match off {
-        None => forcing_loop::<P, false>(pr, dt, &[], rho, m, v, eta_q, eta_v, d_rho, d_m),
-        Some(off) => forcing_loop::<P, true>(pr, dt, off, rho, m, v, eta_q, eta_v, d_rho, d_m),
+        None => forcing_loop::<P, false>(pr, dt, &[], base, at, eta_q, eta_v, d_rho, d_m),
+        Some(off) => forcing_loop::<P, true>(pr, dt, off, base, at, eta_q, eta_v, d_rho, d_m),
     }
 }
 
@@ -65,9 +67,8 @@ fn forcing_loop<P: Pressure, const MASKED: bool>(
     pr: P,
     dt: f64,
     off: &[bool],
-    rho: &[f64],
-    m: &[f64],
-    v: &[f64],
+    (rho0, m0): (&[f64], &[f64]),
+    (rho, v): (&[f64], &[f64]),
     eta_q: &mut [f64],
     eta_v: &[f64],
     d_rho: &mut [f64],
@@ -76,20 +77,20 @@ fn forcing_loop<P: Pressure, const MASKED: bool>(
     let n = rho.len();
     let g = pr.gamma();
     let half_inv_dt = 0.5 / dt;
-    let (m, vv, eq, ev) = (&m[..n], &v[..n], &mut eta_q[..n], &eta_v[..n]);
+    let (rho0, m0, vv, eq, ev) = (&rho0[..n], &m0[..n], &v[..n], &mut eta_q[..n], &eta_v[..n]);
     let (d_rho, d_m) = (&mut d_rho[..n], &mut d_m[..n]);
     for i in 0..n {
         let r = rho[i];
         let vi = vv[i];
         let p = pr.p(r);
         let raw = (eq[i] - r * ev[i]) / fmax(vi, 1e-9);
-        let limit = -(r + dt * d_rho[i]) * half_inv_dt;
+        let limit = -(rho0[i] + dt * d_rho[i]) * half_inv_dt;
         let keep = raw > limit;
         let mut s_rho = if keep { raw } else { limit };
         let mut s_m = if keep {
             raw * (vi + p + g * p) + r * ev[i]
         } else {
-            -(m[i] + dt * d_m[i]) * half_inv_dt
+            -(m0[i] + dt * d_m[i]) * half_inv_dt
         };
         if MASKED && off[i] {
             s_rho = 0.0;

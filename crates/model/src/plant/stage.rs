@@ -3,14 +3,17 @@
 //! ```text
 //!   L(U)_i = -(F_{i+1/2} - F_{i-1/2}) / dx + S(U_i)
 //! ```
-//! with the interior fluxes of [`super::flux`] (on cell averages, or on the MUSCL traces of
-//! [`super::reconstruction`]), the boundary fluxes of [`super::boundaries`] and the sources of
-//! [`super::source`]. It also checks the CFL condition `max |S| dt/dx <= cfl` of every interface.
+//! with the interior fluxes of [`super::flux`] (on cell averages, on the MUSCL traces of
+//! [`super::reconstruction`], or on those traces advanced half a step by the MUSCL-Hancock
+//! predictor of [`super::hancock`], whose sources are then taken at the half-step state), the
+//! boundary fluxes of [`super::boundaries`] and the sources of [`super::source`]. It also checks
+//! the CFL condition `max |S| dt/dx <= cfl` of every interface.
 
 use super::ArzPlant;
 use super::boundaries::{characteristic_inlet, demand_supply_inlet, outlet_flux};
 use super::error::StepError;
 use super::flux::first_order_fluxes;
+use super::hancock::predict;
 use super::pressure::Pressure;
 use super::reconstruction::{limited_slopes, muscl_fluxes};
 use super::settings::InletKind;
@@ -19,6 +22,13 @@ use super::update::{lane_max, lane_sum};
 use super::vacuum::{VACUUM_FRACTION, velocity};
 use crate::limiters::fmax;
 
+/// [`stage`] on first-order fluxes of the cell averages (an Euler step).
+pub(super) const EULER: u8 = 0;
+/// [`stage`] on the MUSCL traces (a stage of SSP-RK2).
+pub(super) const MUSCL: u8 = 1;
+/// [`stage`] on the MUSCL-Hancock traces at `t + dt/2`, sources at the half-step state.
+pub(super) const HANCOCK: u8 = 2;
+
 /// Per-stage scratch (structure of arrays).
 #[derive(Debug, Clone, Default)]
 pub(super) struct Scratch {
@@ -26,6 +36,10 @@ pub(super) struct Scratch {
     /// limited slopes (second order)
     s_rho: Vec<f64>,
     s_v: Vec<f64>,
+    /// MUSCL-Hancock: the half-step centre states
+    rho_h: Vec<f64>,
+    v_h: Vec<f64>,
+    m_h: Vec<f64>,
     /// per-interface max |S|
     speed: Vec<f64>,
     f_rho: Vec<f64>,
@@ -41,6 +55,9 @@ impl Scratch {
             v: vec![0.0; n],
             s_rho: vec![0.0; n],
             s_v: vec![0.0; n],
+            rho_h: vec![0.0; n],
+            v_h: vec![0.0; n],
+            m_h: vec![0.0; n],
             speed: vec![0.0; n],
             f_rho: vec![0.0; n + 1],
             f_m: vec![0.0; n + 1],
@@ -61,16 +78,21 @@ pub(super) struct StageFluxes {
     pub cfl_ok: bool,
     /// The largest wave speed of the stage [m/s].
     pub max_speed: f64,
+    /// Every reconstructed trace has `rho >= 0` and `v >= 0` (always true but for
+    /// [`HANCOCK`], whose predicted traces can leave the invariant region).
+    pub traces_ok: bool,
 }
 
 /// Evaluates `dU/dt = L(U)` of the state (`use_stage`: the RK stage arrays) into `d_rho`, `d_m`
-/// (`source_off`: without the forcing in the cells `ArzPlant::source_off` marks).
+/// (`source_off`: without the forcing in the cells `ArzPlant::source_off` marks), with the
+/// fluxes of `KIND` ([`EULER`], [`MUSCL`] or [`HANCOCK`]; with `HANCOCK`, `t` is the half-step
+/// time `t^n + dt/2` and the boundary data are those of the half step).
 ///
 /// The hot loops run over equal-length slices with select-based min/max and no floating-point
 /// reductions, so that they vectorize; the CFL condition is a boolean AND of `|S| <= limit` per
 /// interface (the interface speeds are kept for the error message).
 #[inline(always)]
-pub(super) fn stage<P: Pressure, const MUSCL: bool>(
+pub(super) fn stage<P: Pressure, const KIND: u8>(
     plant: &mut ArzPlant,
     pr: P,
     use_stage: bool,
@@ -98,25 +120,9 @@ pub(super) fn stage<P: Pressure, const MUSCL: bool>(
     }
     let v = &sc.v[..n];
     // interior interfaces i+1/2, i = 0..n-2 -> flux index i+1
-    let (ok, v_in, rho_end, v_end);
-    if MUSCL {
-        limited_slopes(rho, &mut sc.s_rho[..n]);
-        limited_slopes(v, &mut sc.s_v[..n]);
-        ok = muscl_fluxes(
-            pr,
-            rho,
-            v,
-            &sc.s_rho[..n],
-            &sc.s_v[..n],
-            &mut sc.f_rho[1..n],
-            &mut sc.f_m[1..n],
-            &mut sc.speed[..n - 1],
-            limit,
-        );
-        v_in = v[0] - 0.5 * sc.s_v[0];
-        rho_end = rho[n - 1] + 0.5 * sc.s_rho[n - 1];
-        v_end = v[n - 1] + 0.5 * sc.s_v[n - 1];
-    } else {
+    let (ok, v_in, rho_end, v_end, rho_0, v_0);
+    let mut traces_ok = true;
+    if KIND == EULER {
         ok = first_order_fluxes(
             pr,
             rho,
@@ -129,11 +135,50 @@ pub(super) fn stage<P: Pressure, const MUSCL: bool>(
         v_in = v[0];
         rho_end = rho[n - 1];
         v_end = v[n - 1];
+        (rho_0, v_0) = (rho[0], v[0]);
+    } else {
+        limited_slopes(rho, &mut sc.s_rho[..n]);
+        limited_slopes(v, &mut sc.s_v[..n]);
+        // the traces are W +- s/2 about the cell states: the averages (MUSCL), or the half-step
+        // states of the Hancock predictor
+        let (rho_c, v_c): (&[f64], &[f64]) = if KIND == HANCOCK {
+            traces_ok = predict(
+                pr,
+                0.5 * plant.dt * inv_dx,
+                0.5 * plant.dt * inv_tau,
+                v_f,
+                rho,
+                v,
+                &sc.s_rho[..n],
+                &sc.s_v[..n],
+                &mut sc.rho_h[..n],
+                &mut sc.v_h[..n],
+                &mut sc.m_h[..n],
+            );
+            (&sc.rho_h[..n], &sc.v_h[..n])
+        } else {
+            (rho, v)
+        };
+        ok = muscl_fluxes(
+            pr,
+            rho_c,
+            v_c,
+            &sc.s_rho[..n],
+            &sc.s_v[..n],
+            &mut sc.f_rho[1..n],
+            &mut sc.f_m[1..n],
+            &mut sc.speed[..n - 1],
+            limit,
+        );
+        v_in = v_c[0] - 0.5 * sc.s_v[0];
+        rho_end = rho_c[n - 1] + 0.5 * sc.s_rho[n - 1];
+        v_end = v_c[n - 1] + 0.5 * sc.s_v[n - 1];
+        (rho_0, v_0) = (rho_c[0], v_c[0]);
     }
     let rho_cap = plant.settings.rho_cap_fraction * plant.fd.rho_max;
     let inlet = match plant.settings.inlet {
         InletKind::Characteristic => {
-            characteristic_inlet(pr, v_f, rho_cap, rho[0], v[0], v_in, q_total)
+            characteristic_inlet(pr, v_f, rho_cap, rho_0, v_0, v_in, q_total)
         }
         InletKind::Lebacque => demand_supply_inlet(pr, v_f, v_in, q_total),
     };
@@ -154,7 +199,12 @@ pub(super) fn stage<P: Pressure, const MUSCL: bool>(
         )
     };
 
-    // flux divergence with the relaxation source
+    // flux divergence with the relaxation source (at the half-step state for HANCOCK)
+    let (rho_s, m_s, v_s): (&[f64], &[f64], &[f64]) = if KIND == HANCOCK {
+        (&sc.rho_h[..n], &sc.m_h[..n], &sc.v_h[..n])
+    } else {
+        (rho, m, &sc.v[..n])
+    };
     {
         let (fl, frr) = (&sc.f_rho[..n], &sc.f_rho[1..n + 1]);
         let (ml, mr) = (&sc.f_m[..n], &sc.f_m[1..n + 1]);
@@ -162,7 +212,7 @@ pub(super) fn stage<P: Pressure, const MUSCL: bool>(
         let d_m = &mut plant.d_m[..n];
         for i in 0..n {
             d_rho[i] = -(frr[i] - fl[i]) * inv_dx;
-            d_m[i] = -(mr[i] - ml[i]) * inv_dx + relaxation(rho[i], m[i], v_f, inv_tau);
+            d_m[i] = -(mr[i] - ml[i]) * inv_dx + relaxation(rho_s[i], m_s[i], v_f, inv_tau);
         }
     }
     let mut source = 0.0;
@@ -177,9 +227,8 @@ pub(super) fn stage<P: Pressure, const MUSCL: bool>(
             pr,
             plant.dt,
             off,
-            rho,
-            m,
-            &sc.v[..n],
+            (rho, m),
+            (rho_s, v_s),
             &mut sc.eta_q[..n],
             &sc.eta_v[..n],
             &mut plant.d_rho[..n],
@@ -195,5 +244,6 @@ pub(super) fn stage<P: Pressure, const MUSCL: bool>(
         capped: q_total > inlet.supply,
         cfl_ok: ok,
         max_speed,
+        traces_ok,
     })
 }

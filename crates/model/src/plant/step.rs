@@ -1,14 +1,14 @@
-//! The step driver: one step of `dt` (Euler, or SSP-RK2 with its first-order fallback), the
-//! substeps of a step whose state outruns the CFL limit, the ramp queue's account and the
-//! rejected-state checks.
+//! The step driver: one step of `dt` (Euler, or SSP-RK2 or MUSCL-Hancock with their first-order
+//! fallback), the substeps of a step whose state outruns the CFL limit, the ramp queue's account
+//! and the rejected-state checks.
 
 use super::ArzPlant;
 use super::balance::StepReport;
 use super::error::StepError;
 use super::pressure::{Pressure, PressureLaw};
-use super::settings::Order;
+use super::settings::{Order, SecondOrderScheme};
 use super::source::Forcing;
-use super::stage::{StageFluxes, stage};
+use super::stage::{EULER, HANCOCK, MUSCL, StageFluxes, stage};
 use super::update::{
     VELOCITY_TOLERANCE, admissible_or_vacuum, euler_checked, rk_average, rk_predict,
 };
@@ -43,8 +43,8 @@ impl ArzPlant {
 
     /// Advances one step with a demand that varies linearly from `d0` at `t` to `d1` at `t + dt`
     /// (each clipped at 0): the second-order boundary data for smooth inflows. The first RK stage
-    /// sees `d0`, the second `d1` (first order uses `d0`); the demanded vehicles are
-    /// `(d0 + d1) dt / 2` (`d0 dt` in first order).
+    /// sees `d0`, the second `d1`, MUSCL-Hancock's one flux `(d0 + d1)/2` (first order uses
+    /// `d0`); the demanded vehicles are `(d0 + d1) dt / 2` (`d0 dt` in first order).
     pub fn step_ramp(
         &mut self,
         d0: f64,
@@ -202,11 +202,16 @@ impl ArzPlant {
         match self.settings.order {
             Order::First => self.first_order_step(pr, q_total[0], forcing),
             Order::Second => {
-                match self.second_order_step(pr, q_total, forcing)? {
+                let step = match self.settings.scheme {
+                    SecondOrderScheme::Rk2 => self.second_order_step(pr, q_total, forcing)?,
+                    SecondOrderScheme::Hancock => self.hancock_step(pr, q_total, forcing)?,
+                };
+                match step {
                     Some(report) => Ok(report),
                     None => {
-                        // positivity would be lost (MUSCL + RK2 keeps it only for CFL <= 1/2):
-                        // redo this step at first order, which keeps it for CFL <= 1
+                        // positivity or v >= 0 would be lost (MUSCL + RK2 keeps positivity only
+                        // for CFL <= 1/2, MUSCL-Hancock's traces can leave the invariant region):
+                        // redo this step at first order, which keeps both for CFL <= 1
                         self.fallback_steps += 1;
                         let mut report = self.first_order_step(pr, q_total[0], forcing)?;
                         report.fallback = true;
@@ -231,13 +236,13 @@ impl ArzPlant {
         forcing: Option<&dyn Forcing>,
     ) -> Result<StepReport, StepError> {
         let (dt, t0) = (self.dt, self.t);
-        let s = stage::<P, false>(self, pr, false, q_total, t0, forcing, false)?;
+        let s = stage::<P, EULER>(self, pr, false, q_total, t0, forcing, false)?;
         self.check_cfl(&s)?;
         if self.euler_into_stage(pr, dt) {
             return Ok(self.accept_euler(s, dt));
         }
         if forcing.is_some() && self.stage_finite() && self.mark_source_off(pr) {
-            let s = stage::<P, false>(self, pr, false, q_total, t0, forcing, true)?;
+            let s = stage::<P, EULER>(self, pr, false, q_total, t0, forcing, true)?;
             self.source_off.fill(false);
             if self.euler_into_stage(pr, dt) {
                 self.source_limited_steps += 1;
@@ -308,7 +313,7 @@ impl ArzPlant {
         // near-vacuum (rho < 1e-3 rho_m) makes v = m/rho - p meaningless in the reconstruction:
         // such a step is redone at first order too
         let floor = 1e-3 * self.fd.rho_max;
-        let s1 = stage::<P, true>(self, pr, false, q_total[0], t0, forcing, false)?;
+        let s1 = stage::<P, MUSCL>(self, pr, false, q_total[0], t0, forcing, false)?;
         if !s1.cfl_ok {
             // the reconstruction made a face state faster than the CFL allows (a sharp jam / free
             // flow front): substeps at second order when allowed, else the first-order step
@@ -329,7 +334,7 @@ impl ArzPlant {
         if !ok {
             return self.stage_rejected();
         }
-        let s2 = stage::<P, true>(self, pr, true, q_total[1], t0 + dt, forcing, false)?;
+        let s2 = stage::<P, MUSCL>(self, pr, true, q_total[1], t0 + dt, forcing, false)?;
         if !s2.cfl_ok {
             return self.reconstruction_too_fast(&s2);
         }
@@ -354,6 +359,57 @@ impl ArzPlant {
             admitted: 0.5 * dt * (s1.inflow + s2.inflow),
             outflow: 0.5 * dt * (s1.outflow + s2.outflow),
             capped: s1.capped || s2.capped,
+            fallback: false,
+        }))
+    }
+
+    /// MUSCL-Hancock (`super::hancock`): one stage at `t + dt/2` with the demand
+    /// `(q_0 + q_1)/2`, then `U^{n+1} = U^n + dt L_h(U^n)`. `None` when a predicted trace leaves
+    /// the invariant region (`rho >= 0`, `v >= 0`), the result loses positivity, nears vacuum
+    /// (`rho < 1e-3 rho_m`) or has `v < 0`, or a trace is beyond the CFL limit without
+    /// substeps (the state is left untouched then, and the step is redone at first order).
+    #[inline(always)]
+    fn hancock_step<P: Pressure>(
+        &mut self,
+        pr: P,
+        q_total: [f64; 2],
+        forcing: Option<&dyn Forcing>,
+    ) -> Result<Option<StepReport>, StepError> {
+        let dt = self.dt;
+        let t_half = self.t + 0.5 * dt;
+        let n = self.grid.n;
+        let floor = 1e-3 * self.fd.rho_max;
+        let q_half = 0.5 * (q_total[0] + q_total[1]);
+        let s = stage::<P, HANCOCK>(self, pr, false, q_half, t_half, forcing, false)?;
+        if !s.traces_ok {
+            // checked before the CFL: a trace outside the invariant region has meaningless
+            // wave speeds
+            return Ok(None);
+        }
+        if !s.cfl_ok {
+            return self.reconstruction_too_fast(&s);
+        }
+        let ok = rk_predict(
+            pr,
+            &self.rho[..n],
+            &self.m[..n],
+            &self.d_rho[..n],
+            &self.d_m[..n],
+            &mut self.rho1[..n],
+            &mut self.m1[..n],
+            dt,
+            floor,
+        );
+        if !ok {
+            return self.stage_rejected();
+        }
+        std::mem::swap(&mut self.rho, &mut self.rho1);
+        std::mem::swap(&mut self.m, &mut self.m1);
+        self.balance.source += dt * s.source;
+        Ok(Some(StepReport {
+            admitted: dt * s.inflow,
+            outflow: dt * s.outflow,
+            capped: s.capped,
             fallback: false,
         }))
     }

@@ -98,8 +98,11 @@ pub struct NumericsSettings {
     pub t_end: f64,
     /// Cell size [m] (default 2.5).
     pub dx: f64,
-    /// Spatial order, 1 or 2 (default 2: MUSCL + SSP-RK2).
+    /// Spatial order, 1 or 2 (default 2: MUSCL, advanced in time by `scheme`).
     pub order: u32,
+    /// Time integration of the second-order scheme: `rk2` (SSP-RK2, default) or `hancock`
+    /// (MUSCL-Hancock, one flux evaluation per step); ignored at order 1.
+    pub scheme: rampguard_model::SecondOrderScheme,
     /// CFL number in `(0, 1]` (default 0.9).
     pub cfl: f64,
     /// Fixed time step [s]; absent = from `cfl` (default: absent).
@@ -128,6 +131,7 @@ impl Default for NumericsSettings {
             t_end: 600.0,
             dx: 2.5,
             order: 2,
+            scheme: rampguard_model::SecondOrderScheme::Rk2,
             cfl: 0.9,
             dt: None,
             sample_dt: None,
@@ -153,6 +157,7 @@ impl NumericsSettings {
     pub fn step_settings(&self) -> StepSettings {
         StepSettings {
             order: self.scheme_order(),
+            scheme: self.scheme,
             cfl: self.cfl,
             rho_cap_fraction: self.rho_cap_fraction,
             max_substeps: self.max_substeps,

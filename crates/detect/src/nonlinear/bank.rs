@@ -233,6 +233,7 @@ impl NonlinearBank {
             grid,
             step: StepSettings {
                 order: s.scheme_order(),
+                scheme: rampguard_model::SecondOrderScheme::Rk2,
                 cfl: 1.0,
                 rho_cap_fraction: s.rho_cap_fraction,
                 max_substeps: 32,

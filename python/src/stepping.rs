@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use rampguard_sim::simulation::{Signals, StepView};
+use rampguard_sim::causal::{CleanRecorder, first_departure, twin_readings};
 use rampguard_sim::{Recorder, Simulation, prepare};
 
 use crate::convert::to_py;
@@ -76,30 +77,33 @@ impl Recorder for LastStep {
     }
 }
 
+/// A stepped loop's recorders: the last step (for `step()`), and the noise-free readings that
+/// measure the causal bound against the nominal twin once the run is over.
+pub type Stepped = (LastStep, CleanRecorder);
+
 /// Builds the loop of `scenario` with `seed` (validated first).
 pub fn build(
     py: Python<'_>,
     scenario: &PyScenario,
     seed: Option<u64>,
     detect: bool,
-) -> PyResult<Simulation<LastStep>> {
+) -> PyResult<Simulation<Stepped>> {
     let mut sc = scenario.inner.clone();
     if let Some(s) = seed {
         sc.seed = s;
     }
     let prepared = prepare(&sc).map_err(|e| errors::sim(py, e))?;
-    Simulation::new(&sc, &prepared, detect, LastStep::default()).map_err(|e| errors::sim(py, e))
+    Simulation::new(&sc, &prepared, detect, Stepped::default()).map_err(|e| errors::sim(py, e))
 }
 
 /// The last step as a dict: the loop's signals, the queue, the readings by column, and with
 /// detection `r`, `stat`, `residuals` (by component), `hypothesis`, `alarm`.
 fn sample<'py>(
     py: Python<'py>,
-    sim: &Simulation<LastStep>,
+    rec: &LastStep,
     columns: &[String],
     labels: &[String],
 ) -> PyResult<Option<Bound<'py, PyDict>>> {
-    let rec = sim.recorder();
     let Some(g) = rec.signals else {
         return Ok(None);
     };
@@ -138,16 +142,16 @@ fn sample<'py>(
 #[pyclass(name = "Simulation", module = "rampguard")]
 pub struct PySimulation {
     // Mutex: the generator is Send, not Sync; `&mut self` methods use `get_mut` (no lock).
-    sim: Mutex<Simulation<LastStep>>,
+    sim: Mutex<Simulation<Stepped>>,
     columns: Vec<String>,
     labels: Vec<String>,
 }
 
 impl PySimulation {
-    fn sim(&mut self) -> &mut Simulation<LastStep> {
+    fn sim(&mut self) -> &mut Simulation<Stepped> {
         self.sim.get_mut().unwrap_or_else(|p| p.into_inner())
     }
-    fn sim_ref(&self) -> std::sync::MutexGuard<'_, Simulation<LastStep>> {
+    fn sim_ref(&self) -> std::sync::MutexGuard<'_, Simulation<Stepped>> {
         self.sim.lock().unwrap_or_else(|p| p.into_inner())
     }
 }
@@ -180,7 +184,7 @@ impl PySimulation {
             return Ok(None);
         }
         sim.step().map_err(|e| errors::sim(py, e))?;
-        sample(py, sim, &columns, &labels)
+        sample(py, &sim.recorder().0, &columns, &labels)
     }
 
     /// Runs until the time reaches `t` [s] (default: the end), the GIL released.
@@ -242,11 +246,23 @@ impl PySimulation {
         self.sim_ref().ramp_rate()
     }
 
-    /// summary.json of the run so far, as a dict. Its causal bound is the transport reference
-    /// (`causal_bound = "transport"`): a stepped loop has no nominal twin to measure it
-    /// against; `rampguard.run` measures it.
+    /// summary.json of the run so far, as a dict. Once the run is over, an attacked run's causal
+    /// bound is measured against its nominal twin (as `rampguard.run` does). With an external
+    /// controller it stays the transport reference (`causal_bound = "transport"`): the twin
+    /// would need the controller's commands without the attack, which a reactive controller
+    /// cannot replay.
     fn summary(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        let s = rampguard_sim::simulation::summary::summary(&*self.sim_ref(), None);
+        let sim = self.sim_ref();
+        let attacked = sim.scenario().attack.kind != rampguard_sim::AttackKind::None;
+        let bound = if sim.done() && attacked && sim.ramp_rate().is_none() {
+            let sc = sim.scenario().clone();
+            let prepared = prepare(&sc).map_err(|e| errors::sim(py, e))?;
+            let (twin, dt) = twin_readings(&sc, &prepared).map_err(|e| errors::sim(py, e))?;
+            Some(first_departure(&twin, &sim.recorder().1, dt))
+        } else {
+            None
+        };
+        let s = rampguard_sim::simulation::summary::summary(&*sim, bound);
         to_py(py, &s)
     }
 

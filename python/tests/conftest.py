@@ -42,7 +42,9 @@ def sets(*assignments: str) -> list:
     return out
 
 
-FAST = ("numerics.dx=10", "numerics.order=1")
+# a coarse, fast grid; a threshold below the fdi preset's calibrated 0.140, so that the runs
+# raise alarms to compare
+FAST = ("numerics.dx=10", "numerics.order=1", "decision.threshold=0.05")
 
 
 @pytest.fixture(scope="session")

@@ -65,8 +65,21 @@ def test_an_external_controller_sending_the_law_is_the_run(attack):
         y = sim.sense()["flow_1000m"]
         sim.set_ramp_rate(law(y))
         sim.step()
-    # the meter's own law and FDI on the controller's channel give the batch run
-    assert sim.summary() == rampguard.run(sc, seed=9).summary
+    # the meter's own law and FDI on the controller's channel give the batch run; with an
+    # external controller the causal bound stays the transport reference (its nominal twin
+    # would need the controller's commands without the attack), so those keys differ
+    got, want = sim.summary(), rampguard.run(sc, seed=9).summary
+    bound_keys = {"causal_bound", "earliest_visible_s", "causal_delay_s", "first_causal_alarm_s",
+                  "alarms_before_bound", "detected"}
+    if attack == "none":
+        assert got == want
+    else:
+        assert got["detection"]["causal_bound"] == "transport"
+        assert want["detection"]["causal_bound"] == "measured"
+        for s in (got, want):
+            for k in bound_keys:
+                s["detection"].pop(k)
+        assert got == want
 
 
 def test_set_ramp_rate_replaces_the_law_and_is_checked():
@@ -84,10 +97,13 @@ def test_set_ramp_rate_replaces_the_law_and_is_checked():
     assert sim.ramp_rate == 0.3
 
 
-def test_a_breakdown_raises_simulation_error():
-    # the paper's positive-feedback sign with a large gain diverges until the CFL check fails
+def test_a_diverging_loop_is_traffic_not_a_breakdown():
+    # the paper's positive-feedback sign with a large gain diverges: the road fills to the cap
+    # and empties to vacuum in turns; vacuum is a valid ARZ state, so the run completes and
+    # conserves vehicles (SimulationError is kept for a numerical breakdown)
     sc = fast("nominal", control__sign="paper", control__allow_unstable=True,
               control__gains=[9.0, 9.0, 9.0])
     sim = Simulation(sc, seed=1, detect=False)
-    with pytest.raises(rampguard.SimulationError, match="numerical breakdown"):
-        sim.run()
+    sim.run()
+    assert sim.done
+    assert sim.summary()["conservation"]["relative_error"] <= 1e-10

@@ -124,6 +124,9 @@ pub struct RunArgs {
     /// Do not draw plots and report.html.
     #[arg(long)]
     pub no_plots: bool,
+    /// Replace the outputs of another scenario in --out (what a run writes is cleared first).
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Args)]
@@ -133,6 +136,9 @@ pub struct SimulateArgs {
     /// Output directory (default `out/<scenario name>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace the outputs of another scenario in --out (what a run writes is cleared first).
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Args)]
@@ -171,9 +177,10 @@ pub struct CampaignArgs {
     /// Run the shard `i/n` (1-based): the cases whose 0-based index is i-1 mod n.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
-    /// Worker threads (default RAYON_NUM_THREADS, then all cores).
-    #[arg(long, allow_negative_numbers = true)]
-    pub threads: Option<usize>,
+    /// Worker threads, 1 to 256; 0 or absent: RAYON_NUM_THREADS, then all cores.
+    #[arg(long, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u16).range(0..=256))]
+    pub threads: Option<u16>,
     /// Skip the cases already in OUT/cases.jsonl.
     #[arg(long)]
     pub resume: bool,
@@ -189,6 +196,9 @@ pub struct CampaignArgs {
     /// Do not draw plots and report.html.
     #[arg(long)]
     pub no_plots: bool,
+    /// Replace the outputs of another scenario in --out (what a run writes is cleared first).
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Args)]

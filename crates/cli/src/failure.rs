@@ -1,5 +1,6 @@
 //! Failures and their exit codes: 0 ran (whatever the traffic or the detector did), 1 numerical
-//! breakdown, 2 bad input (each problem on its own line, naming the field).
+//! breakdown, 2 bad input (each problem on its own line, naming the field), 3 an input or output
+//! file or directory that cannot be read or written.
 
 use rampguard_sim::campaign::CampaignError;
 use rampguard_sim::{ScenarioError, SimError};
@@ -19,10 +20,10 @@ impl Failure {
         }
     }
 
-    /// A file could not be written (exit 1).
+    /// A file or directory could not be read or written (exit 3).
     pub fn io(line: impl Into<String>) -> Self {
         Self {
-            code: 1,
+            code: 3,
             lines: vec![format!("error: {}", line.into())],
         }
     }

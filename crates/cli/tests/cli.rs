@@ -427,3 +427,154 @@ fn report_redraws_a_saved_run() {
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_dir_all(&empty);
 }
+
+/// Every request for unbounded work is refused with exit 2 before any simulation, naming the
+/// field that drives the count and the limit that bounds it.
+#[test]
+fn requests_for_unbounded_work_are_refused_before_any_work() {
+    let dir = tmp_dir("work");
+    let out = dir.display().to_string();
+    for (args, path, limit) in [
+        (
+            &["simulate", "fdi", "--set", "output.fields_dt=1e-9"][..],
+            "output.fields_dt",
+            "limits.field_values",
+        ),
+        (
+            &["simulate", "fdi", "--set", "numerics.dx=0.01"],
+            "numerics.dx",
+            "limits.cell_updates",
+        ),
+        (
+            &["run", "fdi", "--set", "detector.dx=0.01"],
+            "detector.dx",
+            "limits.cell_updates",
+        ),
+        (
+            &["simulate", "fdi", "--set", "output.dt=1e-9"],
+            "output.dt",
+            "limits.samples",
+        ),
+        (
+            &["simulate", "fdi", "--set", "numerics.sample_dt=1e-6"],
+            "numerics.t_end",
+            "time steps",
+        ),
+    ] {
+        let start = std::time::Instant::now();
+        let mut a: Vec<&str> = args.to_vec();
+        a.extend(["--out", &out]);
+        let o = rampguard(&a);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(path) && err.contains(limit), "{args:?}: {err}");
+        // refused by validation: nothing was simulated nor written
+        assert!(!dir.join("summary.json").exists(), "{args:?}");
+        assert!(
+            start.elapsed().as_secs() < 30,
+            "{args:?} took {:?}",
+            start.elapsed()
+        );
+    }
+    // a limit is raised explicitly (and a bad limit is named)
+    let o = rampguard(&[
+        "simulate",
+        "fdi",
+        "--set",
+        "limits.samples=0",
+        "--out",
+        &out,
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("limits.samples"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--out` is checked before simulating: unwritable is exit 3; another scenario's outputs are
+/// refused (exit 2) unless `--force`, which clears what a run writes; the same scenario reruns.
+#[test]
+fn the_output_directory_is_checked_before_simulating() {
+    let o = rampguard(&["simulate", "fdi", "--out", "/proc/rampguard-x"]);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/proc/rampguard-x"));
+
+    let dir = tmp_dir("force");
+    let out = dir.display().to_string();
+    let fast = ["--set", "numerics.dx=20", "--set", "numerics.t_end=30"];
+    let sim = |extra: &[&str]| {
+        let mut a = vec!["simulate", "nominal", "--out", &out];
+        a.extend(fast);
+        a.extend(extra);
+        rampguard(&a)
+    };
+    assert_eq!(sim(&[]).status.code(), Some(0));
+    // the same scenario again: fine, and a stale file of a run is cleared
+    std::fs::write(dir.join("report.html"), "stale").unwrap();
+    assert_eq!(sim(&[]).status.code(), Some(0));
+    assert!(!dir.join("report.html").exists(), "stale report cleared");
+    // another scenario: refused, named, nothing touched
+    let before = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let o = sim(&["--seed", "2"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--force") && err.contains("another scenario"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("summary.json")).unwrap(),
+        before
+    );
+    // --force replaces it
+    assert_eq!(sim(&["--seed", "2", "--force"]).status.code(), Some(0));
+    assert_ne!(
+        std::fs::read_to_string(dir.join("summary.json")).unwrap(),
+        before
+    );
+    // a directory of other files is not a run's
+    let other = tmp_dir("force-other");
+    std::fs::create_dir_all(&other).unwrap();
+    std::fs::write(other.join("notes.txt"), "mine").unwrap();
+    let o = rampguard(&["simulate", "nominal", "--out", &other.display().to_string()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(other.join("notes.txt").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&other);
+}
+
+/// `--threads` is bounded and negative counts name their flag.
+#[test]
+fn counts_on_the_command_line_are_bounded_and_named() {
+    for (args, flag) in [
+        (
+            &[
+                "campaign",
+                "fdi",
+                "--runs",
+                "2",
+                "--threads",
+                "10000",
+                "--out",
+                "/tmp/x",
+            ][..],
+            "--threads",
+        ),
+        (
+            &["campaign", "fdi", "--runs", "-1", "--out", "/tmp/x"],
+            "--runs",
+        ),
+        (&["run", "--seed", "-1"], "--seed"),
+    ] {
+        let o = rampguard(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(flag),
+            "{args:?}"
+        );
+    }
+}

@@ -33,7 +33,7 @@ pub mod table;
 pub mod uncertainty;
 
 pub use clock::Clock;
-pub use output::write_outputs;
+pub use output::{RunDirError, prepare_run_dir, write_outputs};
 pub use overrides::apply_override;
 pub use presets::DEFAULT_PRESET;
 pub use rampguard_control::{AttackKind, AttackSettings, ControlSettings, SupervisorSettings};

@@ -4,7 +4,94 @@ use std::fmt::Write as _;
 use std::io;
 use std::path::Path;
 
+use crate::Scenario;
 use crate::simulation::RunResult;
+
+/// Everything `rampguard run` and `simulate` write into a run directory ([`FILES`], the
+/// detector's feed, the figures); what [`prepare_run_dir`] clears.
+pub const RUN_ENTRIES: [&str; 7] = [
+    "summary.json",
+    "timeseries.csv",
+    "fields.csv",
+    "scenario.toml",
+    "inputs.jsonl",
+    "report.html",
+    "plots",
+];
+
+/// Why a run directory cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    /// It holds the outputs of another scenario (or files that are not a run's).
+    #[error(
+        "{dir} holds {found}; pass --force to replace what a run writes there, or choose \
+         another --out"
+    )]
+    Other {
+        /// The directory.
+        dir: String,
+        /// What it holds.
+        found: String,
+    },
+    /// It cannot be created or written.
+    #[error("cannot {what} {path}: {source}")]
+    Io {
+        /// What was being done.
+        what: &'static str,
+        /// The path.
+        path: String,
+        /// The cause.
+        source: io::Error,
+    },
+}
+
+/// Readies `dir` for a run of `scenario` before any simulation: a directory that is not empty
+/// must hold a run of the same resolved scenario (its `scenario.toml`) unless `force`; then
+/// what a run writes ([`RUN_ENTRIES`]) is removed, so no stale file (plots of an earlier run)
+/// stays beside the new ones, and a probe file checks that `dir` is writable.
+pub fn prepare_run_dir(dir: &Path, scenario: &Scenario, force: bool) -> Result<(), RunDirError> {
+    let io = |what, path: &Path, source| RunDirError::Io {
+        what,
+        path: path.display().to_string(),
+        source,
+    };
+    let non_empty = std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_some());
+    if non_empty && !force {
+        let toml = scenario.to_toml_string().map_err(io::Error::other);
+        let existing = std::fs::read_to_string(dir.join("scenario.toml")).ok();
+        let same = match (existing, toml) {
+            (Some(e), Ok(t)) => e.lines().filter(|l| !l.starts_with('#')).eq(t.lines()),
+            _ => false,
+        };
+        if !same {
+            let found = if dir.join("scenario.toml").is_file() {
+                "the outputs of another scenario (its scenario.toml differs)"
+            } else {
+                "files that are not a run's outputs (no scenario.toml)"
+            };
+            return Err(RunDirError::Other {
+                dir: dir.display().to_string(),
+                found: found.to_string(),
+            });
+        }
+    }
+    for name in RUN_ENTRIES {
+        let p = dir.join(name);
+        let r = if p.is_dir() {
+            std::fs::remove_dir_all(&p)
+        } else if p.exists() {
+            std::fs::remove_file(&p)
+        } else {
+            Ok(())
+        };
+        r.map_err(|e| io("remove", &p, e))?;
+    }
+    std::fs::create_dir_all(dir).map_err(|e| io("create", dir, e))?;
+    let probe = dir.join(".rampguard-write-probe");
+    std::fs::write(&probe, b"").map_err(|e| io("write into", dir, e))?;
+    std::fs::remove_file(&probe).map_err(|e| io("remove", &probe, e))?;
+    Ok(())
+}
 
 /// The files [`write_outputs`] writes (and only these are overwritten).
 pub const FILES: [&str; 4] = [

@@ -29,7 +29,7 @@ pub fn campaign(a: CampaignArgs) -> Result<(), Failure> {
         spec.apply_calibration(&cal, &path.display().to_string())?;
     }
     let opts = RunOptions {
-        threads: a.threads,
+        threads: a.threads.map(usize::from),
         shard,
         resume: a.resume,
         limit: a.limit,

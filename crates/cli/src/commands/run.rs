@@ -5,7 +5,7 @@ use std::io::IsTerminal;
 use std::time::Instant;
 
 use rampguard_sim::simulation::run_with_inputs;
-use rampguard_sim::{Clock, Scenario, write_outputs};
+use rampguard_sim::{Clock, RunDirError, Scenario, prepare_run_dir, write_outputs};
 
 use crate::args::{RunArgs, SimulateArgs};
 use crate::commands::{load, out_dir, read_calibration};
@@ -19,6 +19,7 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
         scenario.apply_calibration(&cal, &path.display().to_string())?;
     }
     let out = out_dir(a.out.as_deref(), &scenario, &a.scenario.scenario, "");
+    ready(&out, &scenario, a.force)?;
     let (result, wall) = simulate_to(&scenario, true, &out)?;
     if !a.no_plots
         && let Err(e) = rampguard_report::render_run(&out)
@@ -32,6 +33,7 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
 pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
     let scenario = load(&a.scenario)?;
     let out = out_dir(a.out.as_deref(), &scenario, &a.scenario.scenario, "");
+    ready(&out, &scenario, a.force)?;
     let (result, wall) = simulate_to(&scenario, false, &out)?;
     let s = &result.summary;
     println!(
@@ -42,6 +44,18 @@ pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
         out.display()
     );
     Ok(())
+}
+
+/// `out` readied before any simulation (validation comes first: the scenario was loaded):
+/// another scenario's outputs refused without `force` (exit 2), an unwritable directory exit 3.
+fn ready(out: &std::path::Path, scenario: &Scenario, force: bool) -> Result<(), Failure> {
+    // every check of the scenario, the gains' stability included (milliseconds), comes first
+    rampguard_sim::prepare(scenario)?;
+    match prepare_run_dir(out, scenario, force) {
+        Ok(()) => Ok(()),
+        Err(e @ RunDirError::Other { .. }) => Err(Failure::input(e.to_string())),
+        Err(e @ RunDirError::Io { .. }) => Err(Failure::io(e.to_string())),
+    }
 }
 
 /// Runs `scenario` (detection on or off) with a progress bar on terminals and writes its

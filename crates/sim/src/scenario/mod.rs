@@ -38,6 +38,7 @@ pub use schema::{
     InitialSettings, ModeChange, NumericsSettings, OutputSettings, PlantKind, ScheduleSettings,
 };
 
+use crate::clock::LimitsSettings;
 use crate::uncertainty::UncertaintySettings;
 
 /// Something legal but probably unintended (a non-equilibrium mode, the paper's control sign).
@@ -158,6 +159,9 @@ pub struct Scenario {
     pub detector: DetectorSettings,
     /// The decision rule on the residual.
     pub decision: DecisionSettings,
+    /// The largest work a run may ask for ([`crate::clock::Work`]); left out when default.
+    #[serde(skip_serializing_if = "LimitsSettings::is_default")]
+    pub limits: LimitsSettings,
 }
 
 impl Default for Scenario {
@@ -179,6 +183,7 @@ impl Default for Scenario {
             sensors: Vec::new(),
             detector: DetectorSettings::default(),
             decision: DecisionSettings::default(),
+            limits: LimitsSettings::default(),
         }
     }
 }

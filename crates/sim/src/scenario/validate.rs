@@ -10,7 +10,7 @@ use rampguard_model::field::{FieldError, join, num};
 use rampguard_model::{Grid, ModeConstants, ModelError, Quantity};
 
 use super::{Scenario, Warning};
-use crate::clock::{Clock, MAX_CELLS};
+use crate::clock::{Clock, MAX_CELLS, Work};
 
 /// Tolerance on `|V(rho*) - v*|` below which a mode counts as an equilibrium [m/s].
 pub const EQUILIBRIUM_TOLERANCE: f64 = 1e-9;
@@ -464,6 +464,16 @@ impl Scenario {
                     num(te)
                 ),
             );
+        }
+
+        // --- the work asked for, bounded before any work starts (once everything it reads is
+        // valid)
+        let limits_ok = p.add(self.limits.validate("limits"));
+        if limits_ok
+            && p.errors.is_empty()
+            && let Some(c) = &clock
+        {
+            p.errors.extend(Work::of(self, c).check(self, &self.limits));
         }
 
         if p.errors.is_empty() {

@@ -181,9 +181,7 @@ impl Recorder for RunRecorder {
                     alarm: d.decision,
                 }),
             });
-            while self.next_ts <= t + half {
-                self.next_ts += self.ts_dt;
-            }
+            advance(&mut self.next_ts, self.ts_dt, t + half);
         }
         if t + half >= self.next_fields || s.last {
             let p = s.plant;
@@ -199,9 +197,27 @@ impl Recorder for RunRecorder {
                     v: v[j],
                 });
             }
-            while self.next_fields <= t + half {
-                self.next_fields += self.fields_dt;
-            }
+            advance(&mut self.next_fields, self.fields_dt, t + half);
+        }
+    }
+}
+
+/// Moves the next sampling time `next` past `t` by whole `interval`s: the accumulated sum
+/// `next += interval` while that takes at most 64 additions (every interval of at least a
+/// 64th of the loop step, which is what the recorded times have always been), else one jump to
+/// `(floor(t/interval) + 1) interval`, so that an interval far below the loop step costs O(1)
+/// per step, never O(dt/interval).
+fn advance(next: &mut f64, interval: f64, t: f64) {
+    for _ in 0..64 {
+        if *next > t {
+            return;
+        }
+        *next += interval;
+    }
+    if *next <= t {
+        *next = ((t / interval).floor() + 1.0) * interval;
+        if *next <= t {
+            *next += interval;
         }
     }
 }

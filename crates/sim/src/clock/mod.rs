@@ -16,6 +16,10 @@
 //! - **Substeps a sample needs** (with `sample_dt`): `ceil(1.05 sample_dt / dt_plant)`, the
 //!   plant's 5 % margin at the worst wave speed.
 
+mod work;
+
+pub use work::{LimitsSettings, MAX_LIMIT, Work};
+
 use rampguard_model::field::{FieldError, num};
 use rampguard_model::{ModeConstants, TrafficMode};
 

@@ -243,10 +243,13 @@ mod tests {
         // dx = 10 m on 1000 m: 100 cells; the clock's steps, no substeps
         let (sc, w) = work(&["numerics.dx=10"]);
         let clock = Clock::of(&sc).unwrap();
-        assert_eq!(w.plant_cell_updates, 100.0 * clock.steps as f64);
+        assert_eq!(
+            w.plant_cell_updates.to_bits(),
+            (100.0 * clock.steps as f64).to_bits()
+        );
         // 600 s every 1 s: 601 rows; every 5 s on 100 columns of 10 m: 121 x 100 values
-        assert_eq!(w.samples, 601.0);
-        assert_eq!(w.field_values, 121.0 * 100.0);
+        assert_eq!(w.samples.to_bits(), 601.0f64.to_bits());
+        assert_eq!(w.field_values.to_bits(), (121.0f64 * 100.0).to_bits());
         assert!(w.check(&sc, &LimitsSettings::default()).is_empty());
     }
 

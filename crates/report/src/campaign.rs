@@ -524,6 +524,7 @@ fn operating_table(o: &mut String, c: &CampaignReport) {
             "threshold J",
             "per-run FAR [lo, hi] (n/N)",
             "causal detection [lo, hi] (n/N)",
+            "isolation [lo, hi] (n/N)",
             "delay after the bound [s]: median [p10, p90]",
             "delay after effective [s]: median [p10, p90]",
         ],
@@ -536,11 +537,15 @@ fn operating_table(o: &mut String, c: &CampaignReport) {
                 td(o, &fmt_num(op.threshold));
                 td(o, &rate(&op.false_alarm_per_run));
                 td(o, &rate(&op.detection));
+                td(
+                    o,
+                    &op.isolation.as_ref().map_or_else(|| DASH.to_string(), rate),
+                );
                 td(o, &opt_dist(op.delay_after_bound_s.as_ref()));
                 td(o, &opt_dist(op.delay_s.as_ref()));
             }
             None => {
-                for _ in 0..6 {
+                for _ in 0..7 {
                     td(o, DASH);
                 }
             }

@@ -160,11 +160,15 @@ fn campaign_page_shows_the_causal_figures_per_group_and_dashes_for_absent_ones()
     // The operating point: dos-rain has one, the others a dash in every cell.
     let op = row_of("dos-rain", "Operating point");
     let p = g.operating_point.as_ref().unwrap();
-    for cell in [rate(&p.detection), rate(&p.false_alarm_per_run)] {
+    for cell in [
+        rate(&p.detection),
+        rate(&p.false_alarm_per_run),
+        rate(p.isolation.as_ref().unwrap()),
+    ] {
         assert!(op.contains(&cell), "{cell} not in {op}");
     }
     let none = row_of("fdi-ramp", "Operating point");
-    assert_eq!(none.matches(&format!(">{DASH}<")).count(), 6, "{none}");
+    assert_eq!(none.matches(&format!(">{DASH}<")).count(), 7, "{none}");
     assert!(html.contains("calibrated on 40 held-out nominal twins"));
     // Causal first, the paper's reading after it, labelled.
     let c = html.find("Causal detection per group").unwrap();

@@ -94,6 +94,10 @@ pub struct CaseRecord {
     /// At the operating point: the first alarm minus the causal bound [s].
     #[serde(default)]
     pub op_delay_after_bound_s: Option<f64>,
+    /// At the operating point, whether the hypothesis named at the first causal alarm is the
+    /// law the meter applied then (isolation; `None` when not detected there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub op_isolated: Option<bool>,
     /// At the operating point: the twin alarmed after warm-up.
     #[serde(default)]
     pub op_twin_alarm: Option<bool>,
@@ -253,6 +257,10 @@ pub struct OperatingPoint {
     pub false_alarm_per_run: Rate,
     /// Causal detections among the effective attacks at `J` (Wilson 95 %).
     pub detection: Rate,
+    /// Among those detections, the share whose hypothesis at the first causal alarm names the
+    /// law the meter applied (Wilson 95 %).
+    #[serde(default)]
+    pub isolation: Option<Rate>,
     /// First alarm minus the effective time [s].
     pub delay_s: Option<Distribution>,
     /// First alarm minus the causal bound [s].

@@ -237,6 +237,7 @@ pub fn simulation<R: Recorder>(
             decision,
             alarms: Vec::new(),
             alarm_hypotheses: Vec::new(),
+            best_named: None,
             best_name: String::new(),
             best: 0,
         })

@@ -457,9 +457,9 @@ fn golden_records() -> (SpecFile, Vec<CaseRecord>) {
 /// The text of `cases.csv` and `roc.csv` for [`golden_records`] (the columns up to
 /// `conservation_error` as written before the typed table existed; then the causal and
 /// operating-point columns; the table must render these bytes).
-const GOLDEN_CASES: &str = r#"case,group,attack.kind,control.gains,seed_index,seed,attack,error,effective_s,detected,first_alarm_s,delay_s,first_causal_alarm_s,causal_delay_s,false_alarms,twin_alarms,twin_samples,twin_samples_alarmed,twin_max_r,twin_max_r_window,attacked_max_r,attacked_max_r_causal,extra_vehicle_hours,max_queue_veh,twin_max_queue_veh,conservation_error,earliest_visible_s,nominal_transport_s,attacked_max_r_pre_bound,alarms_before_bound,causal_detected,hypothesis,hypothesis_correct,op_detected,op_delay_s,op_delay_after_bound_s,op_twin_alarm,wall_s
-0,"attack.kind=""fdi""","""fdi""","[1.8, 1.64, 1.24]",0,18446744073709551615,fdi,,300,true,312.5,12.5,,,0,0,100,0,0.30000000000000004,0.01,0.05,0.05,1,0,0,0,,,,0,false,,,,,,,0.123457
-1,"attack.kind=""dos""","""dos""","[1e4, 1e4, 1e4]",1,1,dos,"numerical breakdown at t = 3 s, ""rho"" < 0",,false,,,,,0,0,0,0,,,,,,0,0,0,,,,0,false,,,,,,,2.000000
+const GOLDEN_CASES: &str = r#"case,group,attack.kind,control.gains,seed_index,seed,attack,error,effective_s,detected,first_alarm_s,delay_s,first_causal_alarm_s,causal_delay_s,false_alarms,twin_alarms,twin_samples,twin_samples_alarmed,twin_max_r,twin_max_r_window,attacked_max_r,attacked_max_r_causal,extra_vehicle_hours,max_queue_veh,twin_max_queue_veh,conservation_error,earliest_visible_s,nominal_transport_s,attacked_max_r_pre_bound,alarms_before_bound,causal_detected,hypothesis,hypothesis_correct,op_detected,op_delay_s,op_delay_after_bound_s,op_twin_alarm,op_isolated,wall_s
+0,"attack.kind=""fdi""","""fdi""","[1.8, 1.64, 1.24]",0,18446744073709551615,fdi,,300,true,312.5,12.5,,,0,0,100,0,0.30000000000000004,0.01,0.05,0.05,1,0,0,0,,,,0,false,,,,,,,,0.123457
+1,"attack.kind=""dos""","""dos""","[1e4, 1e4, 1e4]",1,1,dos,"numerical breakdown at t = 3 s, ""rho"" < 0",,false,,,,,0,0,0,0,,,,,,0,0,0,,,,0,false,,,,,,,,2.000000
 "#;
 const GOLDEN_ROC: &str = r#"threshold,fpr,tpr,tpr_causal,fpr_window
 0.30000000000000004,0,0,0,0

@@ -363,6 +363,7 @@ pub fn group_stats() -> Vec<GroupStats> {
                     threshold: 0.0625,
                     false_alarm_per_run: Rate::wilson(2, 40),
                     detection: Rate::wilson(30, 40),
+                    isolation: Some(Rate::wilson(27, 30)),
                     delay_s: Some(spread(30, centre + 30.0)),
                     delay_after_bound_s: Some(spread(30, 25.0)),
                 }),

@@ -465,6 +465,7 @@ fn run_job(
                     if let (Some((t, b)), Some(te)) = (causal, a.effective) {
                         r.op_delay_s = Some(t - te);
                         r.op_delay_after_bound_s = Some(t - b);
+                        r.op_isolated = a.op_isolated;
                     }
                     let _ = warm;
                 }

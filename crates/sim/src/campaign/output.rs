@@ -86,6 +86,7 @@ pub fn cases_table(sf: &SpecFile, records: &[CaseRecord]) -> Table {
         f("op_delay_s", |r| r.op_delay_s),
         f("op_delay_after_bound_s", |r| r.op_delay_after_bound_s),
         Column::bool_opt("op_twin_alarm", recs.iter().map(|r| r.op_twin_alarm)),
+        Column::bool_opt("op_isolated", recs.iter().map(|r| r.op_isolated)),
         Column::float("wall_s", recs.iter().map(|r| r.wall_s), Some(6)),
     ]);
     Table { columns: cols }

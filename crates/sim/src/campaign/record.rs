@@ -38,12 +38,12 @@ fn max_between(r: &[f64], dt: f64, t0: f64, t1: f64) -> Option<f64> {
 }
 
 /// The first `t_k >= t0` with `r(t_k) > j` (the threshold rule's first alarm after the warm-up).
-fn first_above(r: &[f64], dt: f64, t0: f64, j: f64) -> Option<f64> {
+fn first_above(r: &[f64], dt: f64, t0: f64, j: f64) -> Option<(usize, f64)> {
     r.iter()
         .enumerate()
-        .map(|(i, &x)| (i as f64 * dt, x))
-        .find(|&(t, x)| time_reached(t, t0) && x > j)
-        .map(|(t, _)| t)
+        .map(|(i, &x)| (i, i as f64 * dt, x))
+        .find(|&(_, t, x)| time_reached(t, t0) && x > j)
+        .map(|(i, t, _)| (i, t))
 }
 
 /// What a case's runs record: the residual of every step and the noise-free readings (the
@@ -69,6 +69,8 @@ pub(crate) struct RunOut {
     pub(crate) hypothesis_correct: Option<bool>,
     /// at the operating point's threshold: the first alarm after the warm-up
     pub(crate) op_first_alarm: Option<f64>,
+    /// whether the hypothesis named at that alarm is the law applied then
+    pub(crate) op_isolated: Option<bool>,
     /// `r` per loop step (kept for twins: their attacked runs' windows are known later)
     r: Vec<f64>,
     dt: f64,
@@ -99,6 +101,7 @@ pub(crate) fn finish_run(
     let bound = twin.map(|tw| first_departure(tw, &sim.recorder().1, dt));
     let (s, (rec, _), _) = sim.finish_with_bound(bound);
     let r = rec.r;
+    let isolated = rec.isolated;
     let warm = scenario.decision.warmup_s;
     let effective = s.attack.effective_s;
     let det = s.detection.clone();
@@ -123,8 +126,10 @@ pub(crate) fn finish_run(
             let i = times.iter().position(|t| t.to_bits() == tc.to_bits())?;
             hyps.get(i).map(|h| h.1)
         });
+    let op_first = op.and_then(|j| first_above(&r, dt, warm, j));
     RunOut {
-        op_first_alarm: op.and_then(|j| first_above(&r, dt, warm, j)),
+        op_first_alarm: op_first.map(|(_, t)| t),
+        op_isolated: op_first.and_then(|(k, _)| isolated.get(k).copied()),
         max_pre_bound: bound.and_then(|tv| max_between(&r, dt, warm, tv)),
         hypothesis_correct,
         vh: s.impact.vehicle_hours_total,

@@ -108,11 +108,13 @@ fn operating_point(
         .iter()
         .filter_map(|r| r.op_delay_after_bound_s)
         .collect();
+    let isolated = eff.iter().filter(|r| r.op_isolated == Some(true)).count() as u64;
     Some(OperatingPoint {
         far_target: f64::NAN,
         threshold: j,
         false_alarm_per_run: Rate::wilson(twin_alarms, judged),
         detection: Rate::wilson(detected, eff.len() as u64),
+        isolation: Some(Rate::wilson(isolated, detected)),
         delay_s: Distribution::of(&delays),
         delay_after_bound_s: Distribution::of(&after),
     })

@@ -85,6 +85,8 @@ pub(crate) struct Detection {
     /// `component_name(best)` of the last step
     pub(crate) best_name: String,
     pub(crate) best: usize,
+    /// `best_name` as a mode id (`None` for "previous" or a name that is not an id)
+    pub(crate) best_named: Option<u32>,
 }
 
 /// Everything a finished run produced.
@@ -228,31 +230,34 @@ impl<R: Recorder> Simulation<R> {
                 if best != d.best || d.best_name.is_empty() {
                     d.best = best;
                     d.best_name = d.generator.component_name(best);
+                    d.best_named = d.best_name.parse::<u32>().ok();
                 }
+                // does the most likely hypothesis name the law the meter applies now?
+                // ("previous": the command before the supervisor's last switch)
+                let named = if d.best_name == "previous" {
+                    Some(self.supervisor.switches().last().map_or(sigma, |s| s.from))
+                } else {
+                    d.best_named
+                };
+                let correct = named == Some(sigma_applied);
                 if o.alarm {
                     d.alarms.push(t);
-                    let previous = self.supervisor.switches().last().map_or(sigma, |s| s.from);
-                    let named = if d.best_name == "previous" {
-                        Some(previous)
-                    } else {
-                        d.best_name.parse::<u32>().ok()
-                    };
-                    d.alarm_hypotheses
-                        .push((d.best_name.clone(), named == Some(sigma_applied)));
+                    d.alarm_hypotheses.push((d.best_name.clone(), correct));
                 }
-                Some((r, o.stat, o.decision))
+                Some((r, o.stat, o.decision, correct))
             }
             None => None,
         };
         self.impact.observe(&self.plant, dt);
         let last = k == self.clock.steps;
         let detection = match (&self.detection, det) {
-            (Some(d), Some((r, stat, decision))) => Some(DetectionView {
+            (Some(d), Some((r, stat, decision, correct))) => Some(DetectionView {
                 r,
                 stat,
                 components: &d.generator.last().components,
                 best: d.best,
                 best_name: &d.best_name,
+                names_applied_law: correct,
                 decision,
             }),
             _ => None,

@@ -25,6 +25,8 @@ pub struct DetectionView<'a> {
     pub best: usize,
     /// Its name (backstepping: the mode id).
     pub best_name: &'a str,
+    /// Whether that hypothesis names the law the meter applies at this step (isolation).
+    pub names_applied_law: bool,
     /// The rule's decision (true while it says "attack").
     pub decision: bool,
 }
@@ -227,6 +229,8 @@ fn advance(next: &mut f64, interval: f64, t: f64) {
 pub struct ResidualRecorder {
     /// `r(t_k)`, `k = 0..=steps`.
     pub r: Vec<f64>,
+    /// Whether the most likely hypothesis at `t_k` names the law applied then.
+    pub isolated: Vec<bool>,
 }
 
 impl Recorder for ResidualRecorder {
@@ -234,6 +238,7 @@ impl Recorder for ResidualRecorder {
     fn record(&mut self, s: &StepView<'_>) {
         if let Some(d) = s.detection {
             self.r.push(d.r);
+            self.isolated.push(d.names_applied_law);
         }
     }
 }

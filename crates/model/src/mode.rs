@@ -18,6 +18,10 @@ pub fn mode_index(id: u32) -> usize {
 
 /// Largest free-flow or linearization speed accepted [m/s] (288 km/h).
 pub const MAX_SPEED: f64 = 80.0;
+/// Smallest equilibrium density `rho_star` accepted [veh/m] (1 veh/km).
+pub const MIN_RHO_STAR: f64 = 1e-3;
+/// Smallest equilibrium speed `v_star` accepted when given [m/s].
+pub const MIN_V_STAR: f64 = 0.5;
 
 /// `[segment]`: the freeway segment `[0, L]` and the mode-independent ARZ parameters. Defaults
 /// are the paper's (`L = 1000 m`, `rho_m = 0.16 veh/m`, `gamma = 1`, `tau = 60 s`).
@@ -121,12 +125,16 @@ impl TrafficMode {
     }
 
     /// Checks the mode's own fields against a (valid) segment, naming them `{prefix}.v_f`, ...:
-    /// `1 <= v_f <= 80 m/s`, `0 < rho_star < segment.rho_max`, `0 < v_star <= v_f` when given.
+    /// `1 <= v_f <= 80 m/s`, `1e-3 <= rho_star < segment.rho_max` (at least 1 veh/km),
+    /// `0.5 <= v_star <= v_f` m/s when given (a slower equilibrium is a standstill: its transport
+    /// time `L/v*` is beyond any run, and the observers' gains divide by it).
     /// The id is the scenario's business (ids `1..=m` in order).
     pub fn validate(&self, prefix: &str, segment: &Segment) -> Vec<FieldError> {
         let mut c = Checks::new(prefix);
         let v_f_ok = c.within("v_f", self.v_f, 1.0, MAX_SPEED);
-        if c.positive("rho_star", self.rho_star) && self.rho_star >= segment.rho_max {
+        if c.within("rho_star", self.rho_star, MIN_RHO_STAR, f64::MAX)
+            && self.rho_star >= segment.rho_max
+        {
             c.err(
                 "rho_star",
                 num(self.rho_star),
@@ -135,7 +143,7 @@ impl TrafficMode {
         }
         if let Some(v) = self.v_star {
             let hi = if v_f_ok { self.v_f } else { MAX_SPEED };
-            c.above_within("v_star", v, 0.0, hi);
+            c.within("v_star", v, MIN_V_STAR.min(hi), hi);
         }
         c.into_errors()
     }

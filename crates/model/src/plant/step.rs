@@ -438,15 +438,14 @@ impl ArzPlant {
         })
     }
 
-    /// A second-order stage left the admissible set: non-finite values are errors, a lost
-    /// positivity (or `v < 0`) falls back to first order (`Ok(None)`).
+    /// A second-order stage left the admissible set: a lost positivity, `v < 0`, or a
+    /// non-finite value, which `(rho/rho_m)^gamma` of a negative reconstructed trace gives for a
+    /// non-integer `gamma` (measured: `paper-table` with `segment.gamma = 2.5`, a diverging
+    /// loop, at the outlet cell). The step is redone at first order from the admissible state
+    /// (`Ok(None)`); only a first-order step that cannot be made admissible is a breakdown.
     #[cold]
     fn stage_rejected(&self) -> Result<Option<StepReport>, StepError> {
-        if self.stage_finite() {
-            Ok(None)
-        } else {
-            Err(self.state_error(true))
-        }
+        Ok(None)
     }
 
     /// True when every stage value is finite (used to tell a lost positivity from a breakdown).

@@ -39,14 +39,19 @@ pub enum Command {
     /// with the `parquet` feature: also cases.parquet and roc.parquet).
     Campaign(CampaignArgs),
     /// Combine campaign shard directories into one cases.csv, campaign.json and roc.csv (and,
-    /// with the `parquet` feature, cases.parquet and roc.parquet).
+    /// with the `parquet` feature, cases.parquet and roc.parquet). Needs shards 1..n each
+    /// exactly once, complete and of the same spec hash (unless --partial).
     Merge {
         /// Shard output directories.
         #[arg(required = true)]
         dirs: Vec<PathBuf>,
-        /// Output directory.
+        /// Output directory (not one of the shards).
         #[arg(long)]
         out: PathBuf,
+        /// Merge what there is (missing shards, shards stopped by --limit or interrupted);
+        /// campaign.json then says `partial: true`.
+        #[arg(long)]
+        partial: bool,
     },
     /// Redraw the plots and report.html of a saved run, campaign or design directory.
     Report {
@@ -181,8 +186,8 @@ pub struct CampaignArgs {
     #[arg(long, allow_negative_numbers = true,
           value_parser = clap::value_parser!(u16).range(0..=256))]
     pub threads: Option<u16>,
-    /// Skip the cases already in OUT/cases.jsonl.
-    #[arg(long)]
+    /// Skip the cases already in OUT/cases.jsonl (OUT/spec.json must be this spec and shard).
+    #[arg(long, conflicts_with = "force")]
     pub resume: bool,
     /// Run at most this many new cases (then write the outputs of what is done).
     #[arg(long)]
@@ -196,7 +201,7 @@ pub struct CampaignArgs {
     /// Do not draw plots and report.html.
     #[arg(long)]
     pub no_plots: bool,
-    /// Replace the outputs of another scenario in --out (what a run writes is cleared first).
+    /// Replace the campaign in --out, of any spec (what a campaign writes is cleared first).
     #[arg(long)]
     pub force: bool,
 }

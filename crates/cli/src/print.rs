@@ -140,6 +140,12 @@ pub fn campaign(rep: &CampaignReport, out: &Path) {
         "campaign      {} ({} of {} cases recorded, {} failed)",
         rep.name, rep.cases, rep.cases_total, rep.failed
     );
+    if rep.partial {
+        println!(
+            "partial       merged without every shard or case: {} of {} cases",
+            rep.cases, rep.cases_total
+        );
+    }
     println!(
         "timings       {} cases ({} simulations) in {:.2} s on {} threads: {:.1} cases/s",
         t.cases, t.simulations, t.wall_s, t.threads, t.cases_per_second

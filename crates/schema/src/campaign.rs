@@ -99,6 +99,13 @@ pub struct CaseRecord {
     pub op_twin_alarm: Option<bool>,
     /// Wall time of the case (not deterministic) [s].
     pub wall_s: f64,
+    /// The spec hash of the campaign that wrote the line (see [`SpecFile::spec_hash`]; absent
+    /// in lines of older versions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spec_hash: Option<String>,
+    /// The code version that wrote the line (crate version `+` git commit, or `+unknown`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub version: Option<String>,
 }
 
 /// Timings of one invocation.
@@ -134,6 +141,24 @@ pub struct SpecFile {
     /// The base scenario's residual generator.
     #[serde(default)]
     pub detector: String,
+    /// Hash (FNV-1a 64, hex) of [`SpecFile::resolved`] and [`SpecFile::version`]: equal hashes,
+    /// same cases with the same code (absent in directories of older versions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spec_hash: Option<String>,
+    /// The code version (crate version `+` git commit, or `+unknown`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub version: Option<String>,
+    /// Everything the cases depend on, as canonical JSON: the base scenario with every override
+    /// and calibration applied (its `seed` and `name` the campaign's), `runs` or `seeds`, the
+    /// axes with their values, `sample`, `group_by`, `calibration_runs`, `far`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resolved: Option<serde_json::Value>,
+    /// The shard `(i, n)` of the directory (absent: the whole campaign). Not in the hash.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<(usize, usize)>,
+    /// The last invocation stopped at `--limit` before the shard's last case. Not in the hash.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub limited: bool,
 }
 
 /// Min, quantiles (linear interpolation between order statistics), max and mean.
@@ -333,4 +358,17 @@ pub struct CampaignReport {
     pub detector: String,
     /// Timings (of the invocations that ran the cases).
     pub timings: Timings,
+    /// The campaign's spec hash (provenance: changes with the code version).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spec_hash: Option<String>,
+    /// The code version (provenance).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub version: Option<String>,
+    /// A merge of some of the shards only (`merge --partial`): not every case has a record.
+    #[serde(default)]
+    pub partial: bool,
+    /// Unreadable lines of `cases.jsonl` (truncated, corrupt, invalid UTF-8) cut away by this
+    /// invocation.
+    #[serde(default)]
+    pub bad_lines: usize,
 }

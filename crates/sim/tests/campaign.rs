@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use rampguard_detect::Rate;
 use rampguard_sim::campaign::{
     CampaignSpec, CaseRecord, Distribution, RocKind, RunOptions, SpecFile, auc, cases_csv,
-    finalize, group_stats, merge, quantile, roc_kind, roc_of, run_campaign, statistics,
-    write_outputs,
+    finalize, finalize_run, group_stats, merge, quantile, roc_kind, roc_of, run_campaign,
+    statistics, write_outputs,
 };
 use rampguard_sim::{ResidualRecorder, Scenario, Simulation, prepare};
 
@@ -370,14 +370,16 @@ fn resume_completes_without_recomputing() {
     };
     let r1 = run_campaign(&s, &d, &first, None).unwrap();
     assert_eq!(r1.timings.cases, 3);
-    // an interrupted write leaves a truncated line: it is ignored
+    // a corrupt line, a line that is not UTF-8 and the truncated line of an interrupted write
+    // are counted and cut away (their cases run again), not skipped silently
     {
         use std::io::Write;
         let mut f = std::fs::OpenOptions::new()
             .append(true)
             .open(d.join("cases.jsonl"))
             .unwrap();
-        write!(f, "{{\"index\": 7, \"axes\"").unwrap();
+        f.write_all(b"{corrupt\n\xff\xfe\n{\"index\": 7, \"axes\"")
+            .unwrap();
     }
     let again = RunOptions {
         resume: true,
@@ -386,7 +388,16 @@ fn resume_completes_without_recomputing() {
     let r2 = run_campaign(&s, &d, &again, None).unwrap();
     assert_eq!(r2.skipped, 3);
     assert_eq!(r2.timings.cases, 5);
-    finalize(&d, r2.timings).unwrap();
+    assert_eq!(r2.bad_lines, 3);
+    let rep = finalize_run(&d, &r2).unwrap();
+    assert_eq!(rep.bad_lines, 3);
+    let text = std::fs::read(d.join("cases.jsonl")).unwrap();
+    let lines: Vec<&[u8]> = text
+        .split(|&b| b == b'\n')
+        .filter(|l| !l.is_empty())
+        .collect();
+    assert_eq!(lines.len(), 8, "only good lines are left");
+    assert!(lines.iter().all(|l| l.starts_with(b"{\"index\":")));
     assert_eq!(csv_without_wall(&full), csv_without_wall(&d));
     // a resume of a finished campaign runs nothing
     let r3 = run_campaign(&s, &d, &again, None).unwrap();

@@ -4,7 +4,8 @@
 //!
 //! The comparison is by key: every key (and every column) of a golden file must be present in
 //! today's output with exactly the same value (numbers bit for bit, as printed by serde_json or
-//! the CSV writer); keys and columns added later are allowed. Timings are left out. A golden value
+//! the CSV writer); keys and columns added later are allowed. Timings and provenance
+//! (`spec_hash`, `version`) are left out. A golden value
 //! may change only in a commit of its own that says why; regenerate with
 //! `RAMPGUARD_BLESS=1 cargo test -p rampguard-sim --test golden`.
 
@@ -150,7 +151,10 @@ fn campaign_fdi_20_runs_matches_its_golden_campaign_json() {
     finalize(&dir, run.timings).unwrap();
     let mut rep: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("campaign.json")).unwrap()).unwrap();
-    rep.as_object_mut().unwrap().remove("timings");
+    // timings and provenance (the spec hash and version change with every commit) are left out
+    for k in ["timings", "spec_hash", "version"] {
+        rep.as_object_mut().unwrap().remove(k);
+    }
     let problems = check("campaign-fdi-20.campaign.json", &rep);
     let _ = std::fs::remove_dir_all(&dir);
     assert!(

@@ -3,7 +3,7 @@
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
-use rampguard_sim::campaign::{CampaignSpec, RunOptions, finalize, run_campaign};
+use rampguard_sim::campaign::{CampaignSpec, RunOptions, finalize_run, run_campaign};
 
 use crate::args::CampaignArgs;
 use crate::commands::read_calibration;
@@ -32,6 +32,7 @@ pub fn campaign(a: CampaignArgs) -> Result<(), Failure> {
         threads: a.threads.map(usize::from),
         shard,
         resume: a.resume,
+        force: a.force,
         limit: a.limit,
         no_fork: false,
     };
@@ -56,7 +57,15 @@ pub fn campaign(a: CampaignArgs) -> Result<(), Failure> {
         b.finish_and_clear();
     }
     let run = run?;
-    let rep = finalize(&a.out, run.timings)?;
+    if run.bad_lines > 0 {
+        eprintln!(
+            "warning: {}: cut {} unreadable line(s) (truncated, corrupt or not UTF-8); their \
+             cases ran again",
+            a.out.join("cases.jsonl").display(),
+            run.bad_lines
+        );
+    }
+    let rep = finalize_run(&a.out, &run)?;
     if !a.no_plots
         && let Err(e) = rampguard_report::render_campaign(&a.out)
     {
@@ -66,11 +75,24 @@ pub fn campaign(a: CampaignArgs) -> Result<(), Failure> {
     if run.skipped > 0 {
         println!("resumed       {} cases already done", run.skipped);
     }
+    if run.limited {
+        println!(
+            "limited       stopped at --limit {}: --resume completes it",
+            a.limit.unwrap_or_default()
+        );
+    }
     Ok(())
 }
 
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
-    let rep = rampguard_sim::campaign::merge(dirs, out)?;
+/// `rampguard merge`: every shard exactly once, complete and of one spec, unless `partial`.
+pub fn merge(dirs: &[PathBuf], out: &Path, partial: bool) -> Result<(), Failure> {
+    let rep = rampguard_sim::campaign::merge_shards(dirs, out, partial)?;
+    if rep.bad_lines > 0 {
+        eprintln!(
+            "warning: {} unreadable line(s) of the shards' cases.jsonl left out",
+            rep.bad_lines
+        );
+    }
     if let Err(e) = rampguard_report::render_campaign(out) {
         eprintln!("warning: campaign plots not drawn: {e}");
     }

@@ -420,6 +420,10 @@ pub fn campaign_value(with_roc: bool) -> CampaignReport {
             cases_per_second: 8.8,
             threads: 2,
         },
+        spec_hash: None,
+        version: None,
+        partial: false,
+        bad_lines: 0,
     }
 }
 

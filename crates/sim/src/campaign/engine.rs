@@ -14,10 +14,12 @@ use std::time::Instant;
 
 use rampguard_control::AttackKind;
 use rampguard_detect::Rate;
-use rampguard_schema::{CampaignCalibration, CaseRecord, SpecFile, Timings};
+use rampguard_schema::{CampaignCalibration, CaseRecord, Timings};
 use rayon::prelude::*;
 
-use super::record::{CaseRecorder, base_record, fin, finish_run, read_records};
+use super::integrity::spec_file;
+use super::outdir::prepare;
+use super::record::{CaseRecorder, base_record, fin, finish_run};
 use super::spec::{CampaignSpec, Case};
 use super::{CampaignError, io_err};
 use crate::scenario::Scenario;
@@ -36,8 +38,10 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     /// `(i, n)`, 1-based: run the cases whose index is `i - 1` mod `n`.
     pub shard: Option<(usize, usize)>,
-    /// Skip the cases already in `cases.jsonl`.
+    /// Skip the cases already in `cases.jsonl` (the directory's spec must be this one).
     pub resume: bool,
+    /// Replace what a campaign wrote into the directory, whatever its spec.
+    pub force: bool,
     /// Stop after this many new cases (lowest indices first): tests, dry runs.
     pub limit: Option<usize>,
     /// Fork attacked runs from their twins (default on; off: every run from t = 0).
@@ -53,6 +57,10 @@ pub struct CampaignRun {
     pub skipped: usize,
     /// Cases of the shard (or campaign).
     pub total: usize,
+    /// Bad lines (truncated, corrupt, not UTF-8) cut from `cases.jsonl` before resuming.
+    pub bad_lines: usize,
+    /// `--limit` stopped the run before the last case of the shard.
+    pub limited: bool,
 }
 
 /// One combination of the axes: its attacked scenario and its preparation (or why it is
@@ -64,28 +72,16 @@ pub(crate) struct Shape {
 
 /// Runs `spec` into `dir` (`cases.jsonl` streamed; call [`finalize`] for the other outputs).
 /// `progress(done, total)` is called after each case.
+///
+/// Before any case runs, the directory is checked ([`prepare`]): resumed only when its
+/// `spec.json` is this spec and shard, refused when it holds a campaign and neither `resume` nor
+/// `force` is set. Every record written carries the spec hash and code version of `spec.json`.
 pub fn run_campaign(
     spec: &CampaignSpec,
     dir: &Path,
     opts: &RunOptions,
     progress: Option<&(dyn Fn(usize, usize) + Sync)>,
 ) -> Result<CampaignRun, CampaignError> {
-    std::fs::create_dir_all(dir).map_err(|e| io_err("create", dir, e))?;
-    let sf = SpecFile {
-        name: spec.name.clone(),
-        base: spec.base.clone(),
-        seed: spec.seed,
-        cases: spec.cases().len(),
-        axes: spec.axes.iter().map(|(k, _)| k.clone()).collect(),
-        group_by: spec.group_by.clone(),
-        detector: spec.scenario(0, false)?.detector.kind.name().to_string(),
-    };
-    let sp = dir.join("spec.json");
-    std::fs::write(
-        &sp,
-        serde_json::to_string_pretty(&sf).unwrap_or_default() + "\n",
-    )
-    .map_err(|e| io_err("write", &sp, e))?;
     let mut cases = spec.cases();
     if let Some((i, n)) = opts.shard {
         if n == 0 || i == 0 || i > n {
@@ -97,22 +93,25 @@ pub fn run_campaign(
         }
         cases.retain(|c| c.index % n == i - 1);
     }
+    let mut sf = spec_file(spec, opts.shard)?;
+    std::fs::create_dir_all(dir).map_err(|e| io_err("create", dir, e))?;
+    let found = prepare(dir, &sf, opts.resume, opts.force)?;
     let total = cases.len();
     let jsonl = dir.join("cases.jsonl");
-    let done: BTreeSet<usize> = if opts.resume {
-        read_records(dir)?.iter().map(|r| r.index).collect()
-    } else {
-        BTreeSet::new()
-    };
-    if !opts.resume && jsonl.exists() {
-        std::fs::remove_file(&jsonl).map_err(|e| io_err("remove", &jsonl, e))?;
-    }
-    let before = cases.len();
-    cases.retain(|c| !done.contains(&c.index));
-    let skipped = before - cases.len();
+    cases.retain(|c| !found.done.contains(&c.index));
+    let skipped = total - cases.len();
     if let Some(k) = opts.limit {
+        sf.limited = cases.len() > k;
         cases.truncate(k);
     }
+    let sp = dir.join("spec.json");
+    std::fs::write(
+        &sp,
+        serde_json::to_string_pretty(&sf).unwrap_or_default() + "\n",
+    )
+    .map_err(|e| io_err("write", &sp, e))?;
+    let hash = sf.spec_hash.clone();
+    let version = sf.version.clone();
 
     // shapes: one validation (critical gains) per distinct nominal scenario
     let combos: BTreeSet<usize> = cases.iter().map(|c| c.combo).collect();
@@ -175,18 +174,11 @@ pub fn run_campaign(
         serde_json::to_string_pretty(&cal).unwrap_or_default() + "\n",
     )
     .map_err(|e| io_err("write", &op_path, e))?;
-    let mut file = std::fs::OpenOptions::new()
+    let file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(&jsonl)
         .map_err(|e| io_err("open", &jsonl, e))?;
-    // an interrupted write may have left a partial last line: start on a fresh one
-    if let Ok(text) = std::fs::read(&jsonl)
-        && text.last().is_some_and(|&b| b != b'\n')
-    {
-        file.write_all(b"\n")
-            .map_err(|e| io_err("append to", &jsonl, e))?;
-    }
     let writer = Mutex::new((std::io::BufWriter::new(file), None::<std::io::Error>));
     let n_cases: usize = jobs.iter().map(|(_, v)| v.len()).sum();
     let finished = AtomicUsize::new(0);
@@ -198,7 +190,9 @@ pub fn run_campaign(
             let op = points.get(tkey).map(|p| p.threshold);
             let recs = run_job(spec, nominal, kc, &shapes, job, opts.no_fork, op, &sims);
             let mut w = writer.lock().unwrap_or_else(|e| e.into_inner());
-            for r in recs {
+            for mut r in recs {
+                r.spec_hash.clone_from(&hash);
+                r.version.clone_from(&version);
                 let line = serde_json::to_string(&r).unwrap_or_default();
                 if let Err(e) = writeln!(w.0, "{line}").and_then(|_| w.0.flush()) {
                     w.1 = Some(e);
@@ -229,6 +223,8 @@ pub fn run_campaign(
         },
         skipped,
         total,
+        bad_lines: found.bad_lines,
+        limited: sf.limited,
     })
 }
 

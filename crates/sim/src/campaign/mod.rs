@@ -18,6 +18,10 @@
 //! `max r > J` over `[max(effective, warm-up), t_end]` (causal ROC: from `earliest_visible_s`).
 
 pub mod engine;
+pub mod integrity;
+pub mod jsonl;
+pub mod merge;
+pub mod outdir;
 pub mod output;
 pub mod record;
 pub mod spec;
@@ -26,7 +30,12 @@ pub mod stats;
 use std::path::{Path, PathBuf};
 
 pub use engine::{CampaignRun, RunOptions, run_campaign};
-pub use output::{OUTPUT_FILES, cases_csv, cases_table, finalize, merge, roc_table, write_outputs};
+pub use integrity::{SpecDiff, code_version, spec_file, spec_hash};
+pub use merge::{merge, merge_shards};
+pub use output::{
+    Marks, OUTPUT_FILES, cases_csv, cases_table, finalize, finalize_run, roc_table, write_outputs,
+    write_outputs_marked,
+};
 pub use rampguard_schema::campaign::quantile;
 pub use rampguard_schema::{
     CampaignReport, CaseRecord, Distribution, GroupStats, RocPoint, SpecFile, Timings,
@@ -72,6 +81,161 @@ pub enum CampaignError {
         path: PathBuf,
         /// What differs.
         message: String,
+    },
+    /// `--resume` into a directory whose `spec.json` is of another spec (or shard).
+    #[error("--resume: {} differs at {diff}", path.display())]
+    ResumeDiffers {
+        /// The existing `spec.json`.
+        path: PathBuf,
+        /// How it differs ("there") from the new spec ("here").
+        diff: SpecDiff,
+    },
+    /// A directory holds another campaign (no `--resume`, no `--force`).
+    #[error(
+        "{} holds another campaign (its spec.json differs at {diff}): use --force to replace \
+         it, or another --out",
+        dir.display()
+    )]
+    OtherCampaign {
+        /// The output directory.
+        dir: PathBuf,
+        /// How its spec differs ("there") from the new one ("here").
+        diff: SpecDiff,
+    },
+    /// A directory already holds this campaign (no `--resume`, no `--force`).
+    #[error(
+        "{} already holds this campaign: add --resume to complete it, or --force to start over",
+        dir.display()
+    )]
+    SameCampaign {
+        /// The output directory.
+        dir: PathBuf,
+    },
+    /// A directory has a `cases.jsonl` but no `spec.json`: whose cases they are is unknown.
+    #[error(
+        "{} has a cases.jsonl but no spec.json: use --force to replace it, or another --out",
+        dir.display()
+    )]
+    NoSpec {
+        /// The output directory.
+        dir: PathBuf,
+    },
+    /// A record of `cases.jsonl` carries another spec hash than the directory's spec.
+    #[error(
+        "{}: the record of case {index} has spec_hash {}, not {expected}: it is of another \
+         campaign or version",
+        path.display(),
+        found.as_deref().unwrap_or("none")
+    )]
+    ForeignRecord {
+        /// The `cases.jsonl`.
+        path: PathBuf,
+        /// The record's case index.
+        index: usize,
+        /// Its spec hash (none: an older version's line).
+        found: Option<String>,
+        /// The spec's hash.
+        expected: String,
+    },
+    /// `merge` got no shard directory.
+    #[error("merge: needs at least one shard directory")]
+    NoShards,
+    /// `merge --out` is one of its inputs.
+    #[error("merge: --out {} is one of the shard directories", dir.display())]
+    OutputIsInput {
+        /// The shard directory (as given).
+        dir: PathBuf,
+    },
+    /// A shard's `spec.json` has no hash (an older version wrote it).
+    #[error("merge: {} has no spec_hash (an older rampguard wrote it): run that shard again", path.display())]
+    NoSpecHash {
+        /// The `spec.json`.
+        path: PathBuf,
+    },
+    /// Shards split the campaign into different numbers of shards.
+    #[error(
+        "merge: {} is a shard of {n}, {} a shard of {first_n}",
+        dir.display(),
+        first.display()
+    )]
+    ShardCount {
+        /// The shard directory.
+        dir: PathBuf,
+        /// Its number of shards.
+        n: usize,
+        /// The first shard directory.
+        first: PathBuf,
+        /// Its number of shards.
+        first_n: usize,
+    },
+    /// Two directories are the same shard.
+    #[error(
+        "merge: {} and {} are both shard {}/{}",
+        dir.display(),
+        other.display(),
+        shard.0,
+        shard.1
+    )]
+    DuplicateShard {
+        /// The later directory.
+        dir: PathBuf,
+        /// The earlier one.
+        other: PathBuf,
+        /// The shard `(i, n)`.
+        shard: (usize, usize),
+    },
+    /// Shards are missing (without `--partial`).
+    #[error(
+        "merge: shard {} of {n} missing (merge --partial merges the shards there are)",
+        missing.iter().map(|i| format!("{i}/{n}")).collect::<Vec<_>>().join(", ")
+    )]
+    MissingShards {
+        /// The missing shards' numbers.
+        missing: Vec<usize>,
+        /// The number of shards.
+        n: usize,
+    },
+    /// A shard is of another spec than the first.
+    #[error(
+        "merge: {} is not of the campaign of {}: its spec.json differs at {diff} (there: the \
+         former, here: the latter)",
+        dir.display(),
+        first.display()
+    )]
+    ShardSpecDiffers {
+        /// The shard directory.
+        dir: PathBuf,
+        /// The first shard directory.
+        first: PathBuf,
+        /// How `dir`'s spec ("there") differs from `first`'s ("here").
+        diff: SpecDiff,
+    },
+    /// A shard stopped at `--limit` (without `--partial`).
+    #[error(
+        "merge: {} stopped at --limit ({done} of its {expected} cases): resume it without \
+         --limit, or merge --partial",
+        dir.display()
+    )]
+    LimitedShard {
+        /// The shard directory.
+        dir: PathBuf,
+        /// Its recorded cases.
+        done: usize,
+        /// The cases of the shard.
+        expected: usize,
+    },
+    /// A shard lacks cases (interrupted; without `--partial`).
+    #[error(
+        "merge: {} has {done} of its {expected} cases: resume it, or merge --partial",
+        dir.display()
+    )]
+    IncompleteShard {
+        /// The shard directory.
+        dir: PathBuf,
+        /// Its recorded cases.
+        done: usize,
+        /// The cases of the shard.
+        expected: usize,
     },
     /// Reading or writing the output directory.
     #[error("cannot {action} {}: {message}", path.display())]

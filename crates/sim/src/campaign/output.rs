@@ -2,13 +2,13 @@
 //! once as typed tables, `campaign.json`, and the merge of shard directories.
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rampguard_schema::{
     CampaignCalibration, CampaignReport, CaseRecord, RocPoint, SpecFile, Timings,
 };
 
-use super::engine::OPERATING_POINT_FILE;
+use super::engine::{CampaignRun, OPERATING_POINT_FILE};
 
 use super::record::read_records;
 use super::stats::{group_name, statistics};
@@ -134,6 +134,27 @@ pub fn write_outputs(
     timings: Timings,
     calibration: Vec<CampaignCalibration>,
 ) -> Result<CampaignReport, CampaignError> {
+    write_outputs_marked(out, sf, records, timings, calibration, Marks::default())
+}
+
+/// What `campaign.json` says about the completeness of its records.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Marks {
+    /// Not every case has a record (`merge --partial`).
+    pub partial: bool,
+    /// Bad `cases.jsonl` lines cut away (or left out) by this invocation.
+    pub bad_lines: usize,
+}
+
+/// [`write_outputs`], with `campaign.json`'s `partial` and `bad_lines` set from `marks`.
+pub fn write_outputs_marked(
+    out: &Path,
+    sf: &SpecFile,
+    records: &[CaseRecord],
+    timings: Timings,
+    calibration: Vec<CampaignCalibration>,
+    marks: Marks,
+) -> Result<CampaignReport, CampaignError> {
     std::fs::create_dir_all(out).map_err(|e| io_err("create", out, e))?;
     let mut seen = BTreeSet::new();
     let mut recs: Vec<CaseRecord> = records
@@ -142,7 +163,9 @@ pub fn write_outputs(
         .cloned()
         .collect();
     recs.sort_by_key(|r| r.index);
-    let rep = statistics(sf, &recs, timings, calibration);
+    let mut rep = statistics(sf, &recs, timings, calibration);
+    rep.partial = marks.partial;
+    rep.bad_lines = marks.bad_lines;
     let w = |name: &str, text: String| -> Result<(), CampaignError> {
         let p = out.join(name);
         std::fs::write(&p, text).map_err(|e| io_err("write", &p, e))
@@ -172,10 +195,28 @@ pub fn write_outputs(
 /// Writes the outputs of a campaign directory from its `cases.jsonl` (records read back, so a
 /// run, a resumed run and a merge give the same files).
 pub fn finalize(dir: &Path, timings: Timings) -> Result<CampaignReport, CampaignError> {
+    finalize_marked(dir, timings, 0)
+}
+
+/// [`finalize`] after [`super::run_campaign`]: its timings, and its cut bad lines counted in
+/// `campaign.json`'s `bad_lines`.
+pub fn finalize_run(dir: &Path, run: &CampaignRun) -> Result<CampaignReport, CampaignError> {
+    finalize_marked(dir, run.timings, run.bad_lines)
+}
+
+fn finalize_marked(
+    dir: &Path,
+    timings: Timings,
+    bad_lines: usize,
+) -> Result<CampaignReport, CampaignError> {
     let sf = read_spec(dir)?;
     let recs = read_records(dir)?;
     let cal = read_operating_points(dir)?;
-    write_outputs(dir, &sf, &recs, timings, cal)
+    let marks = Marks {
+        partial: false,
+        bad_lines,
+    };
+    write_outputs_marked(dir, &sf, &recs, timings, cal, marks)
 }
 
 /// The operating points of a campaign directory (none when the file is absent).
@@ -188,85 +229,8 @@ pub fn read_operating_points(dir: &Path) -> Result<Vec<CampaignCalibration>, Cam
     serde_json::from_str(&t).map_err(|e| io_err("parse", &p, e))
 }
 
-fn read_spec(dir: &Path) -> Result<SpecFile, CampaignError> {
+pub(crate) fn read_spec(dir: &Path) -> Result<SpecFile, CampaignError> {
     let p = dir.join("spec.json");
     let t = std::fs::read_to_string(&p).map_err(|e| io_err("read", &p, e))?;
     serde_json::from_str(&t).map_err(|e| io_err("parse", &p, e))
-}
-
-/// Combines shard directories (their `cases.jsonl`) into `out`: `cases.jsonl` and the
-/// [`write_outputs`] files. Timings: cases and simulations summed, wall time summed, threads
-/// the largest.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<CampaignReport, CampaignError> {
-    let first = dirs.first().ok_or_else(|| CampaignError::Option {
-        option: "merge",
-        value: String::new(),
-        rule: "needs at least one shard directory".into(),
-    })?;
-    let sf = read_spec(first)?;
-    let mut recs = Vec::new();
-    let mut t = Timings::default();
-    for d in dirs {
-        let s = read_spec(d)?;
-        if s != sf {
-            return Err(CampaignError::Mismatch {
-                path: d.clone(),
-                message: format!("is not a shard of the same campaign as {}", first.display()),
-            });
-        }
-        recs.extend(read_records(d)?);
-        if let Ok(text) = std::fs::read_to_string(d.join("campaign.json"))
-            && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
-            && let Some(ti) = v
-                .get("timings")
-                .and_then(|x| serde_json::from_value::<Timings>(x.clone()).ok())
-        {
-            t.cases += ti.cases;
-            t.simulations += ti.simulations;
-            t.wall_s += ti.wall_s;
-            t.threads = t.threads.max(ti.threads);
-        }
-    }
-    t.cases_per_second = if t.wall_s > 0.0 {
-        t.cases as f64 / t.wall_s
-    } else {
-        0.0
-    };
-    std::fs::create_dir_all(out).map_err(|e| io_err("create", out, e))?;
-    let mut seen = BTreeSet::new();
-    recs.retain(|r| seen.insert(r.index));
-    recs.sort_by_key(|r| r.index);
-    let p = out.join("spec.json");
-    std::fs::write(
-        &p,
-        serde_json::to_string_pretty(&sf).unwrap_or_default() + "\n",
-    )
-    .map_err(|e| io_err("write", &p, e))?;
-    let mut jl = String::new();
-    for r in &recs {
-        jl.push_str(&serde_json::to_string(r).unwrap_or_default());
-        jl.push('\n');
-    }
-    let p = out.join("cases.jsonl");
-    std::fs::write(&p, jl).map_err(|e| io_err("write", &p, e))?;
-    // every shard calibrated the same operating points (a deterministic function of the spec)
-    let cal = read_operating_points(first)?;
-    for d in &dirs[1..] {
-        if read_operating_points(d)? != cal {
-            return Err(CampaignError::Mismatch {
-                path: d.join(OPERATING_POINT_FILE),
-                message: format!(
-                    "differs from {}",
-                    first.join(OPERATING_POINT_FILE).display()
-                ),
-            });
-        }
-    }
-    let p = out.join(OPERATING_POINT_FILE);
-    std::fs::write(
-        &p,
-        serde_json::to_string_pretty(&cal).unwrap_or_default() + "\n",
-    )
-    .map_err(|e| io_err("write", &p, e))?;
-    write_outputs(out, &sf, &recs, t, cal)
 }

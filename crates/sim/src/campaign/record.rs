@@ -1,6 +1,5 @@
 //! One case's record (a line of `cases.jsonl`): what the attacked run and its twin gave.
 
-use std::io::BufRead;
 use std::path::Path;
 
 use rampguard_control::AttackKind;
@@ -8,8 +7,8 @@ use rampguard_detect::{ResidualSeries, false_alarm_rates};
 use rampguard_model::time_reached;
 use rampguard_schema::{CaseRecord, DetectionSummary};
 
+use super::CampaignError;
 use super::spec::{CampaignSpec, Case, display_value};
-use super::{CampaignError, io_err};
 use crate::causal::{CleanRecorder, first_departure};
 use crate::scenario::Scenario;
 use crate::simulation::{ResidualRecorder, Simulation};
@@ -186,22 +185,9 @@ pub(crate) fn base_record(
     }
 }
 
-/// Reads `cases.jsonl` (a truncated last line, from an interrupted run, is ignored).
+/// The records of the good lines of `dir/cases.jsonl` (none when it is absent). Bad lines are
+/// left out here; [`super::jsonl::read_lines`] counts them, and the engine cuts them away
+/// before resuming, so a finished directory has none.
 pub fn read_records(dir: &Path) -> Result<Vec<CaseRecord>, CampaignError> {
-    let p = dir.join("cases.jsonl");
-    if !p.exists() {
-        return Ok(Vec::new());
-    }
-    let f = std::fs::File::open(&p).map_err(|e| io_err("open", &p, e))?;
-    let mut out = Vec::new();
-    for line in std::io::BufReader::new(f).lines() {
-        let line = line.map_err(|e| io_err("read", &p, e))?;
-        if line.trim().is_empty() {
-            continue;
-        }
-        if let Ok(r) = serde_json::from_str::<CaseRecord>(&line) {
-            out.push(r);
-        }
-    }
-    Ok(out)
+    Ok(super::jsonl::read_lines(&dir.join("cases.jsonl"))?.records)
 }

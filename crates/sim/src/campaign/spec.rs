@@ -36,7 +36,8 @@ pub enum Seeds {
 }
 
 impl Seeds {
-    fn len(&self) -> usize {
+    /// Number of seeds.
+    pub(crate) fn len(&self) -> usize {
         match self {
             Seeds::Count(n) => *n as usize,
             Seeds::List(l) => l.len(),
@@ -346,6 +347,15 @@ impl CampaignSpec {
             rest /= vals.len();
         }
         out
+    }
+
+    /// The base scenario with the overrides and the calibration applied, before the axes.
+    pub fn base_scenario(&self) -> Result<Scenario, CampaignError> {
+        let mut sc = Scenario::parse_with_overrides(&self.base_text, &self.base, &self.sets)?;
+        if let Some(d) = self.decision {
+            sc.decision = d;
+        }
+        Ok(sc)
     }
 
     /// The scenario of combination `c`; `nominal`: only the non-`attack.*` axes, attack off.

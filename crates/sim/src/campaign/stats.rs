@@ -270,5 +270,9 @@ pub fn statistics(
         auc_causal: auc_c,
         auc_window: auc_w,
         timings,
+        spec_hash: sf.spec_hash.clone(),
+        version: sf.version.clone(),
+        partial: false,
+        bad_lines: 0,
     }
 }

@@ -16,6 +16,8 @@ pub struct Lines {
     pub bad: Vec<usize>,
     /// The file is non-empty and does not end with a newline.
     pub unterminated: bool,
+    /// The good lines' bytes as they were, each ending in a newline (what a cut keeps).
+    kept: Vec<u8>,
 }
 
 /// Reads `path` as bytes, split on `b'\n'`; each non-blank line is parsed as a [`CaseRecord`].
@@ -37,27 +39,32 @@ pub fn read_lines(path: &Path) -> Result<Lines, CampaignError> {
             .ok()
             .and_then(|t| serde_json::from_str::<CaseRecord>(t).ok())
         {
-            Some(r) => out.records.push(r),
+            Some(r) => {
+                out.records.push(r);
+                out.kept.extend_from_slice(line);
+                out.kept.push(b'\n');
+            }
             None => out.bad.push(i + 1),
         }
     }
     Ok(out)
 }
 
-/// Rewrites `path` with only the good lines of `lines` (one JSON record per line, each ending
-/// in a newline), atomically: written to a temporary file next to it, then renamed over it. Does
+/// Rewrites `path` with only the good lines of `lines` (byte for byte, each ending in a
+/// newline), atomically: written to a temporary file next to it, then renamed over it. Does
 /// nothing when there is no bad line and the file ends with a newline.
 pub fn cut_bad_lines(path: &Path, lines: &Lines) -> Result<(), CampaignError> {
     if lines.bad.is_empty() && !lines.unterminated {
         return Ok(());
     }
-    let mut text = String::new();
-    for r in &lines.records {
-        text.push_str(&serde_json::to_string(r).unwrap_or_default());
-        text.push('\n');
-    }
     let tmp = path.with_extension("jsonl.tmp");
-    std::fs::write(&tmp, text).map_err(|e| io_err("write", &tmp, e))?;
+    {
+        use std::io::Write;
+        let mut f = std::fs::File::create(&tmp).map_err(|e| io_err("create", &tmp, e))?;
+        f.write_all(&lines.kept)
+            .and_then(|_| f.sync_all())
+            .map_err(|e| io_err("write", &tmp, e))?;
+    }
     std::fs::rename(&tmp, path).map_err(|e| io_err("replace", path, e))
 }
 

@@ -162,12 +162,9 @@ pub fn merge_shards(
     let cal = read_operating_points(&first.dir)?;
     for s in &shards[1..] {
         if read_operating_points(&s.dir)? != cal {
-            return Err(CampaignError::Mismatch {
+            return Err(CampaignError::OperatingPointsDiffer {
                 path: s.dir.join(OPERATING_POINT_FILE),
-                message: format!(
-                    "differs from {}",
-                    first.dir.join(OPERATING_POINT_FILE).display()
-                ),
+                first: first.dir.join(OPERATING_POINT_FILE),
             });
         }
     }

@@ -74,13 +74,17 @@ pub enum CampaignError {
         /// The rule.
         rule: String,
     },
-    /// A directory holds the results of another campaign, or shards do not fit together.
-    #[error("{path}: {message}")]
-    Mismatch {
-        /// The directory or file.
+    /// Two shards of one spec hash calibrated different operating points.
+    #[error(
+        "merge: {} differs from {} (shards of one spec calibrate the same operating points)",
+        path.display(),
+        first.display()
+    )]
+    OperatingPointsDiffer {
+        /// The shard's operating-point file.
         path: PathBuf,
-        /// What differs.
-        message: String,
+        /// The first shard's.
+        first: PathBuf,
     },
     /// `--resume` into a directory whose `spec.json` is of another spec (or shard).
     #[error("--resume: {} differs at {diff}", path.display())]

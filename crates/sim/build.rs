@@ -23,13 +23,22 @@ fn main() {
     let commit = git(&["rev-parse", "HEAD"])
         .filter(|c| c.chars().all(|ch| ch.is_ascii_hexdigit()))
         .unwrap_or_else(|| "unknown".to_string());
+    // HEAD (a checkout), its reflog (a commit on this worktree) and the branch's ref file (a
+    // commit, also without a reflog); refs live in the common dir of a worktree
+    let mut watch = Vec::new();
     if let Some(dir) = git(&["rev-parse", "--absolute-git-dir"]) {
-        for f in ["HEAD", "logs/HEAD"] {
-            let p = Path::new(&dir).join(f);
-            if p.exists() {
-                println!("cargo:rerun-if-changed={}", p.display());
-            }
-        }
+        watch.push(Path::new(&dir).join("HEAD"));
+        watch.push(Path::new(&dir).join("logs/HEAD"));
+    }
+    if let (Some(common), Some(r)) = (
+        git(&["rev-parse", "--path-format=absolute", "--git-common-dir"]),
+        git(&["rev-parse", "--symbolic-full-name", "HEAD"]),
+    ) && r.starts_with("refs/")
+    {
+        watch.push(Path::new(&common).join(r));
+    }
+    for p in watch.iter().filter(|p| p.exists()) {
+        println!("cargo:rerun-if-changed={}", p.display());
     }
     println!("cargo:rustc-env=RAMPGUARD_GIT_COMMIT={commit}");
 }

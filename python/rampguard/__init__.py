@@ -81,10 +81,12 @@ def calibrate(scenario: Union[str, Scenario] = "fdi", far: float = 0.15, runs: i
 def campaign(spec: Union[str, Scenario], out: Union[str, os.PathLike], runs: Optional[int] = None,
              sets: Sequence[str] = (), calibration: Union[str, Dict[str, Any], None] = None,
              threads: Optional[int] = None, shard: Optional[tuple] = None, resume: bool = False,
-             limit: Optional[int] = None) -> Dict[str, Any]:
+             limit: Optional[int] = None, force: bool = False) -> Dict[str, Any]:
     """``rampguard campaign``: a campaign file, a preset or a scenario file (a ``Scenario`` is
     written to ``OUT/base.toml`` and run from there) into ``out``; returns campaign.json as a
-    dict. ``sets`` are ``--set`` overrides (``"path=value"``), ``shard`` is ``(i, n)``."""
+    dict. ``sets`` are ``--set`` overrides (``"path=value"``), ``shard`` is ``(i, n)``. As on
+    the command line, ``out`` holding a campaign is refused (``ValueError``) unless ``resume``
+    (same spec only) or ``force`` (replace it)."""
     out = os.fspath(out)
     if isinstance(spec, Scenario):
         os.makedirs(out, exist_ok=True)
@@ -92,7 +94,8 @@ def campaign(spec: Union[str, Scenario], out: Union[str, os.PathLike], runs: Opt
         with open(path, "w") as f:
             f.write(spec.to_toml())
         spec = path
-    return _core.campaign(spec, out, runs, list(sets), calibration, threads, shard, resume, limit)
+    return _core.campaign(spec, out, runs, list(sets), calibration, threads, shard, resume, limit,
+                         force)
 
 
 def _register() -> None:

@@ -249,7 +249,7 @@ pub fn apply_calibration(
 /// Runs a campaign (a campaign file, a preset or a scenario file, as `rampguard campaign`) into
 /// `out`; returns campaign.json as a dict.
 #[pyfunction]
-#[pyo3(signature = (spec, out, runs=None, sets=Vec::new(), calibration=None, threads=None, shard=None, resume=false, limit=None))]
+#[pyo3(signature = (spec, out, runs=None, sets=Vec::new(), calibration=None, threads=None, shard=None, resume=false, limit=None, force=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn campaign(
     py: Python<'_>,
@@ -262,6 +262,7 @@ pub fn campaign(
     shard: Option<(usize, usize)>,
     resume: bool,
     limit: Option<usize>,
+    force: bool,
 ) -> PyResult<Py<PyAny>> {
     if runs == Some(0) {
         return Err(PyValueError::new_err("runs = 0: must be >= 1"));
@@ -276,6 +277,7 @@ pub fn campaign(
         threads,
         shard,
         resume,
+        force,
         limit,
         no_fork: false,
     };

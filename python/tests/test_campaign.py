@@ -68,12 +68,17 @@ def _cases_equal(a, b):
     return rows(a) == rows(b)
 
 
-def test_campaign_errors():
+def test_campaign_errors(tmp_path):
+    out = tmp_path / "err"
     with pytest.raises(ValueError, match="no-such-preset"):
-        rampguard.campaign("no-such-preset", "/tmp/rampguard-py-campaign-err", runs=2)
+        rampguard.campaign("no-such-preset", out, runs=2)
     # as on the command line, a case whose scenario is refused is recorded as failed
-    rep = rampguard.campaign("fdi", "/tmp/rampguard-py-campaign-err", runs=2,
-                             sets=["numerics.dx=-1"])
+    rep = rampguard.campaign("fdi", out, runs=2, sets=["numerics.dx=-1"])
     assert rep["failed"] == 2 and "numerics.dx" in rep["failures"][0][1]
     with pytest.raises(ValueError, match="runs"):
-        rampguard.campaign("fdi", "/tmp/rampguard-py-campaign-err", runs=0)
+        rampguard.campaign("fdi", out, runs=0)
+    # a directory holding a campaign is not replaced silently
+    with pytest.raises(ValueError, match="--resume"):
+        rampguard.campaign("fdi", out, runs=2, sets=["numerics.dx=-1"])
+    rep = rampguard.campaign("fdi", out, runs=2, sets=["numerics.dx=-1"], force=True)
+    assert rep["failed"] == 2

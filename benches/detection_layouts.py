@@ -11,7 +11,8 @@ and scores:
 - detection at the calibrated operating point, with its Wilson 95 % interval;
 - the held-out twins' false-alarm rate at that threshold, with its interval;
 - delay quantiles after the attack became effective, and after the measured causal bound;
-- isolation accuracy (the hypothesis named at the first causal alarm).
+- isolation accuracy at that operating point (of the detected runs, those whose hypothesis at
+  the first causal alarm names the law the meter applied).
 
 Usage: benches/detection_layouts.py [--runs 100] [--bin target/release/rampguard]
        [--only fdi|dos] [--out DIR] [--markdown FILE]
@@ -87,7 +88,7 @@ def main() -> int:
                 c = json.load(open(out / "campaign.json"))
                 g = c["groups"][0]
                 op = g["operating_point"] or {}
-                iso = g.get("isolation")
+                iso = op.get("isolation")
                 t = c["timings"]
                 rows.append({
                     "attack": base, "layout": layout, "kind": kind,
@@ -96,7 +97,7 @@ def main() -> int:
                     "twin_far": pct(op.get("false_alarm_per_run")),
                     "delay_p50": q(op.get("delay_s"), "p50"),
                     "after_bound_p50": q(op.get("delay_after_bound_s"), "p50"),
-                    "isolation": pct(iso) if isinstance(iso, dict) and "count" in iso else "—",
+                    "isolation": pct(iso) if iso else "—",
                     "cases_per_s": t.get("cases_per_second"),
                     "wall_s": wall,
                     "cmd": " ".join(cmd[1:]),

@@ -60,3 +60,87 @@ fn strong_forcing_runs_through() {
 fn mainline_swinging_to_nearly_zero_runs_through() {
     check(&["uncertainty.mainline.amplitude=0.835"]);
 }
+
+mod envelope {
+    //! The documented envelope (docs/USER_GUIDE.md): mainline demand from 0 to 150 % of the
+    //! capacity of the active mode's diagram, any mode schedule, any attack, any gains that pass
+    //! the stability check, either scheme and inlet. Every such scenario validates, runs to its
+    //! end without a breakdown and conserves vehicles to 1e-10.
+
+    use proptest::prelude::*;
+    use rampguard_sim::{Scenario, SimError, run};
+
+    /// The paper's modes have q* = 0.75 of their capacity (gamma = 1: q_c = rho_m v_f / 4 and
+    /// q* = rho* v_f / 4 with rho* = 0.12, rho_m = 0.16), so `q_s = q*(1 + offset)` spans 0 to
+    /// 150 % of capacity for offset in [-1, 1].
+    fn sets() -> impl Strategy<Value = Vec<String>> {
+        (
+            -1.0f64..=1.0, // mainline offset: 0-150 % of capacity
+            0.0f64..0.2,   // mainline amplitude (cut to keep demand >= 0)
+            prop::collection::vec((20.0f64..280.0, 1u32..=3), 0..3),
+            prop::sample::select(vec!["none", "dos", "fdi", "replay"]),
+            1u32..=3,     // fdi target
+            0.2f64..0.95, // gains as a fraction of k_crit
+            prop::sample::select(vec!["1", "2"]),
+            prop::sample::select(vec!["rk2", "hancock"]),
+            prop::sample::select(vec!["characteristic", "lebacque"]),
+            0u64..u64::MAX,
+        )
+            .prop_map(
+                |(off, amp, changes, attack, target, frac, order, scheme, inlet, seed)| {
+                    // the peak q*(1 + off + amp) stays within 150 % of capacity, the trough >= 0
+                    let amp = amp.min(1.0 + off).min((0.999 - off).max(0.0));
+                    let mut changes = changes;
+                    changes.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    changes.dedup_by(|a, b| (a.0 - b.0).abs() < 1.0);
+                    let changes: Vec<String> = changes
+                        .iter()
+                        .map(|(t, m)| format!("{{t = {t:.1}, mode = {m}}}"))
+                        .collect();
+                    // k_crit at the worst v_f of the fdi preset's modes (summary.json)
+                    let k: Vec<String> = [3.0367, 2.1868, 1.6582]
+                        .iter()
+                        .map(|kc| format!("{:.4}", frac * kc))
+                        .collect();
+                    vec![
+                        "numerics.t_end=300".into(),
+                        "numerics.dx=20".into(),
+                        format!("numerics.order={order}"),
+                        format!("numerics.scheme={scheme}"),
+                        format!("numerics.inlet={inlet}"),
+                        format!("uncertainty.mainline.offset={off}"),
+                        format!("uncertainty.mainline.amplitude={amp}"),
+                        format!("schedule.changes=[{}]", changes.join(", ")),
+                        format!("attack.kind={attack}"),
+                        "attack.onset_s=150".into(),
+                        format!("attack.target_mode={target}"),
+                        "attack.record_start_s=20".into(),
+                        "attack.record_end_s=120".into(),
+                        "decision.warmup_s=50".into(),
+                        format!("control.gains=[{}]", k.join(", ")),
+                        format!("seed={seed}"),
+                    ]
+                },
+            )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+        #[test]
+        fn scenarios_in_the_envelope_never_break_down_and_conserve(sets in sets()) {
+            let sc = match Scenario::load_with_overrides("fdi", &sets) {
+                Ok(s) => s,
+                Err(e) => return Err(TestCaseError::fail(format!("{sets:?}: refused: {e}"))),
+            };
+            match run(&sc, None) {
+                Ok(r) => {
+                    let c = &r.summary.conservation;
+                    prop_assert!(c.relative_error <= 1e-10, "{sets:?}: balance {:e}", c.relative_error);
+                    prop_assert!(r.timeseries.last().unwrap().signals.t >= 299.0);
+                }
+                Err(SimError::Invalid(e)) => prop_assert!(false, "{sets:?}: refused: {e:?}"),
+                Err(e) => prop_assert!(false, "{sets:?}: {e}"),
+            }
+        }
+    }
+}

@@ -54,12 +54,13 @@ pub enum InletKind {
 #[serde(rename_all = "kebab-case")]
 pub enum SecondOrderScheme {
     /// SSP-RK2 (Heun): two evaluations of `L(U)`, each with its own reconstruction and HLL
-    /// fluxes, `U^{n+1} = U^n/2 + (U^(1) + dt L(U^(1)))/2`. Default.
-    #[default]
+    /// fluxes, `U^{n+1} = U^n/2 + (U^(1) + dt L(U^(1)))/2`.
     Rk2,
     /// MUSCL-Hancock on the primitive variables `W = (rho, v)`: the limited traces advance half a
     /// step with the quasi-linear system, then one HLL flux per interface,
     /// `U^{n+1} = U^n - dt/dx (F_{i+1/2} - F_{i-1/2}) + dt S(W^{n+1/2})` (plant/hancock.rs).
+    /// Default: measured faster and more accurate than RK2 (docs/VALIDATION.md).
+    #[default]
     Hancock,
 }
 
@@ -69,7 +70,7 @@ pub struct StepSettings {
     /// Scheme order. Default: second.
     pub order: Order,
     /// The time integration of the second-order scheme (ignored at first order). Default:
-    /// [`SecondOrderScheme::Rk2`].
+    /// [`SecondOrderScheme::Hancock`].
     pub scheme: SecondOrderScheme,
     /// CFL number checked at every stage: `max |S| dt/dx <= cfl`. Default 0.9.
     pub cfl: f64,
@@ -88,7 +89,7 @@ impl Default for StepSettings {
     fn default() -> Self {
         Self {
             order: Order::Second,
-            scheme: SecondOrderScheme::Rk2,
+            scheme: SecondOrderScheme::Hancock,
             cfl: 0.9,
             rho_cap_fraction: 0.98,
             max_substeps: 32,

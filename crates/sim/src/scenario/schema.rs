@@ -101,8 +101,8 @@ pub struct NumericsSettings {
     pub dx: f64,
     /// Spatial order, 1 or 2 (default 2: MUSCL, advanced in time by `scheme`).
     pub order: u32,
-    /// Time integration of the second-order scheme: `rk2` (SSP-RK2, default) or `hancock`
-    /// (MUSCL-Hancock, one flux evaluation per step); ignored at order 1.
+    /// Time integration of the second-order scheme: `hancock` (MUSCL-Hancock, one flux
+    /// evaluation per step; default) or `rk2` (SSP-RK2); ignored at order 1.
     pub scheme: rampguard_model::SecondOrderScheme,
     /// CFL number in `(0, 1]` (default 0.9).
     pub cfl: f64,
@@ -132,7 +132,7 @@ impl Default for NumericsSettings {
             t_end: 600.0,
             dx: 2.5,
             order: 2,
-            scheme: rampguard_model::SecondOrderScheme::Rk2,
+            scheme: rampguard_model::SecondOrderScheme::Hancock,
             cfl: 0.9,
             dt: None,
             sample_dt: None,

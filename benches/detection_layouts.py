@@ -4,7 +4,8 @@
 Each row is one `rampguard campaign BASE --runs N` with the layout's `[[sensors]]` and the
 detector kind set by `--set`. The campaign calibrates its own operating point on held-out
 nominal twins (`calibration_runs`, default 40; seeds disjoint from the evaluated ones) at a 5 %
-per-run false-alarm rate, measures every attacked run's causal bound against its nominal twin,
+per-run false-alarm rate (the script asks for 200 twins, so that the threshold's quantile is
+tight), measures every attacked run's causal bound against its nominal twin,
 and scores:
 
 - AUC (causal: an alarm before the bound counts as a false alarm) over r's maximum;
@@ -14,8 +15,8 @@ and scores:
 - isolation accuracy at that operating point (of the detected runs, those whose hypothesis at
   the first causal alarm names the law the meter applied).
 
-Usage: benches/detection_layouts.py [--runs 100] [--bin target/release/rampguard]
-       [--only fdi|dos] [--out DIR] [--markdown FILE]
+Usage: benches/detection_layouts.py [--runs 100] [--calibration-runs 200] [--seed 1]
+       [--bin target/release/rampguard] [--only fdi|dos] [--out DIR] [--markdown FILE]
 Stdlib only. The backstepping detector reads the outlet flow y only, so it is run on the
 outlet layout alone (its figures do not depend on the other sensors).
 """
@@ -65,6 +66,9 @@ def main() -> int:
     ap.add_argument("--only", choices=["fdi", "dos"])
     ap.add_argument("--out", default="out/detection-layouts")
     ap.add_argument("--markdown")
+    ap.add_argument("--calibration-runs", type=int, default=200,
+                    help="held-out nominal twins behind the operating point (default 200)")
+    ap.add_argument("--seed", type=int, default=1, help="the campaign's master seed")
     a = ap.parse_args()
     rows = []
     for base in ["fdi", "dos"]:
@@ -79,6 +83,14 @@ def main() -> int:
                 cmd = [a.bin, "campaign", base, "--runs", str(a.runs), "--out", str(out),
                        "--set", f"detector.kind={kind}", *sensors_set(positions)]
                 shutil.rmtree(out, ignore_errors=True)
+                out.mkdir(parents=True)
+                spec = out.parent / f"{tag}.campaign.toml"
+                spec.write_text(
+                    f'name = "{tag}"\nbase = "{base}"\nseed = {a.seed}\n'
+                    f"calibration_runs = {a.calibration_runs}\nfar = 0.05\n"
+                    f"[axes]\nseeds = {a.runs}\n")
+                cmd[2] = str(spec)
+                del cmd[3:5]  # --runs: the file's seeds axis
                 t0 = time.time()
                 p = subprocess.run(cmd, capture_output=True, text=True)
                 wall = time.time() - t0

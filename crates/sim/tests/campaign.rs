@@ -350,8 +350,9 @@ fn failing_case_is_recorded_and_the_campaign_completes() {
         rep.failures
     );
     let csv = std::fs::read_to_string(d.join("cases.csv")).unwrap();
-    // the error text spans lines (one per problem), quoted in its CSV field
-    assert_eq!(csv.matches("\"invalid scenario:").count(), 2);
+    // the error text is on one line (its problems joined with "; "), one CSV row per case
+    assert_eq!(csv.matches("invalid scenario: control.gains[2]").count(), 2);
+    assert_eq!(csv.lines().count(), 5);
     assert!(csv.contains("is unstable"));
     let _ = std::fs::remove_dir_all(d);
 }

@@ -149,7 +149,19 @@ pub(crate) fn finish_run(
     }
 }
 
-pub(crate) fn base_record(
+pub(crate) /// `text` on one line: its trimmed lines joined with "; " (after a heading that ends in ':',
+/// a space): "invalid scenario: a = 1 ...; b = 2 ...".
+fn one_line(text: &str) -> String {
+    let lines: Vec<&str> = text.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    match lines.split_first() {
+        Some((head, rest)) if head.ends_with(':') && !rest.is_empty() => {
+            format!("{head} {}", rest.join("; "))
+        }
+        _ => lines.join("; "),
+    }
+}
+
+fn base_record(
     spec: &CampaignSpec,
     c: &Case,
     attack: AttackKind,
@@ -167,7 +179,9 @@ pub(crate) fn base_record(
         seed_index: c.seed_index,
         seed: c.seed,
         twin: format!("{}#{}", spec.twin_combo_key(c.combo), c.seed_index),
-        error,
+        // one line per case: a multi-line message (an invalid scenario lists its problems
+        // one per line) is joined with "; ", so that cases.csv has one row per case
+        error: error.map(|e| one_line(&e)),
         attack: attack.to_string(),
         effective_s: None,
         detected: false,

@@ -104,10 +104,8 @@ pub fn run_with_inputs(
 ) -> Result<(RunResult, InputsLog), SimError> {
     let (result, inputs) =
         crate::simulation::run_recording(scenario, detect, InputsRecorder::default(), progress)?;
-    // the loop's dt: the scenario passed `prepare` in the run, so its clock is derivable
-    let dt = crate::Clock::of(scenario)
-        .expect("the scenario passed validation in the run")
-        .loop_dt;
+    // the loop's dt (the clock of a scenario that just ran)
+    let dt = crate::Clock::of(scenario).map_err(SimError::Invalid)?.loop_dt;
     let header = InputsHeader::new(&scenario.name, scenario.seed, dt, result.channels.clone());
     Ok((result, InputsLog { header, inputs }))
 }

@@ -83,8 +83,14 @@ fn check(name: &str, actual: &Value) -> Vec<String> {
         )
     });
     let golden: Value = serde_json::from_str(&text).unwrap();
+    // today's values go through the same text -> parse path as the golden file's: serde_json's
+    // default float parser may be 1 ulp off a number's text (and a dependency's
+    // `float_roundtrip` feature, as the parquet build pulls in, changes it), so comparing a parsed
+    // golden with an unparsed value depended on the build; the printed shortest texts are what
+    // must agree
+    let actual: Value = serde_json::from_str(&serde_json::to_string(actual).unwrap()).unwrap();
     let mut out = Vec::new();
-    diff(name, &golden, actual, &mut out);
+    diff(name, &golden, &actual, &mut out);
     out
 }
 

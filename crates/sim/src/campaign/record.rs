@@ -149,10 +149,14 @@ pub(crate) fn finish_run(
     }
 }
 
-pub(crate) /// `text` on one line: its trimmed lines joined with "; " (after a heading that ends in ':',
+/// `text` on one line: its trimmed lines joined with "; " (after a heading that ends in ':',
 /// a space): "invalid scenario: a = 1 ...; b = 2 ...".
 fn one_line(text: &str) -> String {
-    let lines: Vec<&str> = text.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
     match lines.split_first() {
         Some((head, rest)) if head.ends_with(':') && !rest.is_empty() => {
             format!("{head} {}", rest.join("; "))
@@ -161,7 +165,7 @@ fn one_line(text: &str) -> String {
     }
 }
 
-fn base_record(
+pub(crate) fn base_record(
     spec: &CampaignSpec,
     c: &Case,
     attack: AttackKind,

@@ -105,7 +105,9 @@ pub fn run_with_inputs(
     let (result, inputs) =
         crate::simulation::run_recording(scenario, detect, InputsRecorder::default(), progress)?;
     // the loop's dt (the clock of a scenario that just ran)
-    let dt = crate::Clock::of(scenario).map_err(SimError::Invalid)?.loop_dt;
+    let dt = crate::Clock::of(scenario)
+        .map_err(SimError::Invalid)?
+        .loop_dt;
     let header = InputsHeader::new(&scenario.name, scenario.seed, dt, result.channels.clone());
     Ok((result, InputsLog { header, inputs }))
 }

@@ -24,7 +24,7 @@ fn fast(preset: &str) -> Vec<&'static str> {
         "decision.warmup_s=10",
     ];
     match preset {
-        "fdi" => sets.push("attack.onset_s=30"),
+        "fdi" | "fdi-sensors" => sets.push("attack.onset_s=30"),
         "dos" => sets.extend(["schedule.changes[0].t=20", "attack.onset_s=30"]),
         "rain" => sets.push("schedule.changes[0].t=20"),
         _ => {}
@@ -234,13 +234,14 @@ fn run_prints_the_summary() {
         "--seed".into(),
         "7".into(),
     ];
-    args = with_sets(args, &fast("fdi"));
+    // the default scenario (fdi-sensors: a loop detector at 100 m, the nonlinear detector)
+    args = with_sets(args, &fast("fdi-sensors"));
     let out = run_ok(&args);
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(text.contains("fdi (seed 7)"), "{text}");
+    assert!(text.contains("fdi-sensors (seed 7)"), "{text}");
     assert!(text.contains("effective at 30.00 s"), "{text}");
     assert!(
-        text.contains("detection     backstepping detector, rule threshold"),
+        text.contains("detection     nonlinear detector, rule threshold"),
         "{text}"
     );
     assert!(text.contains("causal bound"), "{text}");
@@ -252,11 +253,15 @@ fn run_prints_the_summary() {
     for col in [
         "r",
         "r_stat",
-        "zeta_1",
-        "zeta_2",
-        "zeta_3",
+        "llr_mode1",
+        "llr_mode2",
+        "llr_mode3",
+        "llr_previous",
         "best_detector",
         "alarm",
+        "flow_100m",
+        "speed_100m",
+        "flow_1000m",
     ] {
         assert!(
             header.split(',').any(|c| c == col),
@@ -409,7 +414,7 @@ fn report_redraws_a_saved_run() {
             "--out".into(),
             dir.display().to_string(),
         ],
-        &fast("fdi"),
+        &fast("fdi-sensors"),
     );
     run_ok(&args);
     assert!(!dir.join("report.html").exists());

@@ -3,10 +3,16 @@
 //! Each file is a complete scenario carrying the paper's three (equilibrium) modes, segment and
 //! ramp gains; the comments in each file explain its choices.
 
-/// The preset run when none is named: case study II (FDI).
-pub const DEFAULT_PRESET: &str = "fdi";
+/// The preset run when none is named: case study II (FDI) watched by a loop detector at 100 m
+/// and the outlet, with the nonlinear detector, the one that finds the attack (README's table);
+/// `fdi` is the same case with the paper's outlet-only backstepping bank.
+pub const DEFAULT_PRESET: &str = "fdi-sensors";
 
 const PRESETS: &[(&str, &str)] = &[
+    (
+        "fdi-sensors",
+        include_str!("../../../scenarios/fdi-sensors.toml"),
+    ),
     ("fdi", include_str!("../../../scenarios/fdi.toml")),
     ("dos", include_str!("../../../scenarios/dos.toml")),
     ("nominal", include_str!("../../../scenarios/nominal.toml")),
@@ -21,10 +27,6 @@ const PRESETS: &[(&str, &str)] = &[
     (
         "paper-table",
         include_str!("../../../scenarios/paper-table.toml"),
-    ),
-    (
-        "fdi-sensors",
-        include_str!("../../../scenarios/fdi-sensors.toml"),
     ),
     (
         "dos-sensors",

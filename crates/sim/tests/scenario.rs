@@ -96,7 +96,7 @@ fn presets_carry_the_paper_segment_modes_and_gains() {
 
 #[test]
 fn preset_case_studies_are_as_specified() {
-    assert_eq!(DEFAULT_PRESET, "fdi");
+    assert_eq!(DEFAULT_PRESET, "fdi-sensors");
     assert_eq!(presets::names()[0], DEFAULT_PRESET);
     assert!(presets::get("no-such").is_none());
 

@@ -396,8 +396,8 @@ impl Scenario {
         // --- attack
         self.check_attack(&mut p, t_end, m as u32);
 
-        // --- sensors
-        for (i, sensor) in self.sensors.iter().enumerate() {
+        // --- sensors (their positions against a valid segment length only)
+        for (i, sensor) in self.sensors.iter().enumerate().filter(|_| length_ok) {
             let prefix = format!("sensors[{i}]");
             if !p.add(sensor.validate(&prefix, length)) {
                 continue;

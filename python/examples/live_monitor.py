@@ -7,7 +7,7 @@ each record as it arrives, and its alarms are those of the batch run.
 
 import rampguard
 
-scenario = rampguard.Scenario.preset("fdi")
+scenario = rampguard.Scenario.preset("fdi-sensors")  # a loop detector at 100 m, nonlinear bank
 scenario.set("numerics.dx", 10)
 scenario.set("numerics.order", 1)
 

@@ -10,7 +10,7 @@ from conftest import cli
 
 def test_presets_are_the_command_line_presets():
     names = rampguard.presets()
-    assert names[0] == "fdi"
+    assert names[0] == "fdi-sensors"  # the command line's default first
     listed = [line.split()[0] for line in cli("presets").stdout.splitlines() if line.strip()]
     assert names == listed
     for n in names:

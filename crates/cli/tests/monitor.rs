@@ -28,17 +28,6 @@ fn ok(out: Output, what: &str) -> Output {
     out
 }
 
-/// Every detector kind. The match stops compiling when a kind is added, until it is listed.
-fn every_kind() -> Vec<DetectorKind> {
-    let all = [DetectorKind::Backstepping, DetectorKind::Nonlinear];
-    for k in all {
-        match k {
-            DetectorKind::Backstepping | DetectorKind::Nonlinear => {}
-        }
-    }
-    all.to_vec()
-}
-
 /// A threshold below the preset's calibrated one, so that the runs raise alarms to compare.
 /// A threshold at which `kind`'s residual on the fast fdi case crosses often (backstepping:
 /// veh/s; nonlinear: a log-likelihood ratio).
@@ -119,7 +108,7 @@ fn raised(lines: &[serde_json::Value]) -> Vec<f64> {
 
 #[test]
 fn replay_into_monitor_gives_the_batch_alarms_for_every_detector_kind() {
-    for kind in every_kind() {
+    for kind in DetectorKind::all() {
         let name = kind.name();
         let dir = tmp_dir(name);
         // the threshold rule: many alarms (noise after the warm-up, then the attack)

@@ -42,9 +42,17 @@ impl DetectorKind {
         }
     }
 
-    /// Every kind, in declaration order.
+    /// Every kind, in declaration order. The match below stops compiling when a kind is added
+    /// until it is listed here, so the tests that run "every kind" (the monitor's replay
+    /// equality, the CLI's) cannot miss one.
     pub fn all() -> [DetectorKind; 2] {
-        [DetectorKind::Backstepping, DetectorKind::Nonlinear]
+        const ALL: [DetectorKind; 2] = [DetectorKind::Backstepping, DetectorKind::Nonlinear];
+        for k in ALL {
+            match k {
+                DetectorKind::Backstepping | DetectorKind::Nonlinear => {}
+            }
+        }
+        ALL
     }
 }
 

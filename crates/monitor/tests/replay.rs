@@ -6,17 +6,6 @@ use rampguard_sim::schema::InputsHeader;
 use rampguard_sim::simulation::{InputsLog, InputsRecorder};
 use rampguard_sim::{DetectorKind, RuleKind, Scenario, Simulation, prepare};
 
-/// Every detector kind. The match stops compiling when a kind is added, until it is listed.
-fn every_kind() -> Vec<DetectorKind> {
-    let all = [DetectorKind::Backstepping, DetectorKind::Nonlinear];
-    for k in all {
-        match k {
-            DetectorKind::Backstepping | DetectorKind::Nonlinear => {}
-        }
-    }
-    all.to_vec()
-}
-
 fn scenario(kind: DetectorKind, rule: RuleKind) -> Scenario {
     let sets: Vec<String> = [
         "numerics.dx=10",
@@ -82,7 +71,7 @@ fn raised(out: &[u8]) -> (Vec<f64>, serde_json::Value) {
 
 #[test]
 fn the_monitor_raises_the_run_alarms_for_every_kind_and_rule() {
-    for kind in every_kind() {
+    for kind in DetectorKind::all() {
         for rule in [
             RuleKind::Threshold,
             RuleKind::MovingAverage,

@@ -132,8 +132,98 @@ fn piece() -> impl Strategy<Value = (f64, f64, f64, bool)> {
         .prop_map(|(d, a, b, ramp)| (d, a, if ramp { b } else { a }, ramp))
 }
 
+/// One inflow history through one scheme: `Err` names the first broken invariant.
+fn run_history(
+    method: usize,
+    forcing_amp: f64,
+    pieces: Vec<(f64, f64, f64, bool)>,
+    zero_first: bool,
+    switches: Vec<(usize, f64)>,
+) -> Result<(), TestCaseError> {
+    let method = METHODS[method];
+    let seg = paper_segment();
+    let modes = paper_modes();
+    let mut p = plant(method, 50);
+    let forcing = SineForcing { amp: forcing_amp };
+    let f: Option<&dyn Forcing> = if forcing_amp > 0.0 {
+        Some(&forcing)
+    } else {
+        None
+    };
+    let q_c = 0.25 * p.diagram().v_f * p.diagram().rho_max;
+    // the history: optionally a long zero demand first (the road empties), then the pieces
+    let mut segments = Vec::new();
+    if zero_first {
+        segments.push((300.0, 0.0, 0.0, false));
+    }
+    segments.extend(pieces);
+    let total: f64 = segments.iter().map(|s| s.0).sum();
+    let mut switch_times: Vec<(f64, usize)> =
+        switches.iter().map(|&(k, at)| (at * total, k)).collect();
+    switch_times.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let demand = |t: f64| {
+        let mut t0 = 0.0;
+        for &(d, a, b, _) in &segments {
+            if t < t0 + d {
+                return q_c * (a + (b - a) * (t - t0) / d);
+            }
+            t0 += d;
+        }
+        0.0
+    };
+    let mut next_switch = 0;
+    while p.time() < total {
+        if next_switch < switch_times.len() && p.time() >= switch_times[next_switch].0 {
+            let k = switch_times[next_switch].1;
+            let c = modes[k].constants(&seg, 0.0).unwrap();
+            p.set_diagram(modes[k].diagram(&seg, 0.0), c.rho_star);
+            next_switch += 1;
+        }
+        let t = p.time();
+        let r = p.step_ramp(demand(t), demand(t + p.dt()), f);
+        prop_assert!(r.is_ok(), "{method:?} at t = {t}: {:?}", r);
+        // the characteristic inlet injects w_b = v_b + p(rho_b) > v_f when it is congested,
+        // and the invariant region {v >= 0, w <= w_b} then allows rho above rho_m (found:
+        // up to 11 %); the forcing's s_rho ~ 1/v adds vehicles to stopped cells. Only
+        // rho >= 0 is asserted here (docs/VALIDATION.md, known limitations).
+        let rho_hi = f64::INFINITY;
+        for (i, (&r, v)) in p.rho().iter().zip(p.velocity()).enumerate() {
+            prop_assert!(
+                (0.0..=rho_hi).contains(&r),
+                "rho = {r:e} in cell {i} at t = {t}"
+            );
+            prop_assert!(v >= -1e-12, "v = {v:e} in cell {i} at t = {t}");
+        }
+    }
+    let err = p.balance().relative_error(p.vehicles(), p.queue());
+    prop_assert!(err <= 1e-10, "balance {err:e}");
+    Ok(())
+}
+
+/// The history CI's random draw found (session 5): RK2 with forcing, an empty road refilled
+/// at 86-61 % then 128 % of capacity; the first-order fallback ended with `v = -0.019` in cell
+/// 47 at t = 498 s.
+#[test]
+fn the_ci_history_with_forcing_after_vacuum_does_not_break_down() {
+    let pieces = vec![
+        (
+            114.16793522162581,
+            0.8575727468718307,
+            0.6084410194271737,
+            true,
+        ),
+        (
+            112.78609721092143,
+            1.282717218622805,
+            1.282717218622805,
+            false,
+        ),
+    ];
+    run_history(1, 0.07036607156585503, pieces, true, vec![]).unwrap();
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases_or(64), ..ProptestConfig::default() })]
 
     #[test]
     fn random_inflow_histories_never_break_down(
@@ -143,55 +233,15 @@ proptest! {
         zero_first in any::<bool>(),
         switches in prop::collection::vec((0usize..3, 0.0..1.0f64), 0..3),
     ) {
-        let method = METHODS[method];
-        let seg = paper_segment();
-        let modes = paper_modes();
-        let mut p = plant(method, 50);
-        let forcing = SineForcing { amp: forcing_amp };
-        let f: Option<&dyn Forcing> = if forcing_amp > 0.0 { Some(&forcing) } else { None };
-        let q_c = 0.25 * p.diagram().v_f * p.diagram().rho_max;
-        // the history: optionally a long zero demand first (the road empties), then the pieces
-        let mut segments = Vec::new();
-        if zero_first {
-            segments.push((300.0, 0.0, 0.0, false));
-        }
-        segments.extend(pieces);
-        let total: f64 = segments.iter().map(|s| s.0).sum();
-        let mut switch_times: Vec<(f64, usize)> =
-            switches.iter().map(|&(k, at)| (at * total, k)).collect();
-        switch_times.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let demand = |t: f64| {
-            let mut t0 = 0.0;
-            for &(d, a, b, _) in &segments {
-                if t < t0 + d {
-                    return q_c * (a + (b - a) * (t - t0) / d);
-                }
-                t0 += d;
-            }
-            0.0
-        };
-        let mut next_switch = 0;
-        while p.time() < total {
-            if next_switch < switch_times.len() && p.time() >= switch_times[next_switch].0 {
-                let k = switch_times[next_switch].1;
-                let c = modes[k].constants(&seg, 0.0).unwrap();
-                p.set_diagram(modes[k].diagram(&seg, 0.0), c.rho_star);
-                next_switch += 1;
-            }
-            let t = p.time();
-            let r = p.step_ramp(demand(t), demand(t + p.dt()), f);
-            prop_assert!(r.is_ok(), "{method:?} at t = {t}: {:?}", r);
-            // the characteristic inlet injects w_b = v_b + p(rho_b) > v_f when it is congested,
-            // and the invariant region {v >= 0, w <= w_b} then allows rho above rho_m (found:
-            // up to 11 %); the forcing's s_rho ~ 1/v adds vehicles to stopped cells. Only
-            // rho >= 0 is asserted here (docs/VALIDATION.md, known limitations).
-            let rho_hi = f64::INFINITY;
-            for (i, (&r, v)) in p.rho().iter().zip(p.velocity()).enumerate() {
-                prop_assert!((0.0..=rho_hi).contains(&r), "rho = {r:e} in cell {i} at t = {t}");
-                prop_assert!(v >= -1e-12, "v = {v:e} in cell {i} at t = {t}");
-            }
-        }
-        let err = p.balance().relative_error(p.vehicles(), p.queue());
-        prop_assert!(err <= 1e-10, "balance {err:e}");
+        run_history(method, forcing_amp, pieces, zero_first, switches)?;
     }
+}
+
+/// The case count: `PROPTEST_CASES` when set (to explore, with a fresh `PROPTEST_RNG_SEED`),
+/// else `default`.
+fn cases_or(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(default)
 }

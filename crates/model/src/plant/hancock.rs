@@ -3,13 +3,13 @@
 //! The quasi-linear form of the ARZ system in `W` (with `rho p'(rho) = gamma p(rho)`):
 //! ```text
 //!   rho_t + v rho_x + rho v_x = 0
-//!   v_t + (v - gamma p) v_x   = (V(rho) - v)/tau = (v_f - p(rho) - v)/tau
+//!   v_t + (v - gamma p) v_x   = (V+(rho) - v)/tau,   V+(rho) = max(v_f - p(rho), 0)
 //! ```
 //! With the limited slopes `s_rho`, `s_v` of the cell averages at `t^n` (MUSCL's, from
 //! [`super::reconstruction`]) each cell's centre state advances half a step, `c = dt/(2 dx)`:
 //! ```text
 //!   rho_i^{n+1/2} = rho_i - c (v_i s_rho_i + rho_i s_v_i)
-//!   v_i^{n+1/2}   = v_i - c (v_i - gamma p_i) s_v_i + (dt/2) (v_f - p_i - v_i)/tau
+//!   v_i^{n+1/2}   = v_i - c (v_i - gamma p_i) s_v_i + (dt/2) (V+(rho_i) - v_i)/tau
 //!   m_i^{n+1/2}   = rho_i^{n+1/2} (v_i^{n+1/2} + p(rho_i^{n+1/2}))
 //! ```
 //! and the face traces at `t + dt/2` are `W_i^{n+1/2} -+ s_i/2`. One HLL flux per interface
@@ -32,6 +32,7 @@
 
 use super::pressure::Pressure;
 use super::update::VELOCITY_TOLERANCE;
+use crate::limiters::fmax;
 
 /// The half-step centre states `rho_h`, `v_h`, `m_h` of the module header from the averages
 /// `rho`, `v` and their slopes (`c = dt/(2 dx)`, `half_dt_over_tau = dt/(2 tau)`); true when
@@ -61,7 +62,7 @@ pub(super) fn predict<P: Pressure>(
         let (r, vi, sr, sv) = (rho[i], v[i], s_rho[i], s_v[i]);
         let p = pr.p(r);
         let rh = r - c * (vi * sr + r * sv);
-        let vh = vi - c * (vi - g * p) * sv + half_dt_over_tau * (v_f - p - vi);
+        let vh = vi - c * (vi - g * p) * sv + half_dt_over_tau * (fmax(v_f - p, 0.0) - vi);
         rho_h[i] = rh;
         v_h[i] = vh;
         m_h[i] = rh * (vh + pr.p(rh));

@@ -1,7 +1,8 @@
 //! Source terms: the relaxation of `m` towards the equilibrium and the in-domain forcing.
 //!
 //! ```text
-//!   relaxation:  s_m = (rho v_f - m)/tau           [= rho (V(rho) - v)/tau, linear in U]
+//!   relaxation:  s_m = rho (V+(rho) - v)/tau,  V+(rho) = max(v_f - p(rho), 0)
+//!                    = (max(rho v_f, rho p) - m)/tau     [= (rho v_f - m)/tau for rho <= rho_m]
 //!   forcing:     s_rho = (eta_q - rho eta_v)/v,     s_m = s_rho (w + gamma p) + rho eta_v
 //! ```
 //! The forcing `(eta_q, eta_v)` is the paper's eqs. (flux)-(velocity) uncertainty (perturbations
@@ -17,10 +18,16 @@ pub trait Forcing {
     fn eval(&self, t: f64, x: &[f64], eta_q: &mut [f64], eta_v: &mut [f64]);
 }
 
-/// The relaxation source of `m`: `(rho v_f - m) / tau` (with `inv_tau = 1/tau`).
+/// The relaxation source of `m` towards the equilibrium speed `V+(rho) = max(v_f - p(rho), 0)`:
+/// `s_m = rho (V+ - v)/tau = (max(rho v_f, m - rho v) - m)/tau` (`rho p = m - rho v`, so no
+/// pressure evaluation; `inv_tau = 1/tau`, `v` the cell velocity). For `rho <= rho_m` this is
+/// the paper's `(rho v_f - m)/tau`. Above `rho_m` (which the characteristic inlet's `w_b > v_f`
+/// and the forcing can reach, docs/VALIDATION.md) the paper's `V(rho) = v_f - p(rho)` is
+/// negative and would drive a stopped cell backwards (`v < 0`, found by the vacuum proptest);
+/// traffic at or above jam density relaxes towards standing still instead.
 #[inline(always)]
-pub(super) fn relaxation(rho: f64, m: f64, v_f: f64, inv_tau: f64) -> f64 {
-    (rho * v_f - m) * inv_tau
+pub(super) fn relaxation(rho: f64, m: f64, v: f64, v_f: f64, inv_tau: f64) -> f64 {
+    (fmax(rho * v_f, m - rho * v) - m) * inv_tau
 }
 
 /// Adds the forcing sources `s_rho = (eta_q - rho eta_v)/v`, `s_m = s_rho (v + p + gamma p) +

@@ -212,7 +212,7 @@ pub(super) fn stage<P: Pressure, const KIND: u8>(
         let d_m = &mut plant.d_m[..n];
         for i in 0..n {
             d_rho[i] = -(frr[i] - fl[i]) * inv_dx;
-            d_m[i] = -(mr[i] - ml[i]) * inv_dx + relaxation(rho_s[i], m_s[i], v_f, inv_tau);
+            d_m[i] = -(mr[i] - ml[i]) * inv_dx + relaxation(rho_s[i], m_s[i], v_s[i], v_f, inv_tau);
         }
     }
     let mut source = 0.0;

@@ -35,8 +35,8 @@ pub use linear::{LinearError, LinearOrder, LinearPlant, Linearization};
 pub use mode::mode_index;
 pub use mode::{FundamentalDiagram, ModeConstants, Segment, TrafficMode};
 pub use plant::{
-    ArzPlant, Forcing, InletKind, MassBalance, Order, SecondOrderScheme, StepError, StepReport,
-    StepSettings,
+    ArzPlant, Forcing, InletKind, MassBalance, Order, RELAXATION_DT_FRACTION, SecondOrderScheme,
+    StepError, StepReport, StepSettings, relaxation_dt_limit,
 };
 pub use sensor::{Quantity, SensorLayout, SensorSettings};
 pub use sign::FeedbackSign;

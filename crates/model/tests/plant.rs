@@ -353,6 +353,57 @@ fn substeps_equal_smaller_steps_and_conserve() {
     }
 }
 
+/// A step longer than `tau/2` (the explicit relaxation's limit) is taken as substeps of at most
+/// `tau/2`, like one that outruns the CFL limit: with `tau = 1 s` and `dt = 2 s` (within the CFL
+/// limit at dx = 100 m), each step is 4 substeps and equals 4 steps of 0.5 s taken by a plant
+/// without substeps; without substeps such a `dt` is refused, naming it.
+#[test]
+fn a_step_longer_than_half_the_relaxation_time_is_substepped() {
+    for order in METHODS {
+        let (mut seg, fd, rho_s, _) = mode2();
+        seg.tau = 1.0;
+        let n = 10;
+        let grid = Grid::with_cells(seg.length, n);
+        let dt = 2.0;
+        assert!(dt * 35.0 < 0.9 * grid.dx, "CFL-admissible");
+        let mut big = ArzPlant::new(&seg, fd, rho_s, grid, settings(order), dt).unwrap();
+        let (rho0, v0): (Vec<f64>, Vec<f64>) = (0..n)
+            .map(|i| {
+                (
+                    rho_s * (1.0 + 0.1 * (i as f64).sin()),
+                    10.0 + (i as f64).cos(),
+                )
+            })
+            .unzip();
+        big.set_primitive(&rho0, &v0).unwrap();
+        let s1 = StepSettings {
+            max_substeps: 1,
+            ..settings(order)
+        };
+        let mut small = ArzPlant::new(&seg, fd, rho_s, grid, s1, 0.5).unwrap();
+        small.set_primitive(&rho0, &v0).unwrap();
+        for _ in 0..30 {
+            big.step(0.80, None).unwrap();
+            for _ in 0..4 {
+                small.step(0.80, None).unwrap();
+            }
+        }
+        assert_eq!(big.substepped_steps(), 30, "{order:?}");
+        assert_eq!(big.substeps(), 120, "{order:?}");
+        for i in 0..n {
+            let e = (big.rho()[i] - small.rho()[i]).abs()
+                + (big.momentum()[i] - small.momentum()[i]).abs();
+            assert!(e < 1e-12, "{order:?}: cell {i} differs by {e}");
+        }
+        match ArzPlant::new(&seg, fd, rho_s, grid, s1, dt) {
+            Err(StepError::Setting { field, value, .. }) => {
+                assert_eq!((field, value), ("dt", dt), "{order:?}")
+            }
+            other => panic!("{order:?}: expected the dt to be refused, got {other:?}"),
+        }
+    }
+}
+
 /// An emptying road: from the congested equilibrium with a demand of 0.1 veh/s, the density falls and the
 /// wave speeds rise towards `v_f` (28 m/s), twice the equilibrium's 14 m/s that set `dt`. The
 /// run completes through substeps and conserves vehicles.

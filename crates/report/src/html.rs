@@ -295,6 +295,11 @@ pub fn run_page(
         "second-order steps redone at first order",
         &s.fallback_steps.to_string(),
     );
+    row(
+        &mut o,
+        "first-order steps with limited sources",
+        &s.source_limited_steps.to_string(),
+    );
     row(&mut o, "attack kind", s.attack.kind.name());
     unit_row(
         &mut o,

@@ -32,6 +32,10 @@ pub struct Summary {
     pub supervisor_switches: Vec<SwitchSummary>,
     /// Second-order steps redone at first order.
     pub fallback_steps: u64,
+    /// First-order steps whose sources were limited in some cells (the forcing dropped, or the
+    /// relaxation taken implicitly) to keep `rho >= 0` and `v >= 0`.
+    #[serde(default)]
+    pub source_limited_steps: u64,
     /// Validation warnings.
     pub warnings: Vec<String>,
     /// The sensors the detectors read, with their noise streams.

@@ -61,6 +61,44 @@ fn mainline_swinging_to_nearly_zero_runs_through() {
     check(&["uncertainty.mainline.amplitude=0.835"]);
 }
 
+#[test]
+fn a_relaxation_time_shorter_than_the_cfl_step_runs_through() {
+    // was: "v = -4.6 m/s in cell 0" at t = 10 s (CFL step 1.3 s > tau = 1 s); the clock now
+    // caps the plant step at tau/2
+    let r = run_case(&["segment.tau=1", "numerics.dx=100"], true);
+    assert!(r.summary.numerics.dt <= 0.5, "dt {}", r.summary.numerics.dt);
+    check(&["segment.tau=1", "numerics.dx=100"]);
+    check(&[
+        "segment.tau=1",
+        "numerics.dx=250",
+        "uncertainty.mainline.offset=0.9",
+    ]);
+}
+
+#[test]
+fn a_jam_front_with_strong_forcing_and_a_short_relaxation_runs_through() {
+    // was: "v = -0.013 m/s in cell 6" at t = 47.5 s (the physics proptest): the first-order
+    // fallback without the forcing still braked a cell the jam front had stopped; the limiter
+    // now takes the relaxation implicitly there, and says so
+    let sets = [
+        "numerics.dx=25",
+        "segment.tau=1",
+        "uncertainty.forcing.amplitude=0.04942673819773146",
+        "control.allow_unstable=true",
+        "control.gains=[0.1, 0.1, 0.1]",
+        "seed=1200977144976150707",
+    ];
+    check(&sets);
+    let r = run_case(&sets, false);
+    assert!(r.summary.source_limited_steps > 0);
+    assert!(
+        r.summary
+            .warnings
+            .iter()
+            .any(|w| w.contains("limited their sources"))
+    );
+}
+
 mod envelope {
     //! The documented envelope (docs/USER_GUIDE.md): mainline demand from 0 to 150 % of the
     //! capacity of the active mode's diagram, any mode schedule, any attack, any gains that pass
@@ -125,7 +163,7 @@ mod envelope {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+        #![proptest_config(ProptestConfig { cases: super::cases_or(32), ..ProptestConfig::default() })]
         #[test]
         fn scenarios_in_the_envelope_never_break_down_and_conserve(sets in sets()) {
             let sc = match Scenario::load_with_overrides("fdi", &sets) {
@@ -143,4 +181,139 @@ mod envelope {
             }
         }
     }
+}
+
+mod physics {
+    //! The physical envelope around the presets: any relaxation time and pressure exponent the
+    //! schema accepts, grids from 5 to 250 m (plant steps from 0.1 s to beyond `tau`), forcing
+    //! up to 25 times the paper's amplitude, demand 0-150 % of capacity, the loop at the plant
+    //! step or at its own period (`numerics.sample_dt` 0.25-2 s), random sensor layouts,
+    //! either detector, and gains that need not be stable (`control.allow_unstable`: an unstable
+    //! loop is the user's choice, never a reason for the plant to break). Every such scenario
+    //! validates, runs to its end and conserves vehicles to 1e-10. Found with it: `tau = 1 s` at
+    //! `dx = 100 m` broke down with `v = -4.6 m/s` (the plant step exceeded `tau`; now capped at
+    //! `tau/2`, `rampguard_model::RELAXATION_DT_FRACTION`).
+
+    use proptest::prelude::*;
+    use rampguard_sim::{Scenario, SimError, run};
+
+    fn sensors() -> impl Strategy<Value = String> {
+        let one = (
+            0.001f64..=1.0,
+            prop::sample::select(vec![
+                "\"flow\"",
+                "\"speed\"",
+                "\"density\"",
+                "\"flow\", \"speed\"",
+                "\"flow\", \"speed\", \"density\"",
+            ]),
+        )
+            .prop_map(|(at, q)| format!("{{position_m = {:.3}, measures = [{q}]}}", 1000.0 * at));
+        // the outlet's flow (the paper's y) is always there: the backstepping bank reads it
+        prop::collection::vec(one, 0..4).prop_map(|mut v| {
+            v.push("{position_m = 1000, measures = [\"flow\"]}".into());
+            format!("sensors=[{}]", v.join(", "))
+        })
+    }
+
+    fn sets() -> impl Strategy<Value = Vec<String>> {
+        (
+            (0.0f64..=1.0).prop_map(|u| 3600f64.powf(u)), // tau 1-3600 s, log-uniform
+            prop::sample::select(vec![0.5f64, 1.0, 1.5, 2.0, 3.0]),
+            prop::sample::select(vec![5.0f64, 10.0, 25.0, 50.0, 100.0, 250.0]),
+            prop_oneof![Just(0.0), 0.0f64..0.05],
+            -1.0f64..=1.0,
+            prop::sample::select(vec!["none", "dos", "fdi", "replay"]),
+            prop::sample::select(vec!["backstepping", "nonlinear"]),
+            prop::sample::select(vec!["1", "2"]),
+            sensors(),
+            0.1f64..2.0,
+            0u64..u64::MAX,
+            prop::option::of(prop::sample::select(vec![0.25f64, 0.5, 1.0, 2.0])),
+        )
+            .prop_map(
+                |(
+                    tau,
+                    gamma,
+                    dx,
+                    forcing,
+                    off,
+                    attack,
+                    detector,
+                    order,
+                    sensors,
+                    gain,
+                    seed,
+                    sample_dt,
+                )| {
+                    let mut sets = vec![
+                        "numerics.t_end=300".into(),
+                        format!("numerics.dx={dx}"),
+                        format!("numerics.order={order}"),
+                        format!("segment.tau={tau}"),
+                        format!("segment.gamma={gamma}"),
+                        format!("uncertainty.forcing.amplitude={forcing}"),
+                        format!("uncertainty.mainline.offset={off}"),
+                        "uncertainty.mainline.amplitude=0".into(),
+                        format!("attack.kind={attack}"),
+                        "attack.onset_s=150".into(),
+                        "attack.record_start_s=20".into(),
+                        "attack.record_end_s=120".into(),
+                        "decision.warmup_s=50".into(),
+                        format!("detector.kind={detector}"),
+                        "control.allow_unstable=true".into(),
+                        format!("control.gains=[{gain}, {gain}, {gain}]"),
+                        format!("seed={seed}"),
+                    ];
+                    sets.push(sensors);
+                    if let Some(ts) = sample_dt {
+                        // a loop period of its own: the plant substeps it (CFL and tau/2)
+                        sets.push(format!("numerics.sample_dt={ts}"));
+                        sets.push("numerics.max_substeps=64".into());
+                    }
+                    if detector == "nonlinear" {
+                        // the estimators on the plant's grid (the detector's default is finer)
+                        sets.push(format!("detector.dx={}", dx.max(20.0)));
+                    }
+                    sets
+                },
+            )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: super::cases_or(24), ..ProptestConfig::default() })]
+        #[test]
+        fn physical_envelope_never_breaks_down_and_conserves(sets in sets()) {
+            let sc = match Scenario::load_with_overrides("fdi", &sets) {
+                Ok(s) => s,
+                Err(e) => return Err(TestCaseError::fail(format!("{sets:?}: refused: {e}"))),
+            };
+            match run(&sc, None) {
+                Ok(r) => {
+                    let c = &r.summary.conservation;
+                    prop_assert!(c.relative_error <= 1e-10, "{sets:?}: balance {:e}", c.relative_error);
+                    prop_assert!(r.timeseries.last().unwrap().signals.t >= 299.0);
+                }
+                Err(SimError::Invalid(e)) => {
+                    // demand beyond 150 % of a mode's capacity (which gamma moves) is outside
+                    // the envelope, and refused as such; any other refusal is a failure
+                    let demand = e.iter().all(|f| f.path == "uncertainty.mainline.offset");
+                    if !demand {
+                        prop_assert!(false, "{sets:?}: refused: {e:?}");
+                    }
+                    prop_assume!(demand);
+                }
+                Err(e) => prop_assert!(false, "{sets:?}: {e}"),
+            }
+        }
+    }
+}
+
+/// The case count: `PROPTEST_CASES` when set (to explore, with a fresh `PROPTEST_RNG_SEED`),
+/// else `default`.
+fn cases_or(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(default)
 }

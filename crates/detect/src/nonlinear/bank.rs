@@ -10,7 +10,7 @@
 
 use std::collections::VecDeque;
 
-use rampguard_model::{ArzPlant, Grid, Segment, SensorLayout, StepSettings};
+use rampguard_model::{ArzPlant, Grid, Segment, SensorLayout, StepSettings, relaxation_dt_limit};
 
 use crate::DetectError;
 use crate::generator::{MonitorSample, ResidualGenerator, Residuals};
@@ -227,7 +227,10 @@ impl NonlinearBank {
         let grid = Grid::with_dx(segment.length, s.dx);
         let v_max = modes.iter().map(|m| m.v_f).fold(0.0, f64::max) + s.vf_half_width;
         let speed = segment.gamma.max(1.0) * v_max;
-        let substeps = ((block_s * speed / (s.cfl * grid.dx)).ceil() as usize).max(1);
+        // the CFL step at the fastest wave, and at most tau/2 (the plant's relaxation limit)
+        let substeps = ((block_s * speed / (s.cfl * grid.dx)).ceil() as usize)
+            .max((block_s / relaxation_dt_limit(segment.tau)).ceil() as usize)
+            .max(1);
         let factory = CopyFactory {
             segment,
             grid,

@@ -3,9 +3,12 @@
 //!
 //! ```text
 //!   rho_t + (rho v)_x = s_rho
-//!   m_t   + (m v)_x   = (rho v_f - m)/tau + s_m          [= rho (V(rho) - v)/tau + s_m]
+//!   m_t   + (m v)_x   = rho (V+(rho) - v)/tau + s_m      [= (rho v_f - m)/tau for rho <= rho_m]
 //! ```
-//! `V(rho) = v_f - p(rho)`, so the relaxation source is linear in `U`. The forcing
+//! `V+(rho) = max(v_f - p(rho), 0)` (the paper's `V = v_f - p` on `rho <= rho_m`, standing
+//! still above, where the characteristic inlet and the forcing can push a jam; `source.rs`),
+//! so the relaxation source is linear in `U` on the paper's domain. It is explicit, with steps
+//! of at most `tau/2` (`relaxation_dt_limit`; a longer `dt` is taken as substeps). The forcing
 //! `(eta_q, eta_v)` of the paper's eqs. (flux)-(velocity) enters as
 //! `s_rho = (eta_q - rho eta_v)/v` and `s_m = s_rho (w + gamma p) + rho eta_v`.
 //!
@@ -64,7 +67,9 @@ mod vacuum;
 pub use crate::grid::Grid;
 pub use balance::{MassBalance, StepReport};
 pub use error::StepError;
-pub use settings::{InletKind, Order, SecondOrderScheme, StepSettings};
+pub use settings::{
+    InletKind, Order, RELAXATION_DT_FRACTION, SecondOrderScheme, StepSettings, relaxation_dt_limit,
+};
 pub use source::Forcing;
 
 use crate::dispatch::Isa;
@@ -114,7 +119,7 @@ impl ArzPlant {
         settings: StepSettings,
         dt: f64,
     ) -> Result<Self, StepError> {
-        let checks: [(&'static str, f64, bool, &'static str); 6] = [
+        let checks: [(&'static str, f64, bool, &'static str); 7] = [
             (
                 "dt",
                 dt,
@@ -146,6 +151,13 @@ impl ArzPlant {
                 "must be in (0, rho_m)",
             ),
             ("tau", segment.tau, segment.tau > 0.0, "must be > 0"),
+            (
+                "dt",
+                dt,
+                dt <= relaxation_dt_limit(segment.tau) * f64::from(settings.max_substeps),
+                "must be <= max_substeps * tau/2: the explicit relaxation takes steps of at most \
+                 tau/2 (RELAXATION_DT_FRACTION), as substeps of a longer dt",
+            ),
         ];
         for (field, value, ok, rule) in checks {
             if !ok {
@@ -346,8 +358,9 @@ impl ArzPlant {
     pub fn fallback_steps(&self) -> u64 {
         self.fallback_steps
     }
-    /// First-order steps redone without the forcing in the cells it would have emptied or
-    /// reversed (the a-posteriori source limiter; 0 on ordinary runs).
+    /// First-order steps redone without the forcing, or with the relaxation implicit, in the
+    /// cells their sources would have emptied or reversed (the a-posteriori source limiter; 0
+    /// on ordinary runs).
     pub fn source_limited_steps(&self) -> u64 {
         self.source_limited_steps
     }

@@ -98,6 +98,23 @@ impl Default for StepSettings {
     }
 }
 
+/// The largest step as a fraction of the relaxation time `tau`: `dt <= tau/2`.
+///
+/// The relaxation `v_t = (V+(rho) - v)/tau` is explicit in every scheme (plant/source.rs). One
+/// Euler step of it moves `v` a fraction `dt/tau` of the way to `V+ >= 0`, monotone only for
+/// `dt <= tau`; it is added to the flux update of the same step, evaluated on the old state, so
+/// a cell that a jam front stops within the step (flux update `v* ~ 0`) loses another
+/// `(dt/tau) (v - V+)` and goes backwards unless `dt/tau` is small. Half of `tau` leaves that
+/// margin. Measured (`simulate fdi --set segment.tau=1 --set numerics.dx=100`, CFL step 1.3 s):
+/// `v = -4.6 m/s` at t = 10 s before the cap, runs through at 0.5 s and at 0.25 s. The paper's
+/// `tau = 60 s` never meets it (CFL steps are below 3 s up to dx = 100 m).
+pub const RELAXATION_DT_FRACTION: f64 = 0.5;
+
+/// `RELAXATION_DT_FRACTION * tau`, the largest plant step the relaxation time allows [s].
+pub fn relaxation_dt_limit(tau: f64) -> f64 {
+    RELAXATION_DT_FRACTION * tau
+}
+
 impl StepSettings {
     /// The fixed step `dt = cfl dx / (margin * max_speed)`.
     pub fn dt_for(&self, dx: f64, max_speed: f64, margin: f64) -> f64 {

@@ -6,12 +6,13 @@ use super::ArzPlant;
 use super::balance::StepReport;
 use super::error::StepError;
 use super::pressure::{Pressure, PressureLaw};
-use super::settings::{Order, SecondOrderScheme};
-use super::source::Forcing;
+use super::settings::{Order, SecondOrderScheme, relaxation_dt_limit};
+use super::source::{Forcing, relaxation};
 use super::stage::{EULER, HANCOCK, MUSCL, StageFluxes, stage};
 use super::update::{
     VELOCITY_TOLERANCE, admissible_or_vacuum, euler_checked, rk_average, rk_predict,
 };
+use super::vacuum::velocity;
 use crate::dispatch::{self, Kernel};
 
 /// One step's arithmetic ([`ArzPlant::advance`]) as a kernel, compiled per instruction set.
@@ -61,7 +62,8 @@ impl ArzPlant {
             }
         }
         if self.settings.max_substeps > 1
-            && self.last_speed * self.dt > self.settings.cfl * self.grid.dx
+            && (self.last_speed * self.dt > self.settings.cfl * self.grid.dx
+                || self.dt > relaxation_dt_limit(self.tau))
         {
             return self.subcycle(d0, d1, forcing, self.last_speed);
         }
@@ -74,10 +76,12 @@ impl ArzPlant {
     }
 
     /// Substeps that cover `span` at wave speed `speed` within the CFL number (at least 2, with a
-    /// 5 % margin for the speed to grow within the step).
+    /// 5 % margin for the speed to grow within the step), each at most `tau/2`
+    /// ([`super::relaxation_dt_limit`]).
     fn substeps_for(&self, speed: f64, span: f64) -> f64 {
         (1.05 * speed * span / (self.settings.cfl * self.grid.dx))
             .ceil()
+            .max((span / relaxation_dt_limit(self.tau)).ceil())
             .max(2.0)
     }
 
@@ -223,11 +227,18 @@ impl ArzPlant {
     }
 
     /// One explicit Euler step on first-order fluxes into the stage arrays, swapped in when
-    /// every cell is admissible (vacuum included). A step that the forcing alone would make
-    /// inadmissible (it removes vehicles or speed a nearly empty cell does not have) is redone
-    /// once without the forcing in the offending cells (an a-posteriori source limiter; the
-    /// fluxes are the same, the flux update alone keeps `rho >= 0` and `v >= 0` under the CFL
-    /// condition); the source total counts what was applied, so vehicles stay conserved.
+    /// every cell is admissible (vacuum included). A step whose sources would make a cell
+    /// inadmissible is redone in the offending cells only (an a-posteriori source limiter; the
+    /// fluxes are the same, and the flux update alone keeps `rho >= 0` and `v >= 0` under the
+    /// CFL condition):
+    /// 1. without the forcing there (it removes vehicles or speed a nearly empty cell does not
+    ///    have);
+    /// 2. if still inadmissible, with the relaxation taken point-implicitly on the flux update
+    ///    there ([`Self::implicit_relaxation`]: a jam front that stops the cell within the step
+    ///    while the explicit relaxation, evaluated on the old state, still brakes it).
+    ///
+    /// The source total counts what was applied, so vehicles stay conserved (the relaxation
+    /// moves `m` only).
     #[inline(always)]
     fn first_order_step<P: Pressure>(
         &mut self,
@@ -241,15 +252,70 @@ impl ArzPlant {
         if self.euler_into_stage(pr, dt) {
             return Ok(self.accept_euler(s, dt));
         }
-        if forcing.is_some() && self.stage_finite() && self.mark_source_off(pr) {
-            let s = stage::<P, EULER>(self, pr, false, q_total, t0, forcing, true)?;
-            self.source_off.fill(false);
+        self.limited_first_order_step(pr, q_total, forcing, s)
+    }
+
+    /// Steps 1 and 2 of [`Self::first_order_step`], after its Euler update left the admissible
+    /// set (`s`: that update's stage).
+    #[cold]
+    fn limited_first_order_step<P: Pressure>(
+        &mut self,
+        pr: P,
+        q_total: f64,
+        forcing: Option<&dyn Forcing>,
+        mut s: StageFluxes,
+    ) -> Result<StepReport, StepError> {
+        let (dt, t0) = (self.dt, self.t);
+        if !(self.stage_finite() && self.mark_source_off(pr)) {
+            return Err(self.state_error(true));
+        }
+        if forcing.is_some() {
+            s = stage::<P, EULER>(self, pr, false, q_total, t0, forcing, true)?;
             if self.euler_into_stage(pr, dt) {
+                self.source_off.fill(false);
                 self.source_limited_steps += 1;
                 return Ok(self.accept_euler(s, dt));
             }
         }
+        // the cells still inadmissible, their forcing (if any) off: implicit relaxation there
+        let ok = self.stage_finite() && self.mark_source_off(pr) && self.implicit_relaxation(pr);
+        self.source_off.fill(false);
+        if ok {
+            self.source_limited_steps += 1;
+            return Ok(self.accept_euler(s, dt));
+        }
         Err(self.state_error(true))
+    }
+
+    /// In each cell `source_off` marks (whose `d_rho`, `d_m` hold the flux divergence plus the
+    /// explicit relaxation `r(U^n)`, no forcing), replaces the stage state by the flux update
+    /// `U* = U^n + dt (D - (0, r(U^n)))` relaxed point-implicitly:
+    /// ```text
+    ///   v^{n+1} = (v* + k V+(rho*)) / (1 + k),   k = dt/tau,   rho^{n+1} = rho*
+    /// ```
+    /// a convex combination of `v* >= 0` and `V+ >= 0`, so admissible for any `k` (backward
+    /// Euler of `v_t = (V+ - v)/tau` on the flux update). True when every cell is admissible.
+    fn implicit_relaxation<P: Pressure>(&mut self, pr: P) -> bool {
+        let (dt, rho_vac, v_f) = (self.dt, self.rho_vac(), self.fd.v_f);
+        let inv_tau = 1.0 / self.tau;
+        let k = dt * inv_tau;
+        for i in 0..self.grid.n {
+            if !self.source_off[i] {
+                continue;
+            }
+            let (r, mm) = (self.rho[i], self.m[i]);
+            let v = velocity(pr, r, mm, rho_vac, v_f);
+            let rs = self.rho1[i];
+            if rs <= rho_vac {
+                continue;
+            }
+            let ms = mm + dt * (self.d_m[i] - relaxation(r, mm, v, v_f, inv_tau));
+            let p = pr.p(rs);
+            let vs = ms / rs - p;
+            let vn = (vs + k * (v_f - p).max(0.0)) / (1.0 + k);
+            self.m1[i] = rs * (vn + p);
+        }
+        (0..self.grid.n).all(|i| admissible_or_vacuum(pr, self.rho1[i], self.m1[i], rho_vac))
     }
 
     /// `U^(1) = U + dt L(U)` into the stage arrays; true when every cell is admissible.

@@ -178,6 +178,7 @@ pub fn summary_value(detection: bool) -> Summary {
             to: 1,
         }],
         fallback_steps: 0,
+        source_limited_steps: 0,
         warnings: vec!["synthetic data: <not> from a simulation & only for tests".into()],
         sensors: vec![SensorSummary {
             position_m: L,

@@ -9,7 +9,9 @@
 //!   speeds alone do not do: a meter that holds traffic back leaves free flow upstream, measured
 //!   at 28 m/s in case II (`v_f = 32 + 2.5`), so a step from the equilibria needed substeps on
 //!   half the steps (docs/DEVIATIONS.md, 10). Should the state still outrun it, the plant redoes
-//!   the step as substeps (`numerics.max_substeps`).
+//!   the step as substeps (`numerics.max_substeps`). Both are capped at
+//!   `dt_relax = segment.tau / 2`, the explicit relaxation's limit
+//!   ([`rampguard_model::relaxation_dt_limit`]); an explicit `numerics.dt` above it is refused.
 //! - **Loop period**: `numerics.sample_dt`, else the plant step.
 //! - **Steps**: `ceil(t_end/dt - 1e-9)`, at least 1; the loop samples `t_k = k dt` for
 //!   `k = 0..=steps`.
@@ -21,7 +23,7 @@ mod work;
 pub use work::{LimitsSettings, MAX_LIMIT, Work};
 
 use rampguard_model::field::{FieldError, num};
-use rampguard_model::{ModeConstants, TrafficMode};
+use rampguard_model::{ModeConstants, TrafficMode, relaxation_dt_limit};
 
 use crate::Scenario;
 
@@ -67,6 +69,7 @@ impl Clock {
         let speed = consts.iter().map(max_wave_speed).fold(0.0, f64::max);
         let dt_cfl = n.cfl * n.dx / speed;
         let mut errors = Vec::new();
+        let dt_relax = relaxation_dt_limit(seg.tau);
         let plant_dt = match n.dt {
             Some(dt) if dt > dt_cfl => {
                 errors.push(FieldError::new(
@@ -75,6 +78,17 @@ impl Clock {
                     format!(
                         "exceeds the CFL limit cfl*dx/max|lambda| = {} s at the modes' equilibria",
                         num(dt_cfl)
+                    ),
+                ));
+                dt
+            }
+            Some(dt) if dt > dt_relax => {
+                errors.push(FieldError::new(
+                    "numerics.dt",
+                    num(dt),
+                    format!(
+                        "exceeds segment.tau/2 = {} s, the explicit relaxation's step limit",
+                        num(dt_relax)
                     ),
                 ));
                 dt
@@ -89,11 +103,12 @@ impl Clock {
                     .map(|m| m.v_f + hw)
                     .fold(0.0, f64::max);
                 let bound = n.cfl * n.dx / (seg.gamma.max(1.0) * v_max);
-                if bound.is_finite() && bound > 0.0 {
+                let cfl = if bound.is_finite() && bound > 0.0 {
                     est.min(bound)
                 } else {
                     est
-                }
+                };
+                cfl.min(dt_relax)
             }
         };
         if !(plant_dt.is_finite() && plant_dt > 0.0) {

@@ -64,6 +64,13 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f
             plant.fallback_steps()
         ));
     }
+    if plant.source_limited_steps() > 0 {
+        warnings.push(format!(
+            "{} first-order steps limited their sources in some cells (the forcing dropped, or \
+             the relaxation taken implicitly) to keep rho >= 0 and v >= 0",
+            plant.source_limited_steps()
+        ));
+    }
     let at = &sc.attack;
     let effective_s = sim.effective_time();
     // x_s / v* of the scheduled mode at the effective time, for the sensor nearest the inlet
@@ -176,6 +183,7 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f
             })
             .collect(),
         fallback_steps: plant.fallback_steps(),
+        source_limited_steps: plant.source_limited_steps(),
         warnings,
         sensors: sensor_summaries(sim),
         units: units(),

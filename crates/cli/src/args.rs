@@ -52,6 +52,10 @@ pub enum Command {
         /// campaign.json then says `partial: true`.
         #[arg(long)]
         partial: bool,
+        /// Replace another campaign's outputs in --out (what a campaign writes is cleared first;
+        /// an earlier merge of the same shards is replaced without it)
+        #[arg(long)]
+        force: bool,
     },
     /// Redraw the plots and report.html of a saved run, campaign or design directory.
     Report {

@@ -24,7 +24,12 @@ fn main() -> ExitCode {
         Command::Design(a) => commands::design::design(a),
         Command::Report { dir } => commands::report::report(&dir),
         Command::Campaign(a) => commands::campaign::campaign(a),
-        Command::Merge { dirs, out, partial } => commands::campaign::merge(&dirs, &out, partial),
+        Command::Merge {
+            dirs,
+            out,
+            partial,
+            force,
+        } => commands::campaign::merge(&dirs, &out, partial, force),
         Command::Monitor(a) => commands::monitor::monitor(a),
         Command::Replay(a) => commands::monitor::replay(a),
     };

@@ -142,7 +142,30 @@ fn merge_refusals_name_the_shard_and_exit_2() {
     assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
     let cj = std::fs::read_to_string(out.join("campaign.json")).unwrap();
     assert!(cj.contains("\"partial\": false"), "{cj}");
-    for d in [s1, s2, out] {
+    // into a directory with another campaign (shard 2/2 is another spec: its shard): refused,
+    // exit 2, the directory untouched; --force replaces it
+    let before = std::fs::read_to_string(s2.join("cases.jsonl")).unwrap();
+    let other = tmp_dir("other");
+    let o = campaign(&other, &["--shard", "1/3"]);
+    assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
+    let pother = other.display().to_string();
+    let o = rampguard(&["merge", &p1, &p2, "--out", &pother]);
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("holds another campaign") && err.contains("--force"),
+        "{err}"
+    );
+    assert!(other.join("spec.json").exists());
+    let o = rampguard(&["merge", &p1, &p2, "--out", &pother, "--force"]);
+    assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
+    let cj = std::fs::read_to_string(other.join("campaign.json")).unwrap();
+    assert!(cj.contains("\"partial\": false"), "{cj}");
+    assert_eq!(
+        std::fs::read_to_string(s2.join("cases.jsonl")).unwrap(),
+        before
+    );
+    for d in [s1, s2, out, other] {
         let _ = std::fs::remove_dir_all(d);
     }
 }

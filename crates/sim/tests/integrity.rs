@@ -204,7 +204,7 @@ fn merge_takes_each_shard_of_one_spec_exactly_once() {
     );
     assert!(!out.exists(), "a refused merge writes nothing");
     // the partial merge says so
-    let rep = merge_shards(&[s1.clone(), s2.clone()], &out, true).unwrap();
+    let rep = merge_shards(&[s1.clone(), s2.clone()], &out, true, false).unwrap();
     assert!(rep.partial);
     assert_eq!((rep.cases, rep.cases_total), (3, 4));
     let cj = std::fs::read_to_string(out.join("campaign.json")).unwrap();
@@ -278,6 +278,26 @@ fn merge_takes_each_shard_of_one_spec_exactly_once() {
         v
     };
     assert_eq!(json(&out), json(&full));
+
+    // merged again into its own directory: replaced; into another campaign's: refused, naming
+    // the differing field, and the other campaign is left as it was, unless --force
+    merge(&[s1.clone(), s2.clone()], &out).unwrap();
+    assert_eq!(json(&out), json(&full));
+    let before = std::fs::read_to_string(o2.join("spec.json")).unwrap();
+    let e = merge(&[s1.clone(), s2.clone()], &o2).unwrap_err();
+    assert!(matches!(e, CampaignError::OtherCampaign { .. }), "{e:?}");
+    let e = name(e);
+    assert!(
+        e.contains("decision.threshold (0.05 there, 0.14 here)") && e.contains("--force"),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(o2.join("spec.json")).unwrap(),
+        before
+    );
+    let rep = merge_shards(&[s1.clone(), s2.clone()], &o2, false, true).unwrap();
+    assert!(!rep.partial);
+    assert_eq!(json(&o2), json(&full));
     for d in [full, s1, s2, out, t3, o2] {
         let _ = std::fs::remove_dir_all(d);
     }

@@ -85,8 +85,8 @@ pub fn campaign(a: CampaignArgs) -> Result<(), Failure> {
 }
 
 /// `rampguard merge`: every shard exactly once, complete and of one spec, unless `partial`.
-pub fn merge(dirs: &[PathBuf], out: &Path, partial: bool) -> Result<(), Failure> {
-    let rep = rampguard_sim::campaign::merge_shards(dirs, out, partial)?;
+pub fn merge(dirs: &[PathBuf], out: &Path, partial: bool, force: bool) -> Result<(), Failure> {
+    let rep = rampguard_sim::campaign::merge_shards(dirs, out, partial, force)?;
     if rep.bad_lines > 0 {
         eprintln!(
             "warning: {} unreadable line(s) of the shards' cases.jsonl left out",

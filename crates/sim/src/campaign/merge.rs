@@ -9,13 +9,14 @@ use rampguard_schema::{CampaignReport, CaseRecord, SpecFile, Timings};
 use super::engine::OPERATING_POINT_FILE;
 use super::integrity::differences;
 use super::jsonl::{check_hashes, read_lines};
-use super::outdir::canonical;
+use super::outdir::{canonical, prepare_merge};
 use super::output::{Marks, read_operating_points, read_spec, write_outputs_marked};
 use super::{CampaignError, io_err};
 
-/// [`merge_shards`] of complete shards only (`partial` false).
+/// [`merge_shards`] of complete shards only (`partial` false), into a directory that holds no
+/// other campaign (`force` false).
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<CampaignReport, CampaignError> {
-    merge_shards(dirs, out, false)
+    merge_shards(dirs, out, false, false)
 }
 
 /// A shard directory as merge reads it.
@@ -93,11 +94,13 @@ fn check_shards(dirs: &[PathBuf], out: &Path, partial: bool) -> Result<Vec<Shard
 /// [`CampaignError::IncompleteShard`] otherwise); shards with different operating points.
 /// With `partial`, `campaign.json` has `partial: true` when a shard or a case is missing. Bad
 /// lines of the shards are left out and counted in `bad_lines`. Timings: cases, simulations and
-/// wall time summed, threads the largest.
+/// wall time summed, threads the largest. `out` holding another campaign is refused unless
+/// `force` ([`super::outdir::prepare_merge`]).
 pub fn merge_shards(
     dirs: &[PathBuf],
     out: &Path,
     partial: bool,
+    force: bool,
 ) -> Result<CampaignReport, CampaignError> {
     let shards = check_shards(dirs, out, partial)?;
     let first = &shards[0];
@@ -168,15 +171,16 @@ pub fn merge_shards(
             });
         }
     }
-    std::fs::create_dir_all(out).map_err(|e| io_err("create", out, e))?;
-    let mut seen = BTreeSet::new();
-    recs.retain(|r| seen.insert(r.index));
-    recs.sort_by_key(|r| r.index);
     let merged = SpecFile {
         shard: None,
         limited: false,
         ..sf
     };
+    prepare_merge(out, &merged, force)?;
+    std::fs::create_dir_all(out).map_err(|e| io_err("create", out, e))?;
+    let mut seen = BTreeSet::new();
+    recs.retain(|r| seen.insert(r.index));
+    recs.sort_by_key(|r| r.index);
     let write = |name: &str, text: String| -> Result<(), CampaignError> {
         let p = out.join(name);
         std::fs::write(&p, text).map_err(|e| io_err("write", &p, e))

@@ -71,12 +71,7 @@ pub fn prepare(
     force: bool,
 ) -> Result<Prepared, CampaignError> {
     if force {
-        for f in campaign_files() {
-            let p = dir.join(f);
-            if p.exists() {
-                std::fs::remove_file(&p).map_err(|e| io_err("remove", &p, e))?;
-            }
-        }
+        remove_campaign_files(dir)?;
         return Ok(Prepared::default());
     }
     let jsonl = dir.join("cases.jsonl");
@@ -118,6 +113,46 @@ pub fn prepare(
         done: lines.records.iter().map(|r| r.index).collect(),
         bad_lines: lines.bad.len(),
     })
+}
+
+/// Makes `dir` ready for a merge that writes the campaign `here` (the shards' spec, no shard):
+/// - `force`, or a directory that holds `here` already (an earlier merge of these shards):
+///   what a campaign writes is removed, so no stale file of the earlier merge is left;
+/// - a directory holding another campaign ([`CampaignError::OtherCampaign`], naming the first
+///   differing field) or a `cases.jsonl` without `spec.json` ([`CampaignError::NoSpec`]) is
+///   refused, and nothing is written.
+pub fn prepare_merge(dir: &Path, here: &SpecFile, force: bool) -> Result<(), CampaignError> {
+    if !force {
+        match read_spec_file(dir)? {
+            Some(there) => {
+                let diff = full_differences(&there, here);
+                if !diff.is_empty() {
+                    return Err(CampaignError::OtherCampaign {
+                        dir: dir.to_path_buf(),
+                        diff,
+                    });
+                }
+            }
+            None if dir.join("cases.jsonl").exists() => {
+                return Err(CampaignError::NoSpec {
+                    dir: dir.to_path_buf(),
+                });
+            }
+            None => {}
+        }
+    }
+    remove_campaign_files(dir)
+}
+
+/// Removes what a campaign writes ([`campaign_files`]) from `dir`; nothing else is touched.
+fn remove_campaign_files(dir: &Path) -> Result<(), CampaignError> {
+    for f in campaign_files() {
+        let p = dir.join(f);
+        if p.exists() {
+            std::fs::remove_file(&p).map_err(|e| io_err("remove", &p, e))?;
+        }
+    }
+    Ok(())
 }
 
 /// `path` made absolute and free of `.`, `..` and symbolic links; for a path that does not

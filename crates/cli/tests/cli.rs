@@ -583,3 +583,35 @@ fn counts_on_the_command_line_are_bounded_and_named() {
         );
     }
 }
+
+/// A preset's threshold was calibrated on that preset's nominal twins: `run` says so when
+/// `--set` changes what the nominal statistic depends on (the sensors, the grid, ...), and not
+/// when it changes only the attack or the seed (the twins are attack-free).
+#[test]
+fn run_flags_a_preset_threshold_that_the_overrides_outdate() {
+    let dir = tmp_dir("stale-threshold");
+    let d = dir.display().to_string();
+    let warned = |sets: &[&str]| {
+        let mut a = vec!["run", "fdi", "--no-plots", "--force", "--out", &d];
+        for s in sets {
+            a.extend(["--set", s]);
+        }
+        let o = rampguard(&a);
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(0), "{sets:?}: {err}");
+        err.lines()
+            .find(|l| l.starts_with("warning: decision.threshold"))
+            .map(str::to_string)
+    };
+    let w = warned(&[r#"sensors=[{position_m = 1000, measures = ["flow", "speed"]}]"#])
+        .expect("a sensor change outdates the threshold");
+    assert!(
+        w.contains("changed its sensors") && w.contains("rampguard calibrate"),
+        "{w}"
+    );
+    let w = warned(&["uncertainty.noise.level=0.05"]).expect("so does the noise");
+    assert!(w.contains("changed its uncertainty"), "{w}");
+    assert_eq!(warned(&["attack.onset_s=250", "seed=9"]), None);
+    assert_eq!(warned(&["numerics.dx=10", "decision.threshold=0.2"]), None);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -119,6 +119,34 @@ impl Scenario {
         self.decision = report.decision;
         Ok(())
     }
+
+    /// The first top-level section (`sensors`, `detector`, `numerics`, ...) in which `self`
+    /// differs from `base` while keeping `base`'s decision settings, among those the nominal
+    /// distribution of the detector's statistic depends on: everything but the name, the
+    /// description, the seed, the attack, the outputs and the limits. A threshold calibrated on
+    /// `base`'s nominal twins has an unknown false-alarm rate on such a scenario (`None`: it
+    /// still applies, or the decision was changed too).
+    pub fn calibration_outdated_by(&self, base: &Scenario) -> Option<&'static str> {
+        if self.decision != base.decision {
+            return None;
+        }
+        let sections: [(&'static str, bool); 10] = [
+            ("segment", self.segment != base.segment),
+            ("modes", self.modes != base.modes),
+            ("schedule", self.schedule != base.schedule),
+            ("control", self.control != base.control),
+            ("supervisor", self.supervisor != base.supervisor),
+            ("uncertainty", self.uncertainty != base.uncertainty),
+            ("initial", self.initial != base.initial),
+            ("numerics", self.numerics != base.numerics),
+            ("sensors", self.sensor_list() != base.sensor_list()),
+            ("detector", self.detector != base.detector),
+        ];
+        sections
+            .iter()
+            .find(|(_, changed)| *changed)
+            .map(|(s, _)| *s)
+    }
 }
 
 fn parse_from(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {

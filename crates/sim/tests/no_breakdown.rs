@@ -106,7 +106,6 @@ mod envelope {
     //! end without a breakdown and conserves vehicles to 1e-10.
 
     use proptest::prelude::*;
-    use rampguard_sim::{Scenario, SimError, run};
 
     /// The paper's modes have q* = 0.75 of their capacity (gamma = 1: q_c = rho_m v_f / 4 and
     /// q* = rho* v_f / 4 with rho* = 0.12, rho_m = 0.16), so `q_s = q*(1 + offset)` spans 0 to
@@ -166,19 +165,7 @@ mod envelope {
         #![proptest_config(ProptestConfig { cases: super::cases_or(32), ..ProptestConfig::default() })]
         #[test]
         fn scenarios_in_the_envelope_never_break_down_and_conserve(sets in sets()) {
-            let sc = match Scenario::load_with_overrides("fdi", &sets) {
-                Ok(s) => s,
-                Err(e) => return Err(TestCaseError::fail(format!("{sets:?}: refused: {e}"))),
-            };
-            match run(&sc, None) {
-                Ok(r) => {
-                    let c = &r.summary.conservation;
-                    prop_assert!(c.relative_error <= 1e-10, "{sets:?}: balance {:e}", c.relative_error);
-                    prop_assert!(r.timeseries.last().unwrap().signals.t >= 299.0);
-                }
-                Err(SimError::Invalid(e)) => prop_assert!(false, "{sets:?}: refused: {e:?}"),
-                Err(e) => prop_assert!(false, "{sets:?}: {e}"),
-            }
+            super::runs_through_and_conserves(&sets, &[])?;
         }
     }
 }
@@ -195,7 +182,6 @@ mod physics {
     //! `tau/2`, `rampguard_model::RELAXATION_DT_FRACTION`).
 
     use proptest::prelude::*;
-    use rampguard_sim::{Scenario, SimError, run};
 
     fn sensors() -> impl Strategy<Value = String> {
         let one = (
@@ -284,29 +270,44 @@ mod physics {
         #![proptest_config(ProptestConfig { cases: super::cases_or(24), ..ProptestConfig::default() })]
         #[test]
         fn physical_envelope_never_breaks_down_and_conserves(sets in sets()) {
-            let sc = match Scenario::load_with_overrides("fdi", &sets) {
-                Ok(s) => s,
-                Err(e) => return Err(TestCaseError::fail(format!("{sets:?}: refused: {e}"))),
-            };
-            match run(&sc, None) {
-                Ok(r) => {
-                    let c = &r.summary.conservation;
-                    prop_assert!(c.relative_error <= 1e-10, "{sets:?}: balance {:e}", c.relative_error);
-                    prop_assert!(r.timeseries.last().unwrap().signals.t >= 299.0);
-                }
-                Err(SimError::Invalid(e)) => {
-                    // demand beyond 150 % of a mode's capacity (which gamma moves) is outside
-                    // the envelope, and refused as such; any other refusal is a failure
-                    let demand = e.iter().all(|f| f.path == "uncertainty.mainline.offset");
-                    if !demand {
-                        prop_assert!(false, "{sets:?}: refused: {e:?}");
-                    }
-                    prop_assume!(demand);
-                }
-                Err(e) => prop_assert!(false, "{sets:?}: {e}"),
-            }
+            // demand beyond 150 % of a mode's capacity (which gamma moves) is outside the
+            // envelope, and refused as such; any other refusal is a failure
+            super::runs_through_and_conserves(&sets, &["uncertainty.mainline.offset"])?;
         }
     }
+}
+
+/// The `fdi` preset with `sets` validates, runs to its end (300 s) and conserves vehicles to
+/// 1e-10. A refusal that names only paths in `outside` (the envelope's edge) is skipped; any
+/// other refusal or error fails.
+fn runs_through_and_conserves(
+    sets: &[String],
+    outside: &[&str],
+) -> Result<(), proptest::test_runner::TestCaseError> {
+    use proptest::prelude::*;
+    use rampguard_sim::SimError;
+    let sc = match Scenario::load_with_overrides("fdi", sets) {
+        Ok(s) => s,
+        Err(e) => return Err(TestCaseError::fail(format!("{sets:?}: refused: {e}"))),
+    };
+    match rampguard_sim::run(&sc, None) {
+        Ok(r) => {
+            let c = &r.summary.conservation;
+            prop_assert!(
+                c.relative_error <= 1e-10,
+                "{sets:?}: balance {:e}",
+                c.relative_error
+            );
+            prop_assert!(r.timeseries.last().unwrap().signals.t >= 299.0);
+        }
+        Err(SimError::Invalid(e)) => {
+            let edge = e.iter().all(|f| outside.contains(&f.path.as_str()));
+            prop_assert!(edge, "{sets:?}: refused: {e:?}");
+            prop_assume!(false, "outside the envelope");
+        }
+        Err(e) => prop_assert!(false, "{sets:?}: {e}"),
+    }
+    Ok(())
 }
 
 /// The case count: `PROPTEST_CASES` when set (to explore, with a fresh `PROPTEST_RNG_SEED`),

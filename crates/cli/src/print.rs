@@ -161,7 +161,7 @@ pub fn campaign(rep: &CampaignReport, out: &Path) {
                 .join(" ")
         };
         let d = &g.detection;
-        println!("group         {name}");
+        println!("group         {name} (at the scenario's own decision rule and threshold)");
         println!(
             "  detection   {:.3} [{:.3}, {:.3}] ({} of {}, {} missed)",
             d.value, d.lo, d.hi, d.count, d.trials, g.misses
@@ -181,6 +181,9 @@ pub fn campaign(rep: &CampaignReport, out: &Path) {
         println!("  FAR sample  {:.4} [{:.4}, {:.4}]", s.value, s.lo, s.hi);
         if let Some(a) = g.auc {
             println!("  AUC         {a:.3}");
+        }
+        if let Some(op) = &g.operating_point {
+            operating_point(op);
         }
     }
     if let (Some(a), Some(c), Some(w)) = (rep.auc, rep.auc_causal, rep.auc_window) {
@@ -213,5 +216,37 @@ fn hypothesis_text(h: &str) -> String {
     match h {
         "previous" => "the previous mode's (a blocked switch)".into(),
         m => format!("mode {m}'s"),
+    }
+}
+
+/// A group's operating point: the threshold calibrated on held-out nominal twins, and what it
+/// gives on the evaluated runs (the honest detection figures of a campaign).
+fn operating_point(op: &rampguard_sim::schema::OperatingPoint) {
+    let rate = |r: &rampguard_detect::Rate| {
+        format!(
+            "{:.3} [{:.3}, {:.3}] ({} of {})",
+            r.value, r.lo, r.hi, r.count, r.trials
+        )
+    };
+    println!(
+        "  operating point: threshold {:.6} on r, calibrated on held-out nominal twins for a \
+         per-run false-alarm rate of {:.1} %",
+        op.threshold,
+        100.0 * op.far_target
+    );
+    println!("    detection {}", rate(&op.detection));
+    println!(
+        "    twins     {} alarmed (the evaluated runs' nominal twins)",
+        rate(&op.false_alarm_per_run)
+    );
+    if let (Some(d), Some(b)) = (&op.delay_s, &op.delay_after_bound_s) {
+        println!(
+            "    delay     median {:.1} s after the effective time (p10 {:.1}, p90 {:.1}), median \
+             {:.1} s after the measured causal bound",
+            d.p50, d.p10, d.p90, b.p50
+        );
+    }
+    if let Some(i) = &op.isolation {
+        println!("    isolation {} named the law the meter applied", rate(i));
     }
 }

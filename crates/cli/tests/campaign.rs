@@ -103,7 +103,16 @@ fn merge_refusals_name_the_shard_and_exit_2() {
     let out = tmp_dir("merged");
     for (d, sh) in [(&s1, "1/2"), (&s2, "2/2")] {
         let o = campaign(d, &["--shard", sh]);
-        assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
+        let (stdout, err) = text(&o);
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        // the held-out operating point is printed beside the scenario's own threshold
+        for line in [
+            "at the scenario's own decision rule and threshold",
+            "operating point: threshold",
+            "alarmed (the evaluated runs' nominal twins)",
+        ] {
+            assert!(stdout.contains(line), "{stdout} lacks {line}");
+        }
     }
     let (p1, p2, po) = (
         s1.display().to_string(),

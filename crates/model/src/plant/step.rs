@@ -276,9 +276,14 @@ impl ArzPlant {
                 self.source_limited_steps += 1;
                 return Ok(self.accept_euler(s, dt));
             }
+            // mark the cells still inadmissible (their forcing, when they were marked before,
+            // is off in this stage)
+            if !(self.stage_finite() && self.mark_source_off(pr)) {
+                self.source_off.fill(false);
+                return Err(self.state_error(true));
+            }
         }
-        // the cells still inadmissible, their forcing (if any) off: implicit relaxation there
-        let ok = self.stage_finite() && self.mark_source_off(pr) && self.implicit_relaxation(pr);
+        let ok = self.implicit_relaxation(pr);
         self.source_off.fill(false);
         if ok {
             self.source_limited_steps += 1;
@@ -287,9 +292,10 @@ impl ArzPlant {
         Err(self.state_error(true))
     }
 
-    /// In each cell `source_off` marks (whose `d_rho`, `d_m` hold the flux divergence plus the
-    /// explicit relaxation `r(U^n)`, no forcing), replaces the stage state by the flux update
-    /// `U* = U^n + dt (D - (0, r(U^n)))` relaxed point-implicitly:
+    /// In each cell `source_off` marks (whose `d_rho`, `d_m` hold the flux divergence, the
+    /// explicit relaxation `r(U^n)` and whatever forcing the stage kept there), replaces the
+    /// stage state by that update without the relaxation, `U* = U^n + dt (D - (0, r(U^n)))`,
+    /// relaxed point-implicitly:
     /// ```text
     ///   v^{n+1} = (v* + k V+(rho*)) / (1 + k),   k = dt/tau,   rho^{n+1} = rho*
     /// ```

@@ -25,6 +25,29 @@ pub fn load(a: &ScenarioArgs) -> Result<Scenario, Failure> {
     Ok(s)
 }
 
+/// The scenario of `a` with its decision taken from `calibration` (a `calibration.json`, checked
+/// against the scenario's detector and sensors). Without one, a warning when `--set` changed
+/// what the file's calibrated threshold depends on ([`Scenario::calibration_outdated_by`]): its
+/// false-alarm rate is then unknown.
+pub fn load_decided(a: &ScenarioArgs, calibration: Option<&Path>) -> Result<Scenario, Failure> {
+    let mut scenario = load(a)?;
+    if let Some(path) = calibration {
+        let cal = read_calibration(path)?;
+        scenario.apply_calibration(&cal, &path.display().to_string())?;
+    } else if !a.sets.is_empty()
+        && let Ok(base) = Scenario::load_with_overrides(&a.scenario, &[])
+        && let Some(section) = scenario.calibration_outdated_by(&base)
+    {
+        eprintln!(
+            "warning: decision.threshold = {} comes from {} as written, and --set changed its \
+             {section}: its false-alarm rate is not known for this scenario; `rampguard \
+             calibrate` with the same --set gives a threshold for it (then --calibration)",
+            scenario.decision.threshold, a.scenario
+        );
+    }
+    Ok(scenario)
+}
+
 /// Reads a `calibration.json`.
 pub fn read_calibration(path: &Path) -> Result<CalibrationReport, Failure> {
     let text = std::fs::read_to_string(path)

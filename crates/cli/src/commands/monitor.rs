@@ -9,7 +9,7 @@ use clap::Args;
 use rampguard_monitor::{Monitor, MonitorSettings, stream};
 
 use crate::args::ScenarioArgs;
-use crate::commands::{load, read_calibration};
+use crate::commands::load_decided;
 use crate::failure::Failure;
 
 #[derive(Args)]
@@ -45,11 +45,7 @@ pub struct ReplayArgs {
 }
 
 pub fn monitor(a: MonitorArgs) -> Result<(), Failure> {
-    let mut scenario = load(&a.scenario)?;
-    if let Some(path) = &a.calibration {
-        let cal = read_calibration(path)?;
-        scenario.apply_calibration(&cal, &path.display().to_string())?;
-    }
+    let scenario = load_decided(&a.scenario, a.calibration.as_deref())?;
     let settings = MonitorSettings {
         max_gap_s: a.max_gap,
         seed: a.scenario.seed,

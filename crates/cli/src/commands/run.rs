@@ -8,27 +8,12 @@ use rampguard_sim::simulation::run_with_inputs;
 use rampguard_sim::{Clock, RunDirError, Scenario, prepare_run_dir, write_outputs};
 
 use crate::args::{RunArgs, SimulateArgs};
-use crate::commands::{load, out_dir, read_calibration};
+use crate::commands::{load, load_decided, out_dir};
 use crate::failure::Failure;
 use crate::print;
 
 pub fn run(a: RunArgs) -> Result<(), Failure> {
-    let mut scenario = load(&a.scenario)?;
-    if let Some(path) = &a.calibration {
-        let cal = read_calibration(path)?;
-        scenario.apply_calibration(&cal, &path.display().to_string())?;
-    } else if !a.scenario.sets.is_empty()
-        && let Ok(base) = Scenario::load_with_overrides(&a.scenario.scenario, &[])
-        && let Some(section) = scenario.calibration_outdated_by(&base)
-    {
-        // the threshold of the file was calibrated on its own nominal twins
-        eprintln!(
-            "warning: decision.threshold = {} comes from {} as written, and --set changed its \
-             {section}: its false-alarm rate is not known for this scenario; `rampguard \
-             calibrate` with the same --set gives a threshold for it (then --calibration)",
-            scenario.decision.threshold, a.scenario.scenario
-        );
-    }
+    let scenario = load_decided(&a.scenario, a.calibration.as_deref())?;
     let out = out_dir(a.out.as_deref(), &scenario, &a.scenario.scenario, "");
     ready(&out, &scenario, a.force)?;
     let (result, wall) = simulate_to(&scenario, true, &out)?;

@@ -629,45 +629,24 @@ impl NonlinearBank {
                 }
             }
         }
-        let channels = self.obs.len();
         let w = 1.0 / self.substeps as f64;
-        // the grid copies (open loop)
-        self.pred.iter_mut().for_each(|p| *p = 0.0);
-        let mut failed: Vec<usize> = Vec::new();
-        for (g, copy) in self.tracker.copies.iter_mut().enumerate() {
-            let row = &mut self.pred[g * channels..(g + 1) * channels];
-            if advance(
-                copy,
-                b.demand_intended,
-                self.substeps,
-                &mut self.obs,
-                w,
-                row,
-            )
-            .is_err()
-            {
-                failed.push(g);
-            }
-        }
-        // the variants
+        let channels = self.obs.len();
         let nv = self.tracker.main.len();
-        self.pred_main.iter_mut().for_each(|p| *p = 0.0);
-        let mut failed_main: Vec<usize> = Vec::new();
-        for (k, copy) in self.tracker.main.iter_mut().enumerate() {
-            let row = &mut self.pred_main[k * channels..(k + 1) * channels];
-            if advance(
-                copy,
-                b.demand_intended,
-                self.substeps,
-                &mut self.obs,
-                w,
-                row,
-            )
-            .is_err()
-            {
-                failed_main.push(k);
-            }
-        }
+        // the grid copies (open loop), then the variants
+        let failed = advance_all(
+            &mut self.tracker.copies,
+            b.demand_intended,
+            self.substeps,
+            &mut self.obs,
+            &mut self.pred,
+        );
+        let failed_main = advance_all(
+            &mut self.tracker.main,
+            b.demand_intended,
+            self.substeps,
+            &mut self.obs,
+            &mut self.pred_main,
+        );
         if !failed_main.is_empty() {
             self.recover_main(&failed_main, b.t_end)?;
         }
@@ -908,6 +887,29 @@ fn huber(u: f64, k: f64) -> f64 {
 
 /// Advances `plant` over one block with a held `demand` in `substeps` steps and adds the mean of
 /// its readings after each step to `row`.
+/// [`advance`] of every plant in `plants` over one block, plant `k`'s mean predictions into row
+/// `k` of `pred` (`pred` zeroed first; rows of `pred.len() / plants.len()` channels). Returns
+/// the indices of the plants that failed.
+fn advance_all(
+    plants: &mut [ArzPlant],
+    demand: f64,
+    substeps: usize,
+    obs: &mut ObservationMap,
+    pred: &mut [f64],
+) -> Vec<usize> {
+    pred.iter_mut().for_each(|p| *p = 0.0);
+    let channels = obs.len();
+    let w = 1.0 / substeps as f64;
+    let mut failed = Vec::new();
+    for (k, plant) in plants.iter_mut().enumerate() {
+        let row = &mut pred[k * channels..(k + 1) * channels];
+        if advance(plant, demand, substeps, obs, w, row).is_err() {
+            failed.push(k);
+        }
+    }
+    failed
+}
+
 fn advance(
     plant: &mut ArzPlant,
     demand: f64,

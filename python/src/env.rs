@@ -7,7 +7,7 @@
 //!   the smallest `n >= 1` the plant can cover (its CFL substeps within `numerics.max_substeps`).
 //! - **Action**: the ramp command `U` [veh/s], clipped to `[u_min, u_max]` (the meter's bounds,
 //!   else [`DEFAULT_U_BOUND`]), held over the period, carried by the agent channel on which the
-//!   scenario's attack acts ([`rampguard_control::AgentChannel`]).
+//!   scenario's attack acts ([`rampguard_attack::AgentChannel`]).
 //! - **Observation**: the sensors' measured readings after the period (the reading the next
 //!   period's first step uses), clipped to the stated bounds; with `full_state`, also `rho` and
 //!   `v` per cell.

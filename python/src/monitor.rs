@@ -49,25 +49,27 @@ impl PyMonitor {
 
 #[pymethods]
 impl PyMonitor {
-    /// The monitor of `scenario` (its detector and decision rule); `seed` seeds a detector
-    /// that draws random numbers (else a header's seed, else the scenario's); gaps up to
-    /// `max_gap_s` are held, longer ones reset the detector.
+    /// The monitor of `scenario`'s road, built from what its operator knows (its detector and
+    /// decision rule; never the run's seed, draws, plant or attack); gaps up to `max_gap_s` are
+    /// held, longer ones reset the detector.
     #[new]
-    #[pyo3(signature = (scenario, seed=None, max_gap_s=rampguard_monitor::DEFAULT_MAX_GAP_S, residuals=false))]
+    #[pyo3(signature = (scenario, max_gap_s=rampguard_monitor::DEFAULT_MAX_GAP_S, residuals=false))]
     fn new(
         py: Python<'_>,
         scenario: &PyScenario,
-        seed: Option<u64>,
         max_gap_s: f64,
         residuals: bool,
     ) -> PyResult<Self> {
         let settings = MonitorSettings {
             max_gap_s,
-            seed,
             residuals,
         };
-        let monitor = Monitor::new(&scenario.inner, settings).map_err(|e| match e {
-            rampguard_monitor::MonitorError::Sim(e) => errors::sim(py, e),
+        let knowledge =
+            rampguard_sim::knowledge(&scenario.inner).map_err(|e| errors::sim(py, e))?;
+        let monitor = Monitor::new(knowledge, settings).map_err(|e| match e {
+            rampguard_monitor::MonitorError::Operator(e) => {
+                errors::sim(py, rampguard_sim::SimError::Invalid(e.into()))
+            }
             e => pyo3::exceptions::PyValueError::new_err(e.to_string()),
         })?;
         Ok(Self {

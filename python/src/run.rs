@@ -66,7 +66,7 @@ fn timeseries<'py>(py: Python<'py>, r: &RunResult) -> PyResult<Bound<'py, PyDict
             .map(|s| {
                 s.detection
                     .as_ref()
-                    .map(|x| x.best_detector.clone())
+                    .map(|x| x.best_detector.to_string())
                     .unwrap_or_default()
             })
             .collect();

@@ -8,8 +8,9 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use rampguard_sim::simulation::{Signals, StepView};
+use rampguard_detect::Hypothesis;
 use rampguard_sim::causal::{CleanRecorder, first_departure, twin_readings};
+use rampguard_sim::simulation::{Signals, StepView};
 use rampguard_sim::{Recorder, Simulation, prepare};
 
 use crate::convert::to_py;
@@ -27,7 +28,9 @@ pub struct LastDetection {
     pub components: Vec<f64>,
     /// Index of the deciding component.
     pub best: usize,
-    /// Its name (the most likely hypothesis).
+    /// The most likely hypothesis (`None` before the first step).
+    pub hypothesis: Option<Hypothesis>,
+    /// Its text (`"3"`, `"previous"`), made when it changes.
     pub best_name: String,
     /// The rule's decision.
     pub decision: bool,
@@ -67,11 +70,11 @@ impl Recorder for LastStep {
             last.stat = d.stat;
             last.components.clear();
             last.components.extend_from_slice(d.components);
-            if last.best != d.best || last.best_name.is_empty() {
-                last.best = d.best;
-                last.best_name.clear();
-                last.best_name.push_str(d.best_name);
+            if last.hypothesis != Some(d.hypothesis) {
+                last.hypothesis = Some(d.hypothesis);
+                last.best_name = d.hypothesis.to_string();
             }
+            last.best = d.best;
             last.decision = d.decision;
         }
     }

@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use rampguard_detect::Hypothesis;
 use rampguard_sim::RunResult;
 use rampguard_sim::schema::{CalibrationReport, CampaignReport};
 
@@ -86,12 +87,10 @@ pub fn run_summary(r: &RunResult, out: &Path, wall: f64) {
             match (d.first_causal_alarm_s, d.causal_delay_s) {
                 (Some(a), Some(dl)) => println!(
                     "detected      at {a:.1} s, {dl:.1} s after the effective time{}",
-                    d.hypothesis
-                        .as_deref()
-                        .map_or_else(String::new, |h| format!(
-                            "; most likely law applied: {}",
-                            hypothesis_text(h)
-                        ))
+                    d.hypothesis.map_or_else(String::new, |h| format!(
+                        "; most likely law applied: {}",
+                        hypothesis_text(h)
+                    ))
                 ),
                 _ => println!("detected      no (no alarm at or after the causal bound)"),
             }
@@ -212,10 +211,10 @@ fn fmt_threshold(j: f64) -> String {
 }
 
 /// `2` -> `mode 2`, `previous` -> `previous mode's (blocked switch)`.
-fn hypothesis_text(h: &str) -> String {
+fn hypothesis_text(h: Hypothesis) -> String {
     match h {
-        "previous" => "the previous mode's (a blocked switch)".into(),
-        m => format!("mode {m}'s"),
+        Hypothesis::Previous => "the previous mode's (a blocked switch)".into(),
+        Hypothesis::Mode(m) => format!("mode {m}'s"),
     }
 }
 

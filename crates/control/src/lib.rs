@@ -1,12 +1,12 @@
 //! # rampguard-control
 //!
-//! The cyber side of the paper's framework (Sec. II): the ramp-meter laws, the supervisor that
-//! issues the switching command `sigma`, and the network channel that carries it to the meter,
-//! where the adversary acts (`sigma -> sigma~`).
+//! The operator's control side of the paper's framework (Sec. II): the ramp-meter laws and the
+//! supervisor that issues the switching command `sigma`. The channel that carries it to the
+//! meter, where the adversary acts, is `rampguard-attack`'s (this crate cannot name an attack).
 //!
 //! ```text
-//! alpha(t) ──► Supervisor ──sigma──► Channel (attacks) ──sigma~──► RampMeter ──► q_demand
-//!            (identification delay,                              (U = law[sigma~](y))
+//! alpha(t) ──► Supervisor ──sigma──► (channel) ──sigma~──► RampMeter ──► q_demand
+//!            (identification delay,                      (U = law[sigma~](y))
 //!             average dwell time)
 //! ```
 //!
@@ -14,47 +14,35 @@
 //!   printed `+k (y - q*)`.
 //! - [`meter`]: [`RampMeter`], one law per mode; computes the nominal and the applied control.
 //! - [`supervisor`]: [`Supervisor`], identification delay plus an average dwell-time token bucket.
-//! - [`channel`]: [`Channel`] and the attacks (DoS, false mode injection, replay);
-//!   [`agent`]: [`AgentChannel`], the same attacks on an external controller's continuous command.
-//!
-//! One step of the loop (Case I: rain at 210 s, DoS from 250 s, the 2 -> 1 switch never
-//! arrives):
 //!
 //! ```
-//! use rampguard_control::{AttackSettings, Channel, ProportionalLaw, RampMeter, Supervisor,
-//!     SupervisorSettings};
+//! use rampguard_control::{ProportionalLaw, RampMeter, Supervisor, SupervisorSettings};
 //!
 //! let meter = RampMeter::new(vec![
 //!     ProportionalLaw::new(0.5, 0.60),
 //!     ProportionalLaw::new(0.5, 0.70),
 //! ])?;
 //! let mut sup = Supervisor::new(SupervisorSettings::default(), 2)?;
-//! let mut channel = Channel::new(AttackSettings::dos(250.0, None), meter.n_modes())?;
 //! let dt = 0.1;
 //! for i in 0..3000 {
 //!     let t = i as f64 * dt;
 //!     let alpha = if t >= 210.0 - 0.5 * dt { 1 } else { 2 };
 //!     let sigma = sup.step(t, alpha);
-//!     let sigma_tilde = channel.transmit(t, sigma);
-//!     let out = meter.command(sigma, sigma_tilde, 0.65, 0.6);
+//!     // no attack: the meter applies the command it was sent
+//!     let out = meter.command(sigma, sigma, 0.65, 0.6);
 //!     assert!((out.q_demand - (0.6 + out.u_applied)).abs() < 1e-12);
 //! }
 //! assert_eq!(sup.sigma(), 1);
-//! assert!((channel.effective_time().unwrap() - 250.0).abs() < 0.05);
 //! # Ok::<(), rampguard_control::ControlError>(())
 //! ```
 //!
 //! Runtime types only: no I/O, no randomness. Time is driven by the caller with a fixed step;
 //! times are compared with the tolerance [`time_eps`].
 
-pub mod agent;
-pub mod channel;
 pub mod law;
 pub mod meter;
 pub mod supervisor;
 
-pub use agent::AgentChannel;
-pub use channel::{AttackKind, AttackSettings, Channel};
 pub use law::ProportionalLaw;
 pub use meter::{ControlSettings, MeterOutput, RampMeter};
 pub use rampguard_model::FeedbackSign;

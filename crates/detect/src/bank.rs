@@ -4,7 +4,7 @@
 use rampguard_model::ModeConstants;
 
 use crate::generator::{MonitorSample, ResidualGenerator, Residuals};
-use crate::{DetectError, ModeObserver, ObserverInput, ObserverSettings};
+use crate::{DetectError, Hypothesis, ModeObserver, ObserverInput, ObserverSettings};
 
 /// One sample of the bank.
 #[derive(Debug, Clone, PartialEq)]
@@ -111,10 +111,9 @@ impl ResidualGenerator for DetectorBank {
             .collect()
     }
 
-    fn component_name(&self, best: usize) -> String {
-        self.observers
-            .get(best)
-            .map_or_else(String::new, |o| o.mode().to_string())
+    fn hypothesis(&self, best: usize) -> Hypothesis {
+        // `best` indexes the observers (the bank has at least one)
+        Hypothesis::Mode(self.observers.get(best).map_or(1, |o| o.mode()))
     }
 
     fn step(&mut self, sample: &MonitorSample<'_>) -> Result<&Residuals, DetectError> {

@@ -12,7 +12,7 @@
 //! uncertainties or the plant state. A generator reports one residual per hypothesis (or per
 //! mode) and the scalar `r` that the decision rules threshold.
 
-use crate::DetectError;
+use crate::{DetectError, Hypothesis};
 
 /// What the monitor knows at one sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,8 +47,8 @@ pub trait ResidualGenerator: std::fmt::Debug + Send {
     /// Names of the components (timeseries column names, e.g. `zeta_1`).
     fn labels(&self) -> Vec<String>;
 
-    /// A short name of the component `best` of a sample (e.g. the mode id `3`, or `previous`).
-    fn component_name(&self, best: usize) -> String;
+    /// The hypothesis of component `best` of a sample: the law it says the meter applies.
+    fn hypothesis(&self, best: usize) -> Hypothesis;
 
     /// Takes the sample at `t_n` (the generator advances from `t_{n-1}` first) and returns the
     /// residuals at `t_n`.

@@ -13,6 +13,7 @@ pub mod calibrate;
 pub mod decision;
 pub mod gains;
 pub mod generator;
+pub mod hypothesis;
 pub mod nonlinear;
 pub mod observer;
 pub mod settings;
@@ -24,6 +25,7 @@ pub use calibrate::{
 pub use decision::{Decision, DecisionOutput, DecisionSettings, RuleKind};
 pub use gains::{BacksteppingGains, GainKind, Kernels, kernel_residuals};
 pub use generator::{MonitorSample, ResidualGenerator, Residuals};
+pub use hypothesis::{Hypothesis, ParseHypothesisError};
 pub use nonlinear::{NonlinearBank, NonlinearSettings};
 pub use observer::{ModeObserver, ObserverInput, ObserverSettings};
 pub use settings::{DetectorKind, DetectorSettings};

@@ -51,7 +51,10 @@ fn generator_view_equals_the_bank_bit_for_bit() {
             .unwrap();
         assert_eq!(a.r.to_bits(), b.r.to_bits(), "r at t = {t}");
         assert_eq!(a.zeta, b.components);
-        assert_eq!(a.best.to_string(), seam.component_name(seam.last().best));
+        assert_eq!(
+            rampguard_detect::Hypothesis::Mode(a.best),
+            seam.hypothesis(seam.last().best)
+        );
     }
     // a layout without the channel is an error, not a panic
     let mut short = bank().reading_outlet(5);

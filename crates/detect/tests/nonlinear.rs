@@ -184,7 +184,7 @@ impl Run {
                 .clone();
             out.t.push(t);
             out.r.push(res.r);
-            out.best.push(bank.component_name(res.best));
+            out.best.push(bank.hypothesis(res.best).to_string());
             out.components.push(res.components.clone());
             out.plant_free.push(self.plant.inlet_free());
             self.plant
@@ -462,8 +462,8 @@ fn labels_and_names() {
         b.labels(),
         ["llr_mode1", "llr_mode2", "llr_mode3", "llr_previous"]
     );
-    assert_eq!(b.component_name(1), "2");
-    assert_eq!(b.component_name(3), "previous");
+    assert_eq!(b.hypothesis(1), rampguard_detect::Hypothesis::Mode(2));
+    assert_eq!(b.hypothesis(3), rampguard_detect::Hypothesis::Previous);
 }
 
 #[test]

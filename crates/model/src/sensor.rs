@@ -145,13 +145,29 @@ pub struct SensorLayout {
 }
 
 impl SensorLayout {
-    /// Resolves `sensors` (already validated) on `grid` of a segment of length `length`.
+    /// Resolves `sensors` (already validated) on `grid`.
     pub fn new(sensors: &[SensorSettings], grid: Grid) -> Self {
+        Self::resolve(
+            sensors
+                .iter()
+                .map(|s| (s.position_m, s.measures.as_slice())),
+            grid,
+        )
+    }
+
+    /// Resolves sensors given as `(position_m, quantities)` (already validated) on `grid`: a
+    /// flow channel at interface `round(x/dx)` clamped to `1..=n`, speed and density in cell
+    /// `min(floor(x/dx), n - 1)`.
+    pub fn resolve<'a>(
+        sensors: impl IntoIterator<Item = (f64, &'a [Quantity])>,
+        grid: Grid,
+    ) -> Self {
         let n = grid.n;
         let mut channels = Vec::new();
-        for (s, set) in sensors.iter().enumerate() {
-            let x = set.position_m;
-            for &quantity in &set.measures {
+        let mut count = 0;
+        for (s, (x, measures)) in sensors.into_iter().enumerate() {
+            count += 1;
+            for &quantity in measures {
                 let index = match quantity {
                     Quantity::Flow => ((x / grid.dx).round() as usize).clamp(1, n),
                     Quantity::Speed | Quantity::Density => {
@@ -168,7 +184,7 @@ impl SensorLayout {
         }
         Self {
             channels,
-            sensors: sensors.len(),
+            sensors: count,
             n,
         }
     }

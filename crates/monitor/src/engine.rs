@@ -1,5 +1,6 @@
-//! The monitor: the scenario's residual generator ([`rampguard_sim::build::generator`], any
-//! detector kind) and decision rule ([`rampguard_detect::Decision`]) fed one record at a time,
+//! The monitor: the operator's residual generator ([`rampguard_operator::Operator::generator`],
+//! any detector kind) and decision rule ([`rampguard_detect::Decision`]), built from what the
+//! operator knows ([`Knowledge`]) and fed one record at a time,
 //! exactly as the batch loop feeds them ([`rampguard_detect::MonitorSample`]), with a documented
 //! answer to every kind of bad input:
 //!
@@ -19,15 +20,14 @@
 //! so a feed that starts at 0 (a replay) is fed exactly the batch loop's times and a live feed's
 //! warm-up starts with its first record. Decision lines carry the record's own `t`.
 //!
-//! Seed: a generator that draws random numbers takes the scenario's `seed`, which the monitor
-//! sets to `--seed`, else the header's `seed`, else keeps the scenario's (the generator API
-//! has no seed of its own yet: the builder reads `scenario.seed`, as in the batch run).
+//! The monitor is built from a [`Knowledge`] alone: it cannot see a run's seed, draws, plant or
+//! attack. The detectors draw no random numbers, so a feed's header `seed` is recorded
+//! provenance and changes nothing here.
 
-use rampguard_detect::{Decision, MonitorSample, ResidualGenerator};
-use rampguard_model::{ModeConstants, SensorLayout};
-use rampguard_sim::schema::InputsHeader;
-use rampguard_sim::schema::inputs::{FORMAT, VERSION};
-use rampguard_sim::{Clock, FieldError, Scenario, SimError, build, prepare};
+use rampguard_detect::{Decision, Hypothesis, MonitorSample, ResidualGenerator};
+use rampguard_operator::feed::InputsHeader;
+use rampguard_operator::feed::{FORMAT, VERSION};
+use rampguard_operator::{Knowledge, Operator, OperatorError};
 
 use crate::lines::{DecisionLine, EndLine, Event, Residuals};
 use crate::record::{Line, Parser, Record, Refusal, RefusalKind};
@@ -41,8 +41,6 @@ pub struct MonitorSettings {
     /// Longest gap between records filled by holding the previous one [s]; a longer gap resets
     /// the detector. At least two loop periods. Default [`DEFAULT_MAX_GAP_S`].
     pub max_gap_s: f64,
-    /// The seed of a seeded detector (`--seed`); `None`: the header's, else the scenario's.
-    pub seed: Option<u64>,
     /// Give every sample's residual components in its decision line (`--every`).
     pub residuals: bool,
 }
@@ -51,7 +49,6 @@ impl Default for MonitorSettings {
     fn default() -> Self {
         Self {
             max_gap_s: DEFAULT_MAX_GAP_S,
-            seed: None,
             residuals: false,
         }
     }
@@ -60,9 +57,9 @@ impl Default for MonitorSettings {
 /// Why a monitor could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MonitorError {
-    /// The scenario is refused (every problem), or its detector cannot be built.
+    /// The operator's side cannot be built from the knowledge (every problem, naming its path).
     #[error(transparent)]
-    Sim(#[from] SimError),
+    Operator(#[from] OperatorError),
     /// A setting of the monitor is out of range.
     #[error("{name} = {value}: {rule}")]
     Setting {
@@ -91,13 +88,11 @@ struct Last {
     q_s: f64,
 }
 
-/// The online monitor of one scenario.
+/// The online monitor of one road, built from what its operator knows.
 #[derive(Debug, Clone)]
 pub struct Monitor {
-    scenario: Scenario,
+    operator: Operator,
     settings: MonitorSettings,
-    consts: Vec<ModeConstants>,
-    layout: SensorLayout,
     dt: f64,
     columns: Vec<String>,
     labels: Vec<String>,
@@ -111,24 +106,18 @@ pub struct Monitor {
     has_reading: Vec<bool>,
     origin: f64,
     alarm: bool,
-    best: Option<usize>,
-    hypothesis: String,
+    best: Option<(usize, Hypothesis)>,
     alarms: Vec<f64>,
     header_seen: bool,
     counts: EndLine,
 }
 
 impl Monitor {
-    /// The monitor of `scenario` (validated as a run would be; its detector is built once here
-    /// to refuse a bad one at once).
-    pub fn new(scenario: &Scenario, settings: MonitorSettings) -> Result<Self, MonitorError> {
-        prepare(scenario)?;
-        let mut scenario = scenario.clone();
-        if let Some(seed) = settings.seed {
-            scenario.seed = seed;
-        }
-        let consts = build::mode_constants(&scenario)?;
-        let dt = Clock::of(&scenario).map_err(SimError::Invalid)?.loop_dt;
+    /// The monitor of the road `knowledge` describes (its detector is built once here to
+    /// refuse a bad one at once).
+    pub fn new(knowledge: Knowledge, settings: MonitorSettings) -> Result<Self, MonitorError> {
+        let operator = Operator::new(knowledge)?;
+        let dt = operator.knowledge().loop_dt;
         if !(settings.max_gap_s.is_finite() && settings.max_gap_s >= 2.0 * dt) {
             return Err(MonitorError::Setting {
                 name: "max_gap_s",
@@ -136,18 +125,16 @@ impl Monitor {
                 rule: format!("must be finite and at least two loop periods (2 x {dt} s)"),
             });
         }
-        let layout = SensorLayout::new(&scenario.sensor_list(), build::plant_grid(&scenario));
-        let columns: Vec<String> = layout.channels().iter().map(|c| c.column()).collect();
+        let columns = operator.columns();
+        let n_modes = operator.constants().len() as u32;
         let mut counts = EndLine::new();
         counts.held_sensors = columns.iter().map(|c| (c.clone(), 0)).collect();
         let mut m = Self {
-            parser: Parser::new(&columns, consts.len() as u32),
+            parser: Parser::new(&columns, n_modes),
             readings: vec![0.0; columns.len()],
             has_reading: vec![false; columns.len()],
-            scenario,
+            operator,
             settings,
-            consts,
-            layout,
             dt,
             columns,
             labels: Vec::new(),
@@ -157,7 +144,6 @@ impl Monitor {
             origin: 0.0,
             alarm: false,
             best: None,
-            hypothesis: String::new(),
             alarms: Vec::new(),
             header_seen: false,
             counts,
@@ -167,10 +153,9 @@ impl Monitor {
         Ok(m)
     }
 
-    fn build(&self) -> Result<Running, SimError> {
-        let generator = build::generator(&self.scenario, &self.consts, &self.layout, self.dt)?;
-        let decision = Decision::new(self.scenario.decision, self.dt, self.scenario.output.dt)
-            .map_err(|e| SimError::Invalid(vec![FieldError::new("decision", "", e.to_string())]))?;
+    fn build(&self) -> Result<Running, OperatorError> {
+        let generator = self.operator.generator()?;
+        let decision = self.operator.decision()?;
         Ok(Running {
             generator,
             decision,
@@ -192,9 +177,9 @@ impl Monitor {
         &self.labels
     }
 
-    /// The scenario as the monitor uses it (seed in place).
-    pub fn scenario(&self) -> &Scenario {
-        &self.scenario
+    /// What the monitor knows.
+    pub fn knowledge(&self) -> &Knowledge {
+        self.operator.knowledge()
     }
 
     /// The decision state.
@@ -286,8 +271,8 @@ impl Monitor {
         }
     }
 
-    /// A header: only before the first record; its `dt` and `channels` must be the scenario's
-    /// (else the monitor stops); its seed applies unless `--seed` was given.
+    /// A header: only before the first record; its `dt` and `channels` must be the knowledge's
+    /// (else the monitor stops).
     fn header(&mut self, h: &InputsHeader) -> Result<(), Refusal> {
         let refuse =
             |field: &str, message: String| Refusal::field(RefusalKind::Header, field, message);
@@ -343,13 +328,6 @@ impl Monitor {
                 ),
             );
             return Err(fatal(self, r));
-        }
-        if self.settings.seed.is_none()
-            && let Some(seed) = h.seed
-            && seed != self.scenario.seed
-        {
-            self.scenario.seed = seed;
-            self.running = None; // built again with this seed at the first record
         }
         Ok(())
     }
@@ -532,11 +510,15 @@ impl Monitor {
             }
         };
         let o = running.decision.update(tr, r);
-        let hypothesis_changed = self.best != Some(best);
-        if hypothesis_changed {
-            self.best = Some(best);
-            self.hypothesis = running.generator.component_name(best);
-        }
+        let hypothesis_changed = self.best.is_none_or(|(b, _)| b != best);
+        let hypothesis = match self.best {
+            Some((b, h)) if b == best => h,
+            _ => {
+                let h = running.generator.hypothesis(best);
+                self.best = Some((best, h));
+                h
+            }
+        };
         self.running = Some(running);
         let was = self.alarm;
         self.alarm = o.decision;
@@ -557,7 +539,7 @@ impl Monitor {
         Ok(DecisionLine {
             t,
             alarm: self.alarm,
-            hypothesis: self.hypothesis.clone(),
+            hypothesis,
             r,
             stat: o.stat,
             event,

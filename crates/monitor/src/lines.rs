@@ -1,6 +1,7 @@
 //! The lines the monitor writes: one [`DecisionLine`] per decision change (or per sample with
 //! `--every`), an [`ErrorLine`] per refused line, and one [`EndLine`] of counts at the end.
 
+use rampguard_detect::Hypothesis;
 use std::collections::BTreeMap;
 
 use serde::Serialize;
@@ -40,9 +41,10 @@ pub struct DecisionLine {
     pub t: f64,
     /// The decision state after the sample.
     pub alarm: bool,
-    /// The most likely hypothesis (`ResidualGenerator::component_name` of the component that
-    /// decided `r`; backstepping: the mode id of the closest observer).
-    pub hypothesis: String,
+    /// The most likely hypothesis (`ResidualGenerator::hypothesis` of the component that
+    /// decided `r`; backstepping: the mode of the closest observer), written as its id or
+    /// `previous`.
+    pub hypothesis: Hypothesis,
     /// The residual statistic `r`.
     pub r: f64,
     /// The statistic the decision rule thresholds.

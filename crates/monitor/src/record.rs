@@ -1,6 +1,6 @@
 //! Reading one line of the feed: a header ([`InputsHeader`]: a JSON object with the key
 //! `"rampguard"`) or a record (`{"t":..,"sigma":..,"u_nominal":..,"q_s":..,<channel>:..}`, see
-//! [`rampguard_sim::schema::inputs`]).
+//! [`rampguard_operator::feed`]).
 //!
 //! Rules of a record: `t`, `u_nominal`, `q_s` are finite numbers, `sigma` an admissible mode id
 //! (an integer, `3` or `3.0`, in `1..=m`), each given once; a sensor channel is a finite number,
@@ -14,8 +14,8 @@ use std::fmt;
 use serde::de::{self, DeserializeSeed, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
-use rampguard_sim::schema::InputsHeader;
-use rampguard_sim::schema::inputs::key;
+use rampguard_operator::feed::InputsHeader;
+use rampguard_operator::feed::key;
 
 /// Why a line was refused (the `kind` of its error line).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]

@@ -29,7 +29,7 @@ fn feed(lines: &[String]) -> Vec<Value> {
 }
 
 fn feed_with(lines: &[String], settings: MonitorSettings, every: bool) -> Vec<Value> {
-    let mut m = Monitor::new(&scenario(), settings).unwrap();
+    let mut m = Monitor::new(rampguard_sim::knowledge(&scenario()).unwrap(), settings).unwrap();
     let input = lines.join("\n");
     let mut out = Vec::new();
     stream::run(&mut m, input.as_bytes(), &mut out, every).unwrap();
@@ -254,7 +254,11 @@ fn headers_apply_once_and_a_header_that_does_not_fit_stops_the_monitor() {
 
 #[test]
 fn too_long_lines_invalid_utf8_and_blank_lines() {
-    let mut m = Monitor::new(&scenario(), MonitorSettings::default()).unwrap();
+    let mut m = Monitor::new(
+        rampguard_sim::knowledge(&scenario()).unwrap(),
+        MonitorSettings::default(),
+    )
+    .unwrap();
     let mut input = Vec::new();
     input.extend_from_slice(record(0.0).to_string().as_bytes());
     input.extend_from_slice(b"\n\n   \r\n");
@@ -312,7 +316,11 @@ fn garbage_never_panics_and_every_line_is_answered() {
         input.extend_from_slice(&line);
         input.push(b'\n');
     }
-    let mut m = Monitor::new(&scenario(), MonitorSettings::default()).unwrap();
+    let mut m = Monitor::new(
+        rampguard_sim::knowledge(&scenario()).unwrap(),
+        MonitorSettings::default(),
+    )
+    .unwrap();
     let mut out = Vec::new();
     assert!(stream::run(&mut m, input.as_slice(), &mut out, true).unwrap());
     let lines: Vec<Value> = std::str::from_utf8(&out)

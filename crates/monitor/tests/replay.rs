@@ -88,7 +88,11 @@ fn the_monitor_raises_the_run_alarms_for_every_kind_and_rule() {
                 alarms, summary_alarms,
                 "{kind:?} {rule:?}: all after the warm-up"
             );
-            let mut m = Monitor::new(&sc, MonitorSettings::default()).unwrap();
+            let mut m = Monitor::new(
+                rampguard_sim::knowledge(&sc).unwrap(),
+                MonitorSettings::default(),
+            )
+            .unwrap();
             let mut out = Vec::new();
             assert!(stream::run(&mut m, text.as_bytes(), &mut out, false).unwrap());
             let (raised, end) = raised(&out);
@@ -108,7 +112,7 @@ fn every_sample_gets_a_line_with_every_and_the_alarm_state_follows_the_rule() {
     let sc = scenario(DetectorKind::Backstepping, RuleKind::MovingAverage);
     let (alarms, _, text) = run(&sc);
     let mut m = Monitor::new(
-        &sc,
+        rampguard_sim::knowledge(&sc).unwrap(),
         MonitorSettings {
             residuals: true,
             ..MonitorSettings::default()

@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
+use rampguard_detect::Hypothesis;
 use rampguard_schema::{DetectionSummary, Summary};
 
 use crate::format::{DASH, fmt_num, opt, with_unit, yes_no};
@@ -116,10 +117,10 @@ fn bound_origin(d: &DetectionSummary) -> &'static str {
 /// `detection.hypothesis` for the page: a mode id as `mode 2`, anything else (`previous`: a
 /// blocked switch) as written.
 fn hypothesis(d: &DetectionSummary) -> String {
-    match d.hypothesis.as_deref() {
+    match d.hypothesis {
         None => DASH.into(),
-        Some(h) if h.parse::<u32>().is_ok() => format!("mode {h}"),
-        Some(h) => h.to_string(),
+        Some(Hypothesis::Mode(m)) => format!("mode {m}"),
+        Some(h @ Hypothesis::Previous) => h.to_string(),
     }
 }
 

@@ -1,7 +1,7 @@
 //! A campaign's files: `spec.json` (what was run), `cases.jsonl` (one [`CaseRecord`] per line)
 //! and `campaign.json` ([`CampaignReport`]: statistics per group, ROC, timings).
 
-use rampguard_detect::Rate;
+use rampguard_detect::{Hypothesis, Rate};
 use serde::{Deserialize, Serialize};
 
 /// One case's result (a line of `cases.jsonl`, a row of `cases.csv`).
@@ -78,7 +78,7 @@ pub struct CaseRecord {
     pub causal_detected: bool,
     /// The generator's most likely component at the first causal alarm.
     #[serde(default)]
-    pub hypothesis: Option<String>,
+    pub hypothesis: Option<Hypothesis>,
     /// Whether that names the law the meter applied then.
     #[serde(default)]
     pub hypothesis_correct: Option<bool>,

@@ -15,7 +15,8 @@
 
 pub mod calibration;
 pub mod campaign;
-pub mod inputs;
+/// `inputs.jsonl`, the monitor's feed: the operator's side owns its format.
+pub use rampguard_operator::feed as inputs;
 pub mod summary;
 
 pub use calibration::CalibrationReport;

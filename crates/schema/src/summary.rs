@@ -3,7 +3,8 @@
 
 use std::collections::BTreeMap;
 
-use rampguard_control::AttackKind;
+use rampguard_attack::AttackKind;
+use rampguard_detect::Hypothesis;
 use rampguard_model::{ModeConstants, Quantity};
 use serde::{Deserialize, Serialize};
 
@@ -195,7 +196,7 @@ pub struct DetectionSummary {
     /// The generator's most likely component at the first causal alarm (the law most likely
     /// applied: a mode id, or `previous` for a blocked switch).
     #[serde(default)]
-    pub hypothesis: Option<String>,
+    pub hypothesis: Option<Hypothesis>,
 }
 
 /// `summary.impact`: the traffic outcome.

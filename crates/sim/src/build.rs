@@ -6,15 +6,12 @@
 use std::f64::consts::TAU;
 use std::sync::Arc;
 
-use rampguard_control::{Channel, RampMeter, Supervisor};
+use rampguard_attack::Channel;
 use rampguard_design::DesignInputs;
-use rampguard_detect::nonlinear::{ChannelNoise, ModeModel, NoiseKind, RampLaw};
-use rampguard_detect::{
-    Decision, DetectorBank, DetectorKind, NonlinearBank, ObserverSettings, ResidualGenerator,
-};
-use rampguard_model::{ArzPlant, Grid, ModeConstants, ModelError, SensorLayout, mode_index};
+use rampguard_model::{ArzPlant, Grid, ModeConstants, ModelError, mode_index};
 
 use crate::clock::Clock;
+use crate::knowledge;
 use crate::scenario::{FieldError, Scenario};
 use crate::schedule::ModeSchedule;
 use crate::sensors::SensorSuite;
@@ -25,7 +22,8 @@ fn invalid(errors: Vec<FieldError>) -> SimError {
     SimError::Invalid(errors)
 }
 
-/// The modes' constants at their nominal `v_f`, in mode order.
+/// The model's mode constants at their nominal `v_f`, in mode order (what the operator's side
+/// uses: the set points `q*`, `v*`).
 pub fn mode_constants(scenario: &Scenario) -> Result<Vec<ModeConstants>, SimError> {
     scenario
         .modes
@@ -40,131 +38,6 @@ pub fn plant_grid(scenario: &Scenario) -> Grid {
     Grid::with_dx(scenario.segment.length, scenario.numerics.dx)
 }
 
-/// The residual generator of `[detector]`, reading `layout` (resolved on the plant's grid),
-/// sampled every `dt`.
-pub fn generator(
-    scenario: &Scenario,
-    consts: &[ModeConstants],
-    layout: &SensorLayout,
-    dt: f64,
-) -> Result<Box<dyn ResidualGenerator>, SimError> {
-    let d = &scenario.detector;
-    match d.kind {
-        DetectorKind::Backstepping => {
-            // the observers' V travels upstream at v* h: a free-flow mode (h <= 0) has none
-            let free: Vec<FieldError> = consts
-                .iter()
-                .enumerate()
-                .filter(|(_, k)| !(k.h > 0.0))
-                .map(|(i, k)| {
-                    FieldError::new(
-                        format!("modes[{i}].rho_star"),
-                        rampguard_model::field::num(k.rho_star),
-                        format!(
-                            "gives h = (gamma p* - v*)/v* = {:.3} <= 0 (free flow): the observers \
-                             of detector.kind = \"backstepping\" need congested modes (simulate \
-                             runs it without detectors)",
-                            k.h
-                        ),
-                    )
-                })
-                .collect();
-            if !free.is_empty() {
-                return Err(invalid(free));
-            }
-            // one observer per admissible mode, at the nominal v_f (the detector does not know
-            // the drawn offsets), reading the outlet flow
-            let modes: Vec<(u32, ModeConstants)> = consts
-                .iter()
-                .enumerate()
-                .map(|(i, c)| (i as u32 + 1, *c))
-                .collect();
-            let settings = ObserverSettings {
-                gains: d.gains,
-                lambda: d.lambda,
-                dx: scenario.detector_dx(),
-                order: if scenario.detector_order() == 1 {
-                    rampguard_model::Order::First
-                } else {
-                    rampguard_model::Order::Second
-                },
-            };
-            let outlet = layout.outlet_flow().ok_or_else(|| {
-                invalid(vec![FieldError::new(
-                    "sensors",
-                    "(no outlet flow)",
-                    "detector.kind = \"backstepping\" reads the outlet flow y",
-                )])
-            })?;
-            let bank = DetectorBank::new(&modes, settings, dt)
-                .map_err(|e| invalid(vec![FieldError::new("detector.dx", "", e.to_string())]))?;
-            Ok(Box::new(bank.reading_outlet(outlet)))
-        }
-        DetectorKind::Nonlinear => {
-            // what the monitor knows of its own system: the nominal modes, every mode's law,
-            // the sensors and their noise, the supervisor's delay (never the drawn offsets)
-            let ctl = &scenario.control;
-            let sign = match ctl.sign {
-                rampguard_model::FeedbackSign::Negative => -1.0,
-                rampguard_model::FeedbackSign::Paper => 1.0,
-            };
-            let models: Vec<ModeModel> = scenario
-                .modes
-                .iter()
-                .zip(consts)
-                .zip(&ctl.gains)
-                .map(|((m, c), &k)| ModeModel {
-                    id: m.id,
-                    v_f: m.v_f,
-                    rho_star: c.rho_star,
-                    law: RampLaw {
-                        k,
-                        q_star: c.q_star,
-                        sign,
-                        u_min: ctl.u_min,
-                        u_max: ctl.u_max,
-                    },
-                })
-                .collect();
-            let u = &scenario.uncertainty;
-            let kind = match u.noise.kind {
-                crate::uncertainty::NoiseKind::Uniform => NoiseKind::Uniform,
-                crate::uncertainty::NoiseKind::Gaussian => NoiseKind::Gaussian,
-            };
-            let sensors = scenario.sensor_list();
-            let on = u.enabled && u.noise.enabled;
-            let noise: Vec<ChannelNoise> = layout
-                .channels()
-                .iter()
-                .map(|c| ChannelNoise {
-                    kind,
-                    level: if on {
-                        sensors[c.sensor].noise_level.unwrap_or(u.noise.level)
-                    } else {
-                        0.0
-                    },
-                })
-                .collect();
-            let mut settings = d.nonlinear;
-            settings.inlet = Some(settings.inlet.unwrap_or(scenario.numerics.inlet));
-            let bank = NonlinearBank::new(
-                scenario.segment,
-                &models,
-                layout,
-                &noise,
-                scenario.supervisor.identification_delay_s,
-                dt,
-                settings,
-            )
-            .map_err(|e| match e {
-                rampguard_detect::DetectError::InvalidSettings { errors } => invalid(errors),
-                e => invalid(vec![FieldError::new("detector", "", e.to_string())]),
-            })?;
-            Ok(Box::new(bank))
-        }
-    }
-}
-
 /// The loop of `scenario` (validated by [`crate::prepare`]), with the detectors on or off.
 pub fn simulation<R: Recorder>(
     scenario: &Scenario,
@@ -173,10 +46,12 @@ pub fn simulation<R: Recorder>(
     recorder: R,
 ) -> Result<Simulation<R>, SimError> {
     let seg = scenario.segment;
-    let consts = mode_constants(scenario)?;
-    let n_modes = consts.len();
     let clock = Clock::of(scenario).map_err(invalid)?;
     let dt = clock.loop_dt;
+    // the operator's side, from what the operator knows
+    let operator = knowledge::operator(scenario, &clock)?;
+    let consts = operator.constants().to_vec();
+    let n_modes = consts.len();
     let draws = uncertainty::draw(&scenario.uncertainty, n_modes, scenario.seed);
     let diagrams: Vec<_> = scenario
         .modes
@@ -210,10 +85,9 @@ pub fn simulation<R: Recorder>(
         .collect();
     plant.set_flux_velocity(&q0, &v0)?;
 
-    // control side
-    let q_stars: Vec<f64> = consts.iter().map(|c| c.q_star).collect();
-    let meter = RampMeter::new(scenario.control.laws(&q_stars))?;
-    let supervisor = Supervisor::new(scenario.supervisor, alpha)?;
+    // control side: the operator's; the channel carries the road's attack
+    let meter = operator.meter().map_err(|e| invalid(e.into()))?;
+    let supervisor = operator.supervisor(alpha).map_err(|e| invalid(e.into()))?;
     let channel = Channel::new(scenario.attack, n_modes as u32)?;
 
     // uncertainty
@@ -227,19 +101,16 @@ pub fn simulation<R: Recorder>(
     }
     let mainline = MainlineDemand::new(&u.mainline, draws.mainline_phase);
 
-    // detection: what the monitor knows
+    // detection: built from what the operator knows
     let detection = if detect {
-        let generator = generator(scenario, &consts, sensors.layout(), dt)?;
-        let decision = Decision::new(scenario.decision, dt, scenario.output.dt)
-            .map_err(|e| invalid(vec![FieldError::new("decision", "", e.to_string())]))?;
+        let generator = operator.generator().map_err(|e| invalid(e.into()))?;
+        let decision = operator.decision().map_err(|e| invalid(e.into()))?;
         Some(Detection {
             generator,
             decision,
             alarms: Vec::new(),
             alarm_hypotheses: Vec::new(),
-            best_named: None,
-            best_name: String::new(),
-            best: 0,
+            hypothesis: None,
         })
     } else {
         None

@@ -7,7 +7,7 @@
 
 use rayon::prelude::*;
 
-use rampguard_control::AttackKind;
+use rampguard_attack::AttackKind;
 use rampguard_detect::{RateBasis, ResidualSeries};
 pub use rampguard_schema::CalibrationReport;
 
@@ -60,9 +60,12 @@ pub fn calibrate_scenario(
         dt = d;
         series.push(ResidualSeries { r });
     }
-    let settings = scenario.decision;
-    let cal = rampguard_detect::calibrate(&series, &settings, dt, scenario.output.dt, basis, far)
-        .map_err(SimError::Detect)?;
+    // the threshold from what the operator knows (its decision rule, its loop period)
+    let knowledge = crate::knowledge::knowledge(&nominal)?;
+    debug_assert_eq!(knowledge.loop_dt.to_bits(), dt.to_bits());
+    let settings = knowledge.decision;
+    let cal = rampguard_operator::calibrate::threshold(&knowledge, &series, basis, far)
+        .map_err(|e| SimError::Invalid(e.into()))?;
     let ps = cal.rates.per_sample.value;
     let mut notes = vec![format!(
         "per-sample rate {:.4}: with one output sample every {} s, a nominal run raises the \

@@ -14,7 +14,7 @@
 
 use crate::Scenario;
 use crate::simulation::{Prepared, Recorder, SimError, Simulation, StepView};
-use rampguard_control::AttackSettings;
+use rampguard_attack::AttackSettings;
 
 /// The noise-free readings of `scenario`'s nominal twin (attack off, no detection) and the
 /// loop's dt, to measure an attacked run's bound against with [`first_departure`].

@@ -159,10 +159,10 @@ fn recorded_inputs_replayed_into_a_fresh_detector_give_the_run_alarms() {
     let dt = sim.dt();
     let (_, inputs, _) = sim.finish();
     assert!(alarms.len() > 3, "the case raises alarms: {alarms:?}");
-    let consts = build::mode_constants(&sc).unwrap();
-    let layout = rampguard_model::SensorLayout::new(&sc.sensor_list(), build::plant_grid(&sc));
-    let mut g = build::generator(&sc, &consts, &layout, dt).unwrap();
-    let mut d = rampguard_detect::Decision::new(sc.decision, dt, sc.output.dt).unwrap();
+    let operator = rampguard_sim::Operator::new(rampguard_sim::knowledge(&sc).unwrap()).unwrap();
+    assert_eq!(operator.knowledge().loop_dt.to_bits(), dt.to_bits());
+    let mut g = operator.generator().unwrap();
+    let mut d = operator.decision().unwrap();
     let mut replayed = Vec::new();
     for i in 0..inputs.len() {
         let r = g

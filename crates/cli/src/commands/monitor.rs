@@ -8,14 +8,16 @@ use std::time::{Duration, Instant};
 use clap::Args;
 use rampguard_monitor::{Monitor, MonitorSettings, stream};
 
+use rampguard_sim::SimError;
+
 use crate::args::ScenarioArgs;
 use crate::commands::load_decided;
 use crate::failure::Failure;
 
 #[derive(Args)]
 pub struct MonitorArgs {
-    /// The scenario the feed comes from (preset, file, or a run's scenario.toml); `--seed`
-    /// seeds a detector that draws random numbers (else the header's seed).
+    /// The scenario the feed comes from (preset, file, or a run's scenario.toml); the monitor is
+    /// built from what its operator knows (no `--seed`: the detectors draw nothing).
     #[command(flatten)]
     pub scenario: ScenarioArgs,
     /// Use the decision rule, threshold and parameters of a calibration.json.
@@ -45,14 +47,19 @@ pub struct ReplayArgs {
 }
 
 pub fn monitor(a: MonitorArgs) -> Result<(), Failure> {
+    if let Some(seed) = a.scenario.seed {
+        return Err(Failure::input(format!(
+            "--seed {seed}: the monitor is built from what the operator knows, and a run's seed              is not part of it (the detectors draw no random numbers)"
+        )));
+    }
     let scenario = load_decided(&a.scenario, a.calibration.as_deref())?;
+    let knowledge = rampguard_sim::knowledge(&scenario)?;
     let settings = MonitorSettings {
         max_gap_s: a.max_gap,
-        seed: a.scenario.seed,
         residuals: a.every,
     };
-    let mut monitor = Monitor::new(&scenario, settings).map_err(|e| match e {
-        rampguard_monitor::MonitorError::Sim(e) => Failure::from(e),
+    let mut monitor = Monitor::new(knowledge, settings).map_err(|e| match e {
+        rampguard_monitor::MonitorError::Operator(e) => Failure::from(SimError::Invalid(e.into())),
         e @ rampguard_monitor::MonitorError::Setting { .. } => {
             Failure::input(format!("--max-gap: {e}"))
         }

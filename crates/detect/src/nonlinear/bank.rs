@@ -12,11 +12,11 @@ use std::collections::VecDeque;
 
 use rampguard_model::{ArzPlant, Grid, Segment, SensorLayout, StepSettings, relaxation_dt_limit};
 
-use crate::DetectError;
 use crate::generator::{MonitorSample, ResidualGenerator, Residuals};
 use crate::nonlinear::observe::{ChannelNoise, ObservationMap};
 use crate::nonlinear::tracker::{CopyFactory, Tracker};
 use crate::nonlinear::{ModeModel, NonlinearSettings};
+use crate::{DetectError, Hypothesis};
 
 /// Which alternative a fork belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -934,11 +934,11 @@ impl ResidualGenerator for NonlinearBank {
             .collect()
     }
 
-    fn component_name(&self, best: usize) -> String {
+    fn hypothesis(&self, best: usize) -> Hypothesis {
+        // components: one per mode in `modes` order, then `previous`
         match self.modes.get(best) {
-            Some(m) => m.id.to_string(),
-            None if best == self.modes.len() => "previous".to_string(),
-            None => String::new(),
+            Some(m) => Hypothesis::Mode(m.id),
+            None => Hypothesis::Previous,
         }
     }
 

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use rampguard_control::AttackKind;
+use rampguard_attack::AttackKind;
 use rampguard_design::{
     ComplexValue, DesignInputs, DesignReport, Indices, LocusPoint, ModeEntry, Verdict,
 };
@@ -162,7 +162,7 @@ pub fn summary_value(detection: bool) -> Summary {
             nominal_transport_s: Some(T_TRANSPORT),
             causal_delay_s: Some(T_CAUSAL_ALARM - T_EFF),
             alarms_before_bound: 1,
-            hypothesis: Some("2".into()),
+            hypothesis: Some(rampguard_detect::Hypothesis::Mode(2)),
         }),
         impact: Impact {
             vehicle_hours_road: 10.5,

@@ -12,7 +12,7 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use rampguard_control::AttackKind;
+use rampguard_attack::AttackKind;
 use rampguard_detect::Rate;
 use rampguard_schema::{CampaignCalibration, CaseRecord, Timings};
 use rayon::prelude::*;

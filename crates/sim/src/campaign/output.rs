@@ -77,7 +77,10 @@ pub fn cases_table(sf: &SpecFile, records: &[CaseRecord]) -> Table {
         f("attacked_max_r_pre_bound", |r| r.attacked_max_r_pre_bound),
         n("alarms_before_bound", |r| r.alarms_before_bound),
         Column::bool("causal_detected", recs.iter().map(|r| r.causal_detected)),
-        Column::text_opt("hypothesis", recs.iter().map(|r| r.hypothesis.clone())),
+        Column::text_opt(
+            "hypothesis",
+            recs.iter().map(|r| r.hypothesis.map(|h| h.to_string())),
+        ),
         Column::bool_opt(
             "hypothesis_correct",
             recs.iter().map(|r| r.hypothesis_correct),

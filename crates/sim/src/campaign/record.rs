@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use rampguard_control::AttackKind;
+use rampguard_attack::AttackKind;
 use rampguard_detect::{ResidualSeries, false_alarm_rates};
 use rampguard_model::time_reached;
 use rampguard_schema::{CaseRecord, DetectionSummary};

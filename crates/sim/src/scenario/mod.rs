@@ -28,7 +28,8 @@ pub mod validate;
 
 use std::fmt;
 
-use rampguard_control::{AttackSettings, ControlSettings, SupervisorSettings};
+use rampguard_attack::AttackSettings;
+use rampguard_control::{ControlSettings, SupervisorSettings};
 use rampguard_detect::{DecisionSettings, DetectorSettings};
 use rampguard_model::{SensorSettings, TrafficMode, samples};
 use serde::{Deserialize, Serialize};

@@ -4,7 +4,7 @@
 //! value yields one error wherever possible. The stability of the ramp gains (an expensive root
 //! search) is checked after these cheap rules pass ([`crate::prepare`]).
 
-use rampguard_control::AttackKind;
+use rampguard_attack::AttackKind;
 use rampguard_detect::DetectorKind;
 use rampguard_model::field::{FieldError, join, num};
 use rampguard_model::{Grid, ModeConstants, ModelError, Quantity};

@@ -4,14 +4,15 @@
 //! - [`Simulation::set_ramp_rate`]`(u)`: from the next step the meter applies the ramp command
 //!   `u` [veh/s] (held until changed) instead of the law of the delivered mode. The scenario's
 //!   attack then acts on the channel between the controller and the meter
-//!   ([`rampguard_control::AgentChannel`]: DoS holds the last command received, FDI applies the
+//!   ([`rampguard_attack::AgentChannel`]: DoS holds the last command received, FDI applies the
 //!   target mode's law, replay loops a recording); the mode channel is no longer used. The
 //!   detectors are told what the controller intended, the command it sent.
 //! - [`Simulation::sense`]: the sensors read the plant at the current time *before* the step, so
 //!   that a controller can act on the reading; the step at this time then uses that very
 //!   reading (one noise draw per sample, as without it).
 
-use rampguard_control::{AgentChannel, MeterOutput};
+use rampguard_attack::AgentChannel;
+use rampguard_control::MeterOutput;
 
 use super::{ImpactAccumulator, Recorder, SimError, Simulation};
 

@@ -29,8 +29,9 @@ pub mod summary;
 
 use std::sync::Arc;
 
-use rampguard_control::{AgentChannel, AttackSettings, Channel, RampMeter, Supervisor};
-use rampguard_detect::{Decision, DetectError, MonitorSample, ResidualGenerator};
+use rampguard_attack::{AgentChannel, AttackSettings, Channel};
+use rampguard_control::{RampMeter, Supervisor};
+use rampguard_detect::{Decision, DetectError, Hypothesis, MonitorSample, ResidualGenerator};
 use rampguard_model::{
     ArzPlant, Forcing, FundamentalDiagram, ModeConstants, StepError, mode_index,
 };
@@ -72,21 +73,24 @@ impl From<rampguard_control::ControlError> for SimError {
     }
 }
 
+impl From<rampguard_attack::AttackError> for SimError {
+    fn from(e: rampguard_attack::AttackError) -> Self {
+        SimError::Invalid(e.into())
+    }
+}
+
 /// The detection part of a run: the generator, the rule and the alarms so far.
 #[derive(Debug, Clone)]
 pub(crate) struct Detection {
     pub(crate) generator: Box<dyn ResidualGenerator>,
     pub(crate) decision: Decision,
     pub(crate) alarms: Vec<f64>,
-    /// at each alarm: the generator's most likely component, and whether it names the law the
-    /// meter applied then ("previous" resolved to the command before the supervisor's last
-    /// switch)
-    pub(crate) alarm_hypotheses: Vec<(String, bool)>,
-    /// `component_name(best)` of the last step
-    pub(crate) best_name: String,
-    pub(crate) best: usize,
-    /// `best_name` as a mode id (`None` for "previous" or a name that is not an id)
-    pub(crate) best_named: Option<u32>,
+    /// at each alarm: the generator's most likely hypothesis, and whether it names the law the
+    /// meter applied then ([`Hypothesis::Previous`] resolved to the command before the
+    /// supervisor's last switch)
+    pub(crate) alarm_hypotheses: Vec<(Hypothesis, bool)>,
+    /// the hypothesis of component `best` of the last step (`None` before the first)
+    pub(crate) hypothesis: Option<(usize, Hypothesis)>,
 }
 
 /// Everything a finished run produced.
@@ -227,22 +231,20 @@ impl<R: Recorder> Simulation<R> {
                     .map_err(SimError::Detect)?;
                 let (r, best) = (res.r, res.best);
                 let o = d.decision.update(t, r);
-                if best != d.best || d.best_name.is_empty() {
-                    d.best = best;
-                    d.best_name = d.generator.component_name(best);
-                    d.best_named = d.best_name.parse::<u32>().ok();
-                }
-                // does the most likely hypothesis name the law the meter applies now?
-                // ("previous": the command before the supervisor's last switch)
-                let named = if d.best_name == "previous" {
-                    Some(self.supervisor.switches().last().map_or(sigma, |s| s.from))
-                } else {
-                    d.best_named
+                let h = match d.hypothesis {
+                    Some((b, h)) if b == best => h,
+                    _ => {
+                        let h = d.generator.hypothesis(best);
+                        d.hypothesis = Some((best, h));
+                        h
+                    }
                 };
-                let correct = named == Some(sigma_applied);
+                // does the most likely hypothesis name the law the meter applies now?
+                let before_switch = self.supervisor.switches().last().map_or(sigma, |s| s.from);
+                let correct = h.law(before_switch) == sigma_applied;
                 if o.alarm {
                     d.alarms.push(t);
-                    d.alarm_hypotheses.push((d.best_name.clone(), correct));
+                    d.alarm_hypotheses.push((h, correct));
                 }
                 Some((r, o.stat, o.decision, correct))
             }
@@ -255,8 +257,8 @@ impl<R: Recorder> Simulation<R> {
                 r,
                 stat,
                 components: &d.generator.last().components,
-                best: d.best,
-                best_name: &d.best_name,
+                best: d.hypothesis.map_or(0, |(b, _)| b),
+                hypothesis: d.hypothesis.map_or(Hypothesis::Mode(1), |(_, h)| h),
                 names_applied_law: correct,
                 decision,
             }),
@@ -395,7 +397,7 @@ pub fn run_recording<X: Recorder>(
     progress: Option<&mut dyn FnMut(usize, usize)>,
 ) -> Result<(RunResult, X), SimError> {
     let prepared = prepare(scenario)?;
-    let attacked = scenario.attack.kind != rampguard_control::AttackKind::None;
+    let attacked = scenario.attack.kind != rampguard_attack::AttackKind::None;
     if !(detect && attacked) {
         let rec = (RunRecorder::new(scenario), extra);
         let mut sim = Simulation::new(scenario, &prepared, detect, rec)?;

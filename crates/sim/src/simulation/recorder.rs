@@ -7,6 +7,7 @@
 //! - [`ResidualRecorder`]: the residual statistic `r` of every loop step, for calibration and
 //!   campaigns (their false-alarm rates and ROC maxima are computed from it afterwards).
 
+use rampguard_detect::Hypothesis;
 use rampguard_model::ArzPlant;
 use serde::Serialize;
 
@@ -23,8 +24,8 @@ pub struct DetectionView<'a> {
     pub components: &'a [f64],
     /// Index of the component that decided `r`.
     pub best: usize,
-    /// Its name (backstepping: the mode id).
-    pub best_name: &'a str,
+    /// Its hypothesis (backstepping: the mode of the best-matching observer).
+    pub hypothesis: Hypothesis,
     /// Whether that hypothesis names the law the meter applies at this step (isolation).
     pub names_applied_law: bool,
     /// The rule's decision (true while it says "attack").
@@ -98,8 +99,9 @@ pub struct DetectionSample {
     pub r_stat: f64,
     /// The generator's components (`zeta_j` per observer, mode order [veh/s]).
     pub zeta: Vec<f64>,
-    /// Name of the component that decided `r` (backstepping: the minimizing observer's mode).
-    pub best_detector: String,
+    /// The hypothesis of the component that decided `r` (backstepping: the minimizing
+    /// observer's mode); written as its id or `previous`.
+    pub best_detector: Hypothesis,
     /// The rule's decision (1 while it says "attack").
     pub alarm: bool,
 }
@@ -179,7 +181,7 @@ impl Recorder for RunRecorder {
                     r: d.r,
                     r_stat: d.stat,
                     zeta: d.components.to_vec(),
-                    best_detector: d.best_name.to_string(),
+                    best_detector: d.hypothesis,
                     alarm: d.decision,
                 }),
             });

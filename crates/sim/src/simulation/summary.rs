@@ -5,7 +5,7 @@
 //! `t_e` (`delay = first - t_e`); the alarms before `t_e` (false alarms); and the first at or
 //! after `earliest_visible_s = t_e + L/v*` (the outlet cannot see an inlet change earlier).
 
-use rampguard_control::AttackKind;
+use rampguard_attack::AttackKind;
 use rampguard_model::{mode_index, time_reached};
 use std::collections::BTreeMap;
 
@@ -110,7 +110,7 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f
         });
         let hypothesis = first_causal_alarm_s.and_then(|tc| {
             let i = d.alarms.iter().position(|&t| t.to_bits() == tc.to_bits())?;
-            d.alarm_hypotheses.get(i).map(|h| h.0.clone())
+            d.alarm_hypotheses.get(i).map(|h| h.0)
         });
         DetectionSummary {
             detector: sc.detector.kind.name().to_string(),

@@ -1,6 +1,7 @@
 //! AgentChannel: the attacks on an external controller's continuous ramp command.
 
-use rampguard_control::{AgentChannel, AttackSettings, ProportionalLaw, RampMeter};
+use rampguard_attack::{AgentChannel, AttackSettings};
+use rampguard_control::{ProportionalLaw, RampMeter};
 
 const DT: f64 = 0.5;
 

@@ -1,8 +1,7 @@
 //! Channel: attacks on the switching command, effective time, validation.
 
-use rampguard_control::{
-    AttackKind, AttackSettings, Channel, ControlError, Supervisor, SupervisorSettings,
-};
+use rampguard_attack::{AttackError, AttackKind, AttackSettings, Channel};
+use rampguard_control::{Supervisor, SupervisorSettings};
 
 const DT: f64 = 0.1;
 
@@ -291,5 +290,5 @@ fn validation_names_the_field() {
     let e = Channel::new(AttackSettings::fdi(1.0, None, 4), 3).unwrap_err();
     assert!(e.to_string().contains("attack.target_mode"), "{e}");
     assert_eq!(e.field_name(), "attack.target_mode");
-    let _: &ControlError = &e;
+    let _: &AttackError = &e;
 }

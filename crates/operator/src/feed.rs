@@ -44,10 +44,11 @@ pub struct InputsHeader {
     pub rampguard: String,
     /// [`VERSION`].
     pub version: u32,
-    /// Scenario name.
+    /// The name of the scenario that was run.
     #[serde(default)]
     pub scenario: String,
-    /// The run's master seed (a monitor's seeded detector takes it unless `--seed` is given).
+    /// The run's master seed, recorded as provenance (the monitor is built from what the
+    /// operator knows, so it changes nothing there).
     #[serde(default)]
     pub seed: Option<u64>,
     /// The loop period of the records [s].

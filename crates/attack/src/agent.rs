@@ -17,7 +17,9 @@
 //! `t` at which the applied command differs (bitwise) from the agent's.
 
 use crate::channel::playback;
-use crate::{AttackKind, AttackSettings, ControlError, MeterOutput, RampMeter};
+use rampguard_control::{MeterOutput, RampMeter};
+
+use crate::{AttackError, AttackKind, AttackSettings};
 
 /// The agent-to-meter channel with its (optional) attack.
 #[derive(Debug, Clone)]
@@ -41,8 +43,8 @@ impl AgentChannel {
         attack: AttackSettings,
         meter: &RampMeter,
         initial: f64,
-    ) -> Result<Self, ControlError> {
-        ControlError::check(attack.validate("attack", meter.n_modes()))?;
+    ) -> Result<Self, AttackError> {
+        AttackError::check(attack.validate("attack", meter.n_modes()))?;
         let law = meter.laws().first();
         let mut ch = Self {
             settings: attack,
@@ -58,9 +60,9 @@ impl AgentChannel {
 
     /// Sets the agent's command `u` [veh/s], clamped to the meter's bounds; it holds until the
     /// next call. A non-finite `u` is refused (error naming `u`).
-    pub fn set_command(&mut self, u: f64) -> Result<(), ControlError> {
+    pub fn set_command(&mut self, u: f64) -> Result<(), AttackError> {
         if !u.is_finite() {
-            return Err(ControlError::field(
+            return Err(AttackError::field(
                 "u",
                 u,
                 "must be a finite ramp command [veh/s]",

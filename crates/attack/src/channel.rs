@@ -3,7 +3,7 @@
 //!
 //! An attack is active on `t_a <= t < t_b` (`t_b = end_s`, `None` = forever). It intercepts
 //! every command issued at `t >= t_a`, including the one issued in that very step; from `t_b`
-//! on the channel passes `sigma` again. Times are compared up to [`crate::time_eps`].
+//! on the channel passes `sigma` again. Times are compared up to [`rampguard_model::time_eps`].
 //!
 //! - **DoS** (denial of switching): the meter stops receiving commands and keeps the last command
 //!   it received before `t_a`. If no command was transmitted before `t_a` (onset at the first
@@ -25,7 +25,10 @@ use serde::{Deserialize, Serialize};
 
 use rampguard_model::field::{Checks, FieldError};
 
-use crate::{ControlError, ModeId, time_eps, time_reached};
+use rampguard_control::ModeId;
+use rampguard_model::{time_eps, time_reached};
+
+use crate::AttackError;
 
 /// Which attack acts on the channel (`"none"`, `"dos"`, `"fdi"`, `"replay"` in files).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -270,8 +273,8 @@ pub struct Channel {
 
 impl Channel {
     /// A channel with the given attack, validated against `n_modes` admissible modes.
-    pub fn new(settings: AttackSettings, n_modes: u32) -> Result<Self, ControlError> {
-        ControlError::check(settings.validate("attack", n_modes))?;
+    pub fn new(settings: AttackSettings, n_modes: u32) -> Result<Self, AttackError> {
+        AttackError::check(settings.validate("attack", n_modes))?;
         Ok(Self {
             settings,
             last_delivered: None,

@@ -38,6 +38,18 @@ pub fn plant_grid(scenario: &Scenario) -> Grid {
     Grid::with_dx(scenario.segment.length, scenario.numerics.dx)
 }
 
+impl<R: Recorder> Simulation<R> {
+    /// Builds the loop of `scenario` (validated by [`prepare`]) with the detectors on or off.
+    pub fn new(
+        scenario: &Scenario,
+        prepared: &Prepared,
+        detect: bool,
+        recorder: R,
+    ) -> Result<Self, SimError> {
+        simulation(scenario, prepared, detect, recorder)
+    }
+}
+
 /// The loop of `scenario` (validated by [`crate::prepare`]), with the detectors on or off.
 pub fn simulation<R: Recorder>(
     scenario: &Scenario,

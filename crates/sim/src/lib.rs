@@ -26,6 +26,7 @@ pub mod knowledge;
 pub mod output;
 pub mod overrides;
 pub mod presets;
+pub mod run;
 pub mod scenario;
 pub mod schedule;
 pub mod sensors;
@@ -43,13 +44,14 @@ pub use rampguard_control::{ControlSettings, SupervisorSettings};
 pub use rampguard_detect::{DecisionSettings, DetectorKind, DetectorSettings, RuleKind};
 pub use rampguard_model::{FeedbackSign, Quantity, SensorSettings, TrafficMode};
 pub use rampguard_schema as schema;
+pub use run::{run, run_recording, run_with, run_with_inputs};
 pub use scenario::{
     FieldError, InitialSettings, ModeChange, NumericsSettings, OutputSettings, PlantKind, Scenario,
     ScenarioError, ScheduleSettings, Segment, Warning,
 };
 pub use simulation::{
     Prepared, Recorder, ResidualRecorder, RunRecorder, RunResult, SimError, Simulation,
-    critical_gains, prepare, prepare_with, run, run_with,
+    critical_gains, prepare, prepare_with,
 };
 pub use uncertainty::{
     ForcingUncertainty, MainlineUncertainty, NoiseKind, NoiseSettings, UncertaintySettings,

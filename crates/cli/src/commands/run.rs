@@ -4,7 +4,7 @@
 use std::io::IsTerminal;
 use std::time::Instant;
 
-use rampguard_sim::simulation::run_with_inputs;
+use rampguard_sim::run_with_inputs;
 use rampguard_sim::{Clock, RunDirError, Scenario, prepare_run_dir, write_outputs};
 
 use crate::args::{RunArgs, SimulateArgs};

@@ -9,8 +9,6 @@ use std::path::Path;
 use rampguard_schema::{InputRecord, InputsHeader};
 
 use super::recorder::{Recorder, StepView};
-use super::{RunResult, SimError};
-use crate::Scenario;
 
 /// Records the detector's inputs of every loop step (the time series of the monitor's feed).
 #[derive(Debug, Clone, Default)]
@@ -94,20 +92,4 @@ impl InputsLog {
         let mut w = io::BufWriter::new(std::fs::File::create(path)?);
         self.write_jsonl(&mut w)
     }
-}
-
-/// [`crate::run_with`] that also records the detector's inputs of every loop step.
-pub fn run_with_inputs(
-    scenario: &Scenario,
-    detect: bool,
-    progress: Option<&mut dyn FnMut(usize, usize)>,
-) -> Result<(RunResult, InputsLog), SimError> {
-    let (result, inputs) =
-        crate::simulation::run_recording(scenario, detect, InputsRecorder::default(), progress)?;
-    // the loop's dt (the clock of a scenario that just ran)
-    let dt = crate::Clock::of(scenario)
-        .map_err(SimError::Invalid)?
-        .loop_dt;
-    let header = InputsHeader::new(&scenario.name, scenario.seed, dt, result.channels.clone());
-    Ok((result, InputsLog { header, inputs }))
 }

@@ -37,15 +37,13 @@ use rampguard_model::{
 };
 use rampguard_schema::{Draws, Summary};
 
-use crate::build;
-use crate::causal::{CleanRecorder, first_departure};
 use crate::clock::Clock;
 use crate::scenario::{FieldError, Scenario, ScenarioError, Warning};
 use crate::schedule::ModeSchedule;
 use crate::sensors::SensorSuite;
 use crate::uncertainty::{MainlineDemand, SinusoidalForcing};
 
-pub use inputs::{InputsLog, InputsRecorder, run_with_inputs};
+pub use inputs::{InputsLog, InputsRecorder};
 pub use metrics::ImpactAccumulator;
 pub use prepare::{Prepared, critical_gains, prepare, prepare_with};
 pub use recorder::{
@@ -140,16 +138,6 @@ pub struct Simulation<R: Recorder = ()> {
 }
 
 impl<R: Recorder> Simulation<R> {
-    /// Builds the loop of `scenario` (validated by [`prepare`]) with the detectors on or off.
-    pub fn new(
-        scenario: &Scenario,
-        prepared: &Prepared,
-        detect: bool,
-        recorder: R,
-    ) -> Result<Self, SimError> {
-        build::simulation(scenario, prepared, detect, recorder)
-    }
-
     /// Current time `k dt` [s].
     pub fn time(&self) -> f64 {
         self.clock.time(self.k)
@@ -367,50 +355,4 @@ impl<R: Recorder> Simulation<R> {
     ) -> RunResult {
         self.into_result_with(measured_bound, |r| (series(r), ())).0
     }
-}
-
-/// Runs `scenario` with detection after [`prepare`]; `progress(step, steps)` is called now and
-/// then. With an attack, the nominal twin (same seed, attack off) is simulated too, and the
-/// causal bound is measured against it ([`crate::causal`]).
-pub fn run(
-    scenario: &Scenario,
-    progress: Option<&mut dyn FnMut(usize, usize)>,
-) -> Result<RunResult, SimError> {
-    run_with(scenario, true, progress)
-}
-
-/// [`run`] with the detectors on or off (`simulate`: off, and no twin).
-pub fn run_with(
-    scenario: &Scenario,
-    detect: bool,
-    progress: Option<&mut dyn FnMut(usize, usize)>,
-) -> Result<RunResult, SimError> {
-    run_recording(scenario, detect, (), progress).map(|(r, ())| r)
-}
-
-/// [`run_with`] with `extra` recording beside the run's recorder; returns it filled. With
-/// detection and an attack, the nominal twin is simulated and the causal bound measured.
-pub fn run_recording<X: Recorder>(
-    scenario: &Scenario,
-    detect: bool,
-    extra: X,
-    progress: Option<&mut dyn FnMut(usize, usize)>,
-) -> Result<(RunResult, X), SimError> {
-    let prepared = prepare(scenario)?;
-    let attacked = scenario.attack.kind != rampguard_attack::AttackKind::None;
-    if !(detect && attacked) {
-        let rec = (RunRecorder::new(scenario), extra);
-        let mut sim = Simulation::new(scenario, &prepared, detect, rec)?;
-        sim.run_to_end(progress)?;
-        return Ok(sim.into_result_with(None, |r| r));
-    }
-    let (twin_clean, dt) = crate::causal::twin_readings(scenario, &prepared)?;
-    let rec = (
-        (RunRecorder::new(scenario), extra),
-        CleanRecorder::default(),
-    );
-    let mut sim = Simulation::new(scenario, &prepared, detect, rec)?;
-    sim.run_to_end(progress)?;
-    let bound = first_departure(&twin_clean, &sim.recorder().1, dt);
-    Ok(sim.into_result_with(Some(bound), |(pair, _)| pair))
 }

@@ -105,11 +105,7 @@ struct Output {
 }
 
 fn diagram(m: usize, dv: f64) -> FundamentalDiagram {
-    FundamentalDiagram {
-        v_f: V_F[m] + dv,
-        rho_max: RHO_M,
-        gamma: 1.0,
-    }
+    FundamentalDiagram::power(V_F[m] + dv, RHO_M, 1.0)
 }
 
 impl Run {

@@ -33,7 +33,7 @@ pub use field::{Checks, FieldError};
 pub use grid::Grid;
 pub use linear::{LinearError, LinearOrder, LinearPlant, Linearization};
 pub use mode::mode_index;
-pub use mode::{FundamentalDiagram, ModeConstants, Segment, TrafficMode};
+pub use mode::{DiagramShape, FundamentalDiagram, ModeConstants, Segment, TrafficMode};
 pub use plant::{
     ArzPlant, Forcing, InletKind, MassBalance, Order, RELAXATION_DT_FRACTION, SecondOrderScheme,
     StepError, StepReport, StepSettings, relaxation_dt_limit,

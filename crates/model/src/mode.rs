@@ -78,38 +78,138 @@ pub struct TrafficMode {
     pub v_star: Option<f64>,
 }
 
-/// The fundamental diagram of one mode: `p(rho)` and `V(rho)`.
+/// The shape of a fundamental diagram, written as an ARZ pressure `p(rho) = v_f - V(rho)` (so
+/// the relaxation drives `v` to the diagram's equilibrium speed `V`).
+///
+/// ```text
+///   power:       p(rho) = v_f (rho/rho_m)^gamma,          V(rho) = v_f (1 - (rho/rho_m)^gamma)
+///   triangular:  p(rho) = max(0, v_f + w - w rho_m/rho),  V(rho) = min(v_f, w (rho_m/rho - 1))
+/// ```
+/// The power law is the paper's (Greenshields' parabola for `gamma = 1`). The triangular diagram
+/// is Newell's and Daganzo's (the cell transmission model's): free flow at `v_f` up to the
+/// critical density `rho_c = w rho_m/(v_f + w)`, then congestion with the backward wave speed
+/// `w` to the jam density `rho_m`; capacity `q_c = v_f rho_c`. As an ARZ pressure it is zero in
+/// free flow (both characteristics move at `v`) and `rho p'(rho) = w rho_m/rho = v_f + w - p`
+/// above `rho_c`, so the 1-characteristic `lambda1 = v - rho p'` is `w_ARZ - v_f - w` there,
+/// constant along a 1-wave (a congested 1-wave is a contact, as in the LWR triangular model).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum DiagramShape {
+    /// `p = v_f (rho/rho_m)^gamma` (`segment.gamma`), the paper's; the default.
+    #[default]
+    Power,
+    /// `p = max(0, v_f + w - w rho_m/rho)`: Newell-Daganzo's triangular diagram.
+    Triangular {
+        /// The backward (congestion) wave speed `w` [m/s], `0 < w <= 80`.
+        wave_speed: f64,
+    },
+}
+
+impl DiagramShape {
+    /// The shape's own rules, named `{prefix}.wave_speed`: `0.5 <= w <= 80 m/s`.
+    pub fn validate(&self, prefix: &str) -> Vec<FieldError> {
+        let mut c = Checks::new(prefix);
+        if let DiagramShape::Triangular { wave_speed } = *self {
+            c.within("wave_speed", wave_speed, MIN_V_STAR, MAX_SPEED);
+        }
+        c.into_errors()
+    }
+
+    /// `power` or `triangular`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            DiagramShape::Power => "power",
+            DiagramShape::Triangular { .. } => "triangular",
+        }
+    }
+}
+
+/// The fundamental diagram of one mode: `p(rho)` and `V(rho)` ([`DiagramShape`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FundamentalDiagram {
     /// Free-flow velocity [m/s].
     pub v_f: f64,
     /// Jam density [veh/m].
     pub rho_max: f64,
-    /// Pressure exponent.
+    /// Pressure exponent (of the power law; unused by the triangular shape).
     pub gamma: f64,
+    /// The shape.
+    pub shape: DiagramShape,
 }
 
 impl FundamentalDiagram {
-    /// Traffic pressure `p(rho) = v_f (rho/rho_m)^gamma` [m/s].
-    pub fn pressure(&self, rho: f64) -> f64 {
-        self.v_f * (rho / self.rho_max).powf(self.gamma)
+    /// The power-law diagram `p(rho) = v_f (rho/rho_m)^gamma`.
+    pub fn power(v_f: f64, rho_max: f64, gamma: f64) -> Self {
+        Self {
+            v_f,
+            rho_max,
+            gamma,
+            shape: DiagramShape::Power,
+        }
     }
-    /// Equilibrium speed `V(rho) = v_f (1 - (rho/rho_m)^gamma)` [m/s].
+
+    /// Traffic pressure `p(rho)` [m/s] ([`DiagramShape`]).
+    pub fn pressure(&self, rho: f64) -> f64 {
+        match self.shape {
+            DiagramShape::Power => self.v_f * (rho / self.rho_max).powf(self.gamma),
+            DiagramShape::Triangular { wave_speed: w } => {
+                (self.v_f + w - w * self.rho_max / rho).max(0.0)
+            }
+        }
+    }
+    /// Equilibrium speed `V(rho) = v_f - p(rho)` [m/s].
     pub fn eq_speed(&self, rho: f64) -> f64 {
         self.v_f - self.pressure(rho)
     }
-    /// True when `gamma` is exactly 1: the pressure is linear and the plant takes its fast path
-    /// (an exact comparison on purpose: any other value must take the general `powf` path).
+    /// `rho p'(rho)` [m/s] as a function of the pressure `p = p(rho)`: `gamma p` (power), `v_f +
+    /// w - p` above the critical density and 0 in free flow (triangular). The 1-characteristic
+    /// is `lambda1 = v - rho p'(rho)`.
+    pub fn rho_dp(&self, p: f64) -> f64 {
+        match self.shape {
+            DiagramShape::Power => self.gamma * p,
+            DiagramShape::Triangular { wave_speed: w } => {
+                if p > 0.0 {
+                    self.v_f + w - p
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+    /// The critical density `rho_c` (the maximum of `rho V(rho)`) [veh/m]: `rho_m (1 +
+    /// gamma)^(-1/gamma)` (power), `w rho_m/(v_f + w)` (triangular).
+    pub fn critical_density(&self) -> f64 {
+        match self.shape {
+            DiagramShape::Power => self.rho_max * (1.0 + self.gamma).powf(-1.0 / self.gamma),
+            DiagramShape::Triangular { wave_speed: w } => w * self.rho_max / (self.v_f + w),
+        }
+    }
+    /// True when the pressure is exactly linear (the power law with `gamma = 1`): the plant takes
+    /// its fast path (an exact comparison on purpose: any other value must take the general
+    /// `powf` path).
     #[allow(clippy::float_cmp)]
     pub fn is_linear(&self) -> bool {
-        self.gamma == 1.0
+        self.shape == DiagramShape::Power && self.gamma == 1.0
     }
-    /// Density whose pressure is `p`: `rho = rho_m (p/v_f)^(1/gamma)` (0 for `p <= 0`).
+    /// Density whose pressure is `p`: `rho = rho_m (p/v_f)^(1/gamma)` (power; 0 for `p <= 0`),
+    /// `rho = w rho_m/(v_f + w - p)` (triangular; the critical density for `p <= 0`, the densest
+    /// state of zero pressure).
     pub fn density_of_pressure(&self, p: f64) -> f64 {
-        if p <= 0.0 {
-            0.0
-        } else {
-            self.rho_max * (p / self.v_f).powf(1.0 / self.gamma)
+        match self.shape {
+            DiagramShape::Power => {
+                if p <= 0.0 {
+                    0.0
+                } else {
+                    self.rho_max * (p / self.v_f).powf(1.0 / self.gamma)
+                }
+            }
+            DiagramShape::Triangular { wave_speed: w } => {
+                if p <= 0.0 {
+                    self.critical_density()
+                } else {
+                    w * self.rho_max / (self.v_f + w - p).max(1e-12)
+                }
+            }
         }
     }
 }
@@ -117,11 +217,7 @@ impl FundamentalDiagram {
 impl TrafficMode {
     /// The mode's fundamental diagram on `segment`, with the free-flow speed shifted by `dv_f`.
     pub fn diagram(&self, segment: &Segment, dv_f: f64) -> FundamentalDiagram {
-        FundamentalDiagram {
-            v_f: self.v_f + dv_f,
-            rho_max: segment.rho_max,
-            gamma: segment.gamma,
-        }
+        FundamentalDiagram::power(self.v_f + dv_f, segment.rho_max, segment.gamma)
     }
 
     /// Checks the mode's own fields against a (valid) segment, naming them `{prefix}.v_f`, ...:
@@ -153,6 +249,17 @@ impl TrafficMode {
     /// With `dv_f != 0` the linearization point is the equilibrium of the shifted diagram
     /// (`rho*` is fixed by the outlet, `v* = V(rho*)`), whatever `v_star` says.
     pub fn constants(&self, segment: &Segment, dv_f: f64) -> Result<ModeConstants, ModelError> {
+        self.constants_of(segment, self.diagram(segment, dv_f), dv_f)
+    }
+
+    /// [`TrafficMode::constants`] with the mode's diagram `fd` (of any [`DiagramShape`], its
+    /// `v_f` already shifted by `dv_f`): `gamma p*` of the power law becomes `rho* p'(rho*)`.
+    pub fn constants_of(
+        &self,
+        segment: &Segment,
+        fd: FundamentalDiagram,
+        dv_f: f64,
+    ) -> Result<ModeConstants, ModelError> {
         let prefix = format!("modes[{}]", self.id.saturating_sub(1));
         if let Some(e) = segment
             .validate("segment")
@@ -162,7 +269,6 @@ impl TrafficMode {
         {
             return Err(ModelError::Invalid(e));
         }
-        let fd = self.diagram(segment, dv_f);
         let rho = self.rho_star;
         let p_star = fd.pressure(rho);
         let v_eq = fd.eq_speed(rho);
@@ -183,7 +289,7 @@ impl TrafficMode {
             fd.v_f,
             rho,
             v_star,
-            p_star,
+            (p_star, fd.rho_dp(p_star)),
             v_eq - v_star,
         ))
     }
@@ -223,8 +329,15 @@ pub struct ModeConstants {
 }
 
 impl ModeConstants {
-    fn new(seg: &Segment, v_f: f64, rho_star: f64, v_star: f64, p_star: f64, gap: f64) -> Self {
-        let gp = seg.gamma * p_star;
+    /// `(p_star, gp)`: the pressure at `rho*` and `rho* p'(rho*)` (`gamma p*` for the power law).
+    fn new(
+        seg: &Segment,
+        v_f: f64,
+        rho_star: f64,
+        v_star: f64,
+        (p_star, gp): (f64, f64),
+        gap: f64,
+    ) -> Self {
         let l = (-seg.length / (seg.tau * v_star)).exp();
         Self {
             length: seg.length,

@@ -90,7 +90,7 @@ struct Accumulator {
     switch: Option<Switch>,
 }
 
-/// What the bank is doing (for tests, the lab and the timeseries).
+/// What the bank is doing (for tests and the timeseries).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Diagnostics {
     /// The fitted free-flow speed of the tracker [m/s].

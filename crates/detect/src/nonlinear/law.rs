@@ -7,7 +7,7 @@
 //! of the measured outlet flow `y`. Under the hypothesis "the law of mode `m` is applied" the
 //! inlet demand of a sample is `max(0, q_s + U_m(y_meas))`, the same clipping as the plant's.
 //! The detect crate cannot depend on the control crate (it must not see the attacks), so the law
-//! is restated here; the lab and the simulation build it from the same numbers as the meter.
+//! is restated here; the operator's side builds it from the same numbers as the meter (`rampguard-operator`).
 
 use serde::{Deserialize, Serialize};
 

@@ -74,8 +74,9 @@
 //! non-finite ratio is never accumulated; corrections keep densities in `[1e-3 rho_m, rho_cap]`
 //! and speeds `>= 0`: no NaN reaches the decision.
 //!
-//! Every default was measured in the lab (`crates/detect/examples/nonlinear_lab.rs`,
-//! docs/VALIDATION.md); none was chosen from the documented case studies' attacked runs alone.
+//! Every default was first measured in a stand-alone lab on development seeds (since deleted:
+//! the campaigns of docs/VALIDATION.md, on the simulation's own loop, are the figures of
+//! record); none was chosen from the documented case studies' attacked runs alone.
 
 mod bank;
 mod law;

@@ -7,9 +7,9 @@ use serde::{Deserialize, Serialize};
 
 /// Settings of the nonlinear hypothesis bank ([`crate::nonlinear::NonlinearBank`]).
 ///
-/// Every default was chosen by measurement in the lab (`crates/detect/examples/nonlinear_lab.rs`,
-/// development seeds 1000-1099 and 11000-11099, the layouts listed in docs/VALIDATION.md); the
-/// figures of record there are on other seeds.
+/// Every default was chosen by measurement in a stand-alone lab (development seeds 1000-1099 and
+/// 11000-11099; since deleted); the figures of record are the campaigns of docs/VALIDATION.md,
+/// on other seeds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NonlinearSettings {

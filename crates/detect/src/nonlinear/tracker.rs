@@ -76,11 +76,7 @@ pub(crate) struct CopyFactory {
 
 impl CopyFactory {
     pub fn diagram(&self, v_f: f64) -> FundamentalDiagram {
-        FundamentalDiagram {
-            v_f,
-            rho_max: self.segment.rho_max,
-            gamma: self.segment.gamma,
-        }
+        FundamentalDiagram::power(v_f, self.segment.rho_max, self.segment.gamma)
     }
 
     /// The grid of free-flow speeds about `v_nominal`.
@@ -341,11 +337,7 @@ mod tests {
 
     #[test]
     fn branch_densities_carry_the_flow() {
-        let fd = FundamentalDiagram {
-            v_f: 32.0,
-            rho_max: 0.16,
-            gamma: 1.0,
-        };
+        let fd = FundamentalDiagram::power(32.0, 0.16, 1.0);
         let f = branch_density(fd, 0.9, true).unwrap();
         let c = branch_density(fd, 0.9, false).unwrap();
         assert!(f < 0.08 && c > 0.08);

@@ -44,9 +44,8 @@ pub(super) fn characteristic_inlet<P: Pressure>(
     v_in: f64,
     q_total: f64,
 ) -> InletFlux {
-    let g = pr.gamma();
     let (mut v_b, mut rho_b, f_in, supply);
-    if v_0 - g * pr.p(rho_0) < 0.0 {
+    if v_0 - pr.dp(pr.p(rho_0)) < 0.0 {
         // congested: v carried out along lambda1 < 0, the admitted flux capped by rho_cap v_b
         v_b = fmax(v_in, 1e-9);
         supply = rho_cap * v_b;
@@ -72,7 +71,7 @@ pub(super) fn characteristic_inlet<P: Pressure>(
     InletFlux {
         f_rho: f_in,
         f_m: f_in * w_b,
-        speed: fmax((v_b - g * pr.p(rho_b)).abs(), v_b),
+        speed: fmax((v_b - pr.dp(pr.p(rho_b))).abs(), v_b),
         supply,
     }
 }
@@ -101,7 +100,6 @@ pub(super) fn demand_supply_inlet<P: Pressure>(
     v_0: f64,
     q_total: f64,
 ) -> InletFlux {
-    let g = pr.gamma();
     let (rho_c, q_c) = pr.critical(v_f);
     let rho_mid = pr.density_of_pressure(fmax(v_f - v_0, 0.0));
     let congested = rho_mid > rho_c;
@@ -118,7 +116,7 @@ pub(super) fn demand_supply_inlet<P: Pressure>(
     InletFlux {
         f_rho: f,
         f_m: f * v_f,
-        speed: fmax((v_b - g * pr.p(rho_b)).abs(), v_b),
+        speed: fmax((v_b - pr.dp(pr.p(rho_b))).abs(), v_b),
         supply,
     }
 }
@@ -135,13 +133,12 @@ pub(super) fn outlet_flux<P: Pressure>(
     v_n: f64,
     rho_out: f64,
 ) -> (f64, f64, f64) {
-    let g = pr.gamma();
     let p_n = pr.p(rho_n);
     let w = v_n + p_n;
     let p_out = pr.p(rho_out);
     let v_out = fmax(w - p_out, 0.0);
-    let lam_n = v_n - g * p_n;
-    let lam_out = v_out - g * p_out;
+    let lam_n = v_n - pr.dp(p_n);
+    let lam_out = v_out - pr.dp(p_out);
     let speed = fmax(lam_n.abs(), lam_out.abs());
     let ghost = (rho_out * v_out, rho_out * v_out * w, speed);
     let inner = (rho_n * v_n, rho_n * v_n * w, speed);
@@ -154,9 +151,9 @@ pub(super) fn outlet_flux<P: Pressure>(
     } else if lam_n >= 0.0 {
         inner
     } else {
-        // transonic rarefaction: lambda1 = w - (1 + gamma) p = 0
-        let p_s = w / (1.0 + g);
-        let rho_s = pr.density_of_pressure(p_s);
+        // transonic rarefaction: lambda1 = w - p - rho p'(rho) = 0 (p = w/(1 + gamma) for the
+        // power law)
+        let (rho_s, p_s) = pr.sonic(w);
         let v_s = w - p_s;
         (rho_s * v_s, rho_s * v_s * w, speed)
     }

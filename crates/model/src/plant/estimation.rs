@@ -83,12 +83,12 @@ impl ArzPlant {
         self.queue = if queue > 0.0 { queue } else { 0.0 };
     }
 
-    /// True when the first cell is in free flow (`lambda1 = v - gamma p >= 0`): the inlet branch
+    /// True when the first cell is in free flow (`lambda1 = v - rho p'(rho) >= 0`): the inlet branch
     /// that admits the demand at its free-flow equilibrium state.
     pub fn inlet_free(&self) -> bool {
         let Some((r, v)) = self.cell(0) else {
             return false;
         };
-        v - self.fd.gamma * self.pressure_fast(r) >= 0.0
+        v - self.fd.rho_dp(self.pressure_fast(r)) >= 0.0
     }
 }

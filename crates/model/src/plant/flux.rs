@@ -1,7 +1,7 @@
 //! The numerical flux of the interior interfaces for `F(U) = (rho v, m v)`: HLL.
 //!
 //! HLL with `S_L = min(lambda1_L, lambda1_M, 0)`, `S_R = max(v_R, lambda1_L, 0)`,
-//! `lambda1 = v - gamma p`, `M` the middle state of the exact solution (`w_M = w_L`,
+//! `lambda1 = v - rho p'(rho)` (`v - gamma p` for the power law), `M` the middle state of the exact solution (`w_M = w_L`,
 //! `v_M = v_R`):
 //! ```text
 //!   F = (S_R F(U_L) - S_L F(U_R) + S_L S_R (U_R - U_L)) / (S_R - S_L)
@@ -22,17 +22,16 @@ pub(super) fn hll<P: Pressure>(
     rho_r: f64,
     v_r: f64,
 ) -> (f64, f64, f64) {
-    let g = pr.gamma();
     let p_l = pr.p(rho_l);
     let p_r = pr.p(rho_r);
     let w_l = v_l + p_l;
     let w_r = v_r + p_r;
     let m_l = rho_l * w_l;
     let m_r = rho_r * w_r;
-    let lam1_l = v_l - g * p_l;
+    let lam1_l = v_l - pr.dp(p_l);
     // middle state of the exact solution: w = w_L, v = v_R, p_M = w_L - v_R
     let p_m = fmax(w_l - v_r, 0.0);
-    let lam1_m = v_r - g * p_m;
+    let lam1_m = v_r - pr.dp(p_m);
     let s_l = fmin(fmin(lam1_l, lam1_m), 0.0);
     let s_r = fmax(fmax(v_r, lam1_l), 0.0);
     let inv = 1.0 / fmax(s_r - s_l, 1e-300);

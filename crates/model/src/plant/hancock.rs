@@ -54,7 +54,6 @@ pub(super) fn predict<P: Pressure>(
     m_h: &mut [f64],
 ) -> bool {
     let n = rho.len();
-    let g = pr.gamma();
     let (v, s_rho, s_v) = (&v[..n], &s_rho[..n], &s_v[..n]);
     let (rho_h, v_h, m_h) = (&mut rho_h[..n], &mut v_h[..n], &mut m_h[..n]);
     let mut ok = true;
@@ -62,7 +61,7 @@ pub(super) fn predict<P: Pressure>(
         let (r, vi, sr, sv) = (rho[i], v[i], s_rho[i], s_v[i]);
         let p = pr.p(r);
         let rh = r - c * (vi * sr + r * sv);
-        let vh = vi - c * (vi - g * p) * sv + half_dt_over_tau * (fmax(v_f - p, 0.0) - vi);
+        let vh = vi - c * (vi - pr.dp(p)) * sv + half_dt_over_tau * (fmax(v_f - p, 0.0) - vi);
         rho_h[i] = rh;
         v_h[i] = vh;
         m_h[i] = rh * (vh + pr.p(rh));
@@ -82,7 +81,9 @@ mod tests {
         let fd = paper_modes()[1].diagram(&paper_segment(), 0.0);
         match PressureLaw::of(&fd) {
             PressureLaw::Linear(pr) => f(pr),
-            PressureLaw::Power(_) => unreachable!("the paper's gamma is 1"),
+            PressureLaw::Power(_) | PressureLaw::Triangular(_) => {
+                unreachable!("the paper's gamma is 1")
+            }
         }
     }
 

@@ -20,6 +20,7 @@ impl ArzPlant {
         match PressureLaw::of(&self.fd) {
             PressureLaw::Linear(pr) => self.outflow_with(pr),
             PressureLaw::Power(pr) => self.outflow_with(pr),
+            PressureLaw::Triangular(pr) => self.outflow_with(pr),
         }
     }
 
@@ -52,6 +53,7 @@ impl ArzPlant {
         match PressureLaw::of(&self.fd) {
             PressureLaw::Linear(pr) => self.measure_with(pr, layout, out),
             PressureLaw::Power(pr) => self.measure_with(pr, layout, out),
+            PressureLaw::Triangular(pr) => self.measure_with(pr, layout, out),
         }
     }
 

@@ -3,7 +3,7 @@
 //! ```text
 //!   relaxation:  s_m = rho (V+(rho) - v)/tau,  V+(rho) = max(v_f - p(rho), 0)
 //!                    = (max(rho v_f, rho p) - m)/tau     [= (rho v_f - m)/tau for rho <= rho_m]
-//!   forcing:     s_rho = (eta_q - rho eta_v)/v,     s_m = s_rho (w + gamma p) + rho eta_v
+//!   forcing:     s_rho = (eta_q - rho eta_v)/v,     s_m = s_rho (w + rho p'(rho)) + rho eta_v
 //! ```
 //! The forcing `(eta_q, eta_v)` is the paper's eqs. (flux)-(velocity) uncertainty (perturbations
 //! of `q = rho v` and `v`), rewritten for the conservative variables. Both are evaluated on the
@@ -30,7 +30,7 @@ pub(super) fn relaxation(rho: f64, m: f64, v: f64, v_f: f64, inv_tau: f64) -> f6
     (fmax(rho * v_f, m - rho * v) - m) * inv_tau
 }
 
-/// Adds the forcing sources `s_rho = (eta_q - rho eta_v)/v`, `s_m = s_rho (v + p + gamma p) +
+/// Adds the forcing sources `s_rho = (eta_q - rho eta_v)/v`, `s_m = s_rho (v + p + rho p') +
 /// rho eta_v` to `d_rho`, `d_m` (which hold `D`, the flux divergence and relaxation), and leaves
 /// `s_rho` in `eta_q` (spent) for the vehicle total. `(rho, v)` of `at` is the state the source
 /// is evaluated on (the stage's state; the half-step state of MUSCL-Hancock), `(rho, m)` of
@@ -42,7 +42,7 @@ pub(super) fn relaxation(rho: f64, m: f64, v: f64, v_f: f64, inv_tau: f64) -> f6
 /// density source is limited so that an Euler step of `dt` removes at most half of `rho*`, and
 /// then the vehicles are removed at the cell's `w* = m*/rho*`:
 /// ```text
-///   s_rho = (eta_q - rho eta_v)/v,  s_m = s_rho (v + p + gamma p) + rho eta_v   if s_rho > -rho*/(2 dt)
+///   s_rho = (eta_q - rho eta_v)/v,  s_m = s_rho (v + p + rho p') + rho eta_v   if s_rho > -rho*/(2 dt)
 ///   s_rho = -rho*/(2 dt),           s_m = -m*/(2 dt)                            otherwise
 /// ```
 /// so the limited step gives `U*/2`: `rho >= 0` and `w = w*`, hence `v = w* - p(rho*/2) >= v*`
@@ -82,7 +82,6 @@ fn forcing_loop<P: Pressure, const MASKED: bool>(
     d_m: &mut [f64],
 ) {
     let n = rho.len();
-    let g = pr.gamma();
     let half_inv_dt = 0.5 / dt;
     let (rho0, m0, vv, eq, ev) = (&rho0[..n], &m0[..n], &v[..n], &mut eta_q[..n], &eta_v[..n]);
     let (d_rho, d_m) = (&mut d_rho[..n], &mut d_m[..n]);
@@ -95,7 +94,7 @@ fn forcing_loop<P: Pressure, const MASKED: bool>(
         let keep = raw > limit;
         let mut s_rho = if keep { raw } else { limit };
         let mut s_m = if keep {
-            raw * (vi + p + g * p) + r * ev[i]
+            raw * (vi + p + pr.dp(p)) + r * ev[i]
         } else {
             -(m0[i] + dt * d_m[i]) * half_inv_dt
         };

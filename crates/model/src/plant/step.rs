@@ -182,6 +182,15 @@ impl ArzPlant {
                     forcing,
                 },
             )?,
+            PressureLaw::Triangular(pr) => dispatch::run_on(
+                isa,
+                Advance {
+                    plant: self,
+                    pr,
+                    q_total,
+                    forcing,
+                },
+            )?,
         };
         let dt = self.dt;
         let arrived = match self.settings.order {

@@ -430,7 +430,7 @@ fn run_job(
                     r.alarms_before_bound = d.alarms_before_bound;
                     r.causal_detected =
                         d.first_causal_alarm_s.is_some() && d.alarms_before_bound == 0;
-                    r.hypothesis = d.hypothesis.clone();
+                    r.hypothesis = d.hypothesis;
                     r.hypothesis_correct = a.hypothesis_correct;
                 }
                 r.attacked_max_r_pre_bound = a.max_pre_bound;

@@ -27,5 +27,5 @@ pub use campaign::{
 pub use inputs::{InputRecord, InputsHeader};
 pub use summary::{
     AttackSummary, Conservation, DetectionSummary, Draws, Impact, ModeSummary, NumericsSummary,
-    SensorSummary, Summary, SwitchSummary, UncertaintySummary,
+    RoadSummary, SensorSummary, Summary, SwitchSummary, UncertaintySummary,
 };

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use rampguard_attack::AttackKind;
 use rampguard_detect::Hypothesis;
-use rampguard_model::{ModeConstants, Quantity};
+use rampguard_model::{DiagramShape, InletKind, ModeConstants, Quantity};
 use serde::{Deserialize, Serialize};
 
 /// `summary.json`.
@@ -48,6 +48,34 @@ pub struct Summary {
     /// The software that wrote it (`rampguard <crate version>`).
     #[serde(default)]
     pub version: String,
+    /// The model the operator's side used (`[segment]`, `[[modes]]`, the inlet it assumes).
+    #[serde(default)]
+    pub model: Option<RoadSummary>,
+    /// The road the simulation ran (the model with `[plant]` applied).
+    #[serde(default)]
+    pub plant: Option<RoadSummary>,
+}
+
+/// `summary.model` or `summary.plant`: a road's parameters (`model.tau`, `plant.tau`, ...).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RoadSummary {
+    /// Length `L` [m].
+    pub length: f64,
+    /// Jam density `rho_m` [veh/m].
+    pub rho_max: f64,
+    /// Pressure exponent `gamma` (of the power law).
+    pub gamma: f64,
+    /// Relaxation time `tau` [s].
+    pub tau: f64,
+    /// The diagram's shape (`{"kind": "power"}`, `{"kind": "triangular", "wave_speed": w}`).
+    pub pressure: DiagramShape,
+    /// Each mode's free-flow speed [m/s], in mode order (before a run's drawn offsets).
+    pub v_f: Vec<f64>,
+    /// The inlet condition.
+    pub inlet: InletKind,
+    /// Each sensor's noise level (the model: as stated; the plant: the true one), in
+    /// `[[sensors]]` order, before the `uncertainty` switches.
+    pub noise_levels: Vec<f64>,
 }
 
 /// One sensor of the run.

@@ -12,6 +12,7 @@ use rampguard_model::{ArzPlant, Grid, ModeConstants, ModelError, mode_index};
 
 use crate::clock::Clock;
 use crate::knowledge;
+use crate::road::Road;
 use crate::scenario::{FieldError, Scenario};
 use crate::schedule::ModeSchedule;
 use crate::sensors::SensorSuite;
@@ -57,43 +58,45 @@ pub fn simulation<R: Recorder>(
     detect: bool,
     recorder: R,
 ) -> Result<Simulation<R>, SimError> {
-    let seg = scenario.segment;
     let clock = Clock::of(scenario).map_err(invalid)?;
     let dt = clock.loop_dt;
     // the operator's side, from what the operator knows
     let operator = knowledge::operator(scenario, &clock)?;
     let consts = operator.constants().to_vec();
     let n_modes = consts.len();
+    // the road's side: [plant] applied, and the run's draws
+    let road = Road::of(scenario);
+    let seg = road.segment;
+    let road_consts: Vec<ModeConstants> = (0..n_modes)
+        .map(|i| road.constants(i, 0.0))
+        .collect::<Result<_, _>>()
+        .map_err(|ModelError::Invalid(e)| invalid(vec![e]))?;
     let draws = uncertainty::draw(&scenario.uncertainty, n_modes, scenario.seed);
-    let diagrams: Vec<_> = scenario
-        .modes
+    let diagrams: Vec<_> = draws
+        .v_f_offsets
         .iter()
-        .zip(&draws.v_f_offsets)
-        .map(|(m, &dv)| m.diagram(&seg, dv))
+        .enumerate()
+        .map(|(i, &dv)| road.diagram(i, dv))
         .collect();
     let grid = plant_grid(scenario);
     let n = &scenario.numerics;
 
-    // plant at the initial mode, perturbed about its equilibrium
+    // plant at the initial mode, perturbed about the road's equilibrium
     let alpha = scenario.schedule.initial_mode;
     let ia = mode_index(alpha);
-    let mut plant = ArzPlant::new(
-        &seg,
-        diagrams[ia],
-        consts[ia].rho_star,
-        grid,
-        n.step_settings(),
-        dt,
-    )?;
+    let eq = road_consts[ia];
+    let mut step_settings = n.step_settings();
+    step_settings.inlet = road.inlet;
+    let mut plant = ArzPlant::new(&seg, diagrams[ia], eq.rho_star, grid, step_settings, dt)?;
     let a = scenario.initial.perturbation;
     let x: Vec<f64> = plant.centres().to_vec();
     let q0: Vec<f64> = x
         .iter()
-        .map(|x| consts[ia].q_star * (1.0 + a * (TAU * x / seg.length).sin()))
+        .map(|x| eq.q_star * (1.0 + a * (TAU * x / seg.length).sin()))
         .collect();
     let v0: Vec<f64> = x
         .iter()
-        .map(|x| consts[ia].v_star * (1.0 + a * (TAU * x / seg.length).cos()))
+        .map(|x| eq.v_star * (1.0 + a * (TAU * x / seg.length).cos()))
         .collect();
     plant.set_flux_velocity(&q0, &v0)?;
 
@@ -104,12 +107,18 @@ pub fn simulation<R: Recorder>(
 
     // uncertainty
     let u = &scenario.uncertainty;
-    let sensors = SensorSuite::new(&scenario.sensor_list(), grid, u, scenario.seed);
+    let sensors = SensorSuite::new(
+        &scenario.sensor_list(),
+        &road.noise_levels,
+        grid,
+        u,
+        scenario.seed,
+    );
     let mut forcing = draws.forcing_phase.map(|phi| {
         SinusoidalForcing::new(&x, seg.length, u.forcing.amplitude, u.forcing.period_s, phi)
     });
     if let Some(f) = forcing.as_mut() {
-        f.set_equilibrium(consts[ia].q_star, consts[ia].v_star);
+        f.set_equilibrium(eq.q_star, eq.v_star);
     }
     let mainline = MainlineDemand::new(&u.mainline, draws.mainline_phase);
 
@@ -135,6 +144,7 @@ pub fn simulation<R: Recorder>(
         k: 0,
         alpha,
         consts: Arc::new(consts),
+        road_consts: Arc::new(road_consts),
         diagrams: Arc::new(diagrams),
         draws,
         schedule: ModeSchedule::new(&scenario.schedule),

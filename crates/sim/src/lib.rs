@@ -26,6 +26,7 @@ pub mod knowledge;
 pub mod output;
 pub mod overrides;
 pub mod presets;
+pub mod road;
 pub mod run;
 pub mod scenario;
 pub mod schedule;

@@ -7,13 +7,25 @@
 //!   `{ t = 1.0, mode = 2 }`, `nan`, `inf`); text that is not a TOML value is taken as a bare
 //!   string (`attack.kind=none`). Surrounding whitespace is trimmed.
 //! - Missing intermediate tables are created (`attack.onset_s=250` works without `[attack]`).
-//!   Arrays are never created or grown: an index must address an existing element.
+//!   Arrays are never created or grown: an index must address an existing element; except the
+//!   lists whose entries are all optional ([`PADDED_ARRAYS`]: `plant.modes`, `plant.sensors`),
+//!   which are created and padded with empty entries up to the index, so
+//!   `plant.modes[2].v_f=29` works without `[plant]` (the scenario then checks the list's
+//!   length against the modes).
 //! - Unknown keys are accepted here and rejected when the tree is deserialized
 //!   (`deny_unknown_fields`); [`crate::Scenario::load_with_overrides`] then names the path.
 
 use toml::Value;
 
 use crate::ScenarioError;
+
+/// The lists of tables whose entries are all optional: an index past their end pads them with
+/// empty tables (created when missing).
+pub const PADDED_ARRAYS: [&str; 2] = ["plant.modes", "plant.sensors"];
+
+/// Largest index a padded list may be grown to (a scenario has at most this many modes or
+/// sensors in any useful study; the bound keeps a typo from allocating).
+const MAX_PADDED_INDEX: usize = 1024;
 
 /// One step of an override path.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -139,6 +151,10 @@ pub fn set_path(root: &mut Value, segments: &[PathSegment], value: Value) -> Res
                     table.insert(k.clone(), value);
                     return Ok(());
                 }
+                let padded = PADDED_ARRAYS.contains(&show(&segments[..=depth]).as_str());
+                if !table.contains_key(k) && padded {
+                    table.insert(k.clone(), Value::Array(Vec::new()));
+                }
                 if !table.contains_key(k) {
                     if matches!(segments[depth + 1], PathSegment::Index(_)) {
                         return Err(format!(
@@ -149,6 +165,19 @@ pub fn set_path(root: &mut Value, segments: &[PathSegment], value: Value) -> Res
                     table.insert(k.clone(), Value::Table(toml::Table::new()));
                 }
                 cur = table.get_mut(k).expect("just checked or inserted");
+                if padded
+                    && let (Value::Array(arr), Some(PathSegment::Index(i))) =
+                        (&mut *cur, segments.get(depth + 1))
+                    && *i >= arr.len()
+                {
+                    if *i > MAX_PADDED_INDEX {
+                        return Err(format!(
+                            "index {i} of `{}` is beyond {MAX_PADDED_INDEX}",
+                            show(&segments[..=depth])
+                        ));
+                    }
+                    arr.resize(*i + 1, Value::Table(toml::Table::new()));
+                }
             }
             PathSegment::Index(i) => {
                 let Value::Array(arr) = cur else {

@@ -31,28 +31,34 @@ pub struct SensorSuite {
 }
 
 impl SensorSuite {
-    /// The sensors in effect (already validated) on the plant's `grid`, noise from `u` and the
-    /// master `seed`.
-    pub fn new(sensors: &[SensorSettings], grid: Grid, u: &UncertaintySettings, seed: u64) -> Self {
+    /// The sensors in effect (already validated) on the plant's `grid`, with their true noise
+    /// `levels` (one per sensor; the road's, [`crate::road::Road::noise_levels`]), the
+    /// distribution and switches of `u`, and the master `seed`. The meter's `y` draws at the
+    /// outlet flow sensor's level, else at `uncertainty.noise.level`.
+    pub fn new(
+        sensors: &[SensorSettings],
+        levels: &[f64],
+        grid: Grid,
+        u: &UncertaintySettings,
+        seed: u64,
+    ) -> Self {
         let layout = SensorLayout::new(sensors, grid);
         let n = grid.n;
         let outlet = layout.outlet_flow();
         let needs_measure = layout.channels().iter().any(|c| !c.is_outlet_flow(n));
-        let noises = sensors
+        let noises = levels
             .iter()
             .enumerate()
-            .map(|(k, s)| {
-                let level = s.noise_level.unwrap_or(u.noise.level);
-                Noise::new(u, seed, stream::SENSOR_BASE + k as u64, level)
-            })
+            .map(|(k, &level)| Noise::new(u, seed, stream::SENSOR_BASE + k as u64, level))
             .collect();
+        let y_level = outlet.map_or(u.noise.level, |c| levels[layout.channels()[c].sensor]);
         let channel_sensor = layout.channels().iter().map(|c| c.sensor).collect();
         let m = layout.len();
         Self {
             layout,
             outlet,
             needs_measure,
-            y_noise: Noise::outlet(u, seed),
+            y_noise: Noise::new(u, seed, stream::NOISE, y_level),
             noises,
             channel_sensor,
             clean: vec![0.0; m],

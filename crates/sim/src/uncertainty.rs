@@ -309,11 +309,6 @@ impl Noise {
         }
     }
 
-    /// The meter's outlet measurement noise (stream [`stream::NOISE`], `noise.level`).
-    pub fn outlet(u: &UncertaintySettings, seed: u64) -> Self {
-        Self::new(u, seed, stream::NOISE, u.noise.level)
-    }
-
     /// The next relative error `e` (0 when off).
     pub fn draw(&mut self) -> f64 {
         if !self.on {

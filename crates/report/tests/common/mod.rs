@@ -189,6 +189,8 @@ pub fn summary_value(detection: bool) -> Summary {
         }],
         units: units(),
         version: "rampguard test".into(),
+        model: None,
+        plant: None,
     }
 }
 

@@ -5,7 +5,9 @@
 //!   `dt_eq = cfl dx / (1.25 max_j |lambda|_j)` over the modes' equilibrium wave speeds
 //!   (`lambda1 = v* - gamma p*`, `lambda2 = v*`, margin 1.25), and
 //!   `dt_bound = cfl dx / (max(1, gamma) (max_j v_f,j + half_width))`, a bound on every ARZ wave
-//!   speed of the modes' diagrams (`|lambda| <= max(1, gamma) w`, `w <= v_f`). The equilibrium
+//!   speed of the modes' diagrams (`|lambda| <= max(1, gamma) w`, `w <= v_f`; `v_f + w` for the
+//!   triangular diagram, [`wave_speed_bound`]). The modes and the segment are the road's
+//!   ([`crate::road::Road`]: `[plant]` applied), since the clock is the plant's. The equilibrium
 //!   speeds alone do not do: a meter that holds traffic back leaves free flow upstream, measured
 //!   at 28 m/s in case II (`v_f = 32 + 2.5`), so a step from the equilibria needed substeps on
 //!   half the steps (docs/DEVIATIONS.md, 10). Should the state still outrun it, the plant redoes
@@ -23,9 +25,10 @@ mod work;
 pub use work::{LimitsSettings, MAX_LIMIT, Work};
 
 use rampguard_model::field::{FieldError, num};
-use rampguard_model::{ModeConstants, TrafficMode, relaxation_dt_limit};
+use rampguard_model::{DiagramShape, ModeConstants, relaxation_dt_limit};
 
 use crate::Scenario;
+use crate::road::Road;
 
 /// Safety factor on the equilibrium wave speeds when estimating the time step.
 pub const WAVE_SPEED_MARGIN: f64 = 1.25;
@@ -52,16 +55,26 @@ pub fn max_wave_speed(c: &ModeConstants) -> f64 {
     c.lambda1.abs().max(c.lambda2.abs())
 }
 
+/// A bound on every ARZ wave speed of a diagram whose free-flow speeds are at most `v_max`:
+/// `max(1, gamma) v_max` for the power law (`|lambda| <= max(1, gamma) w`, `w <= v_max`), and
+/// `v_max + w` for the triangular shape (`rho p'(rho) <= v_f + w`).
+pub fn wave_speed_bound(shape: DiagramShape, gamma: f64, v_max: f64) -> f64 {
+    match shape {
+        DiagramShape::Power => gamma.max(1.0) * v_max,
+        DiagramShape::Triangular { wave_speed } => v_max + wave_speed,
+    }
+}
+
 impl Clock {
     /// The clock of `scenario`, whose segment, modes and numerics have passed their own
     /// checks; errors name `numerics.dt`, `numerics.t_end` or `numerics.max_substeps`.
     pub fn of(scenario: &Scenario) -> Result<Clock, Vec<FieldError>> {
         let n = &scenario.numerics;
-        let seg = &scenario.segment;
-        let consts: Vec<ModeConstants> = scenario
-            .modes
-            .iter()
-            .map(|m: &TrafficMode| m.constants(seg, 0.0))
+        // the plant's clock follows the road (`[plant]` applied), not the model
+        let road = Road::of(scenario);
+        let seg = &road.segment;
+        let consts: Vec<ModeConstants> = (0..road.modes.len())
+            .map(|i| road.constants(i, 0.0))
             .collect::<Result<_, _>>()
             .map_err(|e| match e {
                 rampguard_model::ModelError::Invalid(f) => vec![f],
@@ -97,12 +110,8 @@ impl Clock {
             None => {
                 let est = dt_cfl / WAVE_SPEED_MARGIN;
                 let hw = scenario.uncertainty.v_f_half_width();
-                let v_max = scenario
-                    .modes
-                    .iter()
-                    .map(|m| m.v_f + hw)
-                    .fold(0.0, f64::max);
-                let bound = n.cfl * n.dx / (seg.gamma.max(1.0) * v_max);
+                let v_max = road.modes.iter().map(|m| m.v_f + hw).fold(0.0, f64::max);
+                let bound = n.cfl * n.dx / wave_speed_bound(road.shape, seg.gamma, v_max);
                 let cfl = if bound.is_finite() && bound > 0.0 {
                     est.min(bound)
                 } else {

@@ -16,6 +16,7 @@
 //! | `[detector]` | [`DetectorSettings`] | detect |
 //! | `[decision]` | [`DecisionSettings`] | detect |
 //! | `[uncertainty]` | [`UncertaintySettings`] | sim ([`crate::uncertainty`]) |
+//! | `[plant]` | [`PlantSettings`] (the road's truth where it differs from the model) | sim ([`plant`]) |
 //! | `[schedule]`, `[initial]`, `[numerics]`, `[output]` | [`schema`] | sim |
 //!
 //! - [`load`]: parsing, printing, loading (preset name or file), `--set` overrides, calibration;
@@ -23,6 +24,7 @@
 //!   the rule, plus [`Warning`]s.
 
 pub mod load;
+pub mod plant;
 pub mod schema;
 pub mod validate;
 
@@ -34,6 +36,7 @@ use rampguard_detect::{DecisionSettings, DetectorSettings};
 use rampguard_model::{SensorSettings, TrafficMode, samples};
 use serde::{Deserialize, Serialize};
 
+pub use plant::{PlantMode, PlantSensor, PlantSettings};
 pub use rampguard_model::{FieldError, Segment};
 pub use schema::{
     InitialSettings, ModeChange, NumericsSettings, OutputSettings, PlantKind, ScheduleSettings,
@@ -160,6 +163,10 @@ pub struct Scenario {
     pub detector: DetectorSettings,
     /// The decision rule on the residual.
     pub decision: DecisionSettings,
+    /// The road as it really is, where it differs from the model (`[plant]`; left out when
+    /// empty): only the simulated road reads it.
+    #[serde(skip_serializing_if = "PlantSettings::is_default")]
+    pub plant: PlantSettings,
     /// The largest work a run may ask for ([`crate::clock::Work`]); left out when default.
     #[serde(skip_serializing_if = "LimitsSettings::is_default")]
     pub limits: LimitsSettings,
@@ -184,6 +191,7 @@ impl Default for Scenario {
             sensors: Vec::new(),
             detector: DetectorSettings::default(),
             decision: DecisionSettings::default(),
+            plant: PlantSettings::default(),
             limits: LimitsSettings::default(),
         }
     }

@@ -116,7 +116,10 @@ pub struct Simulation<R: Recorder = ()> {
     pub(crate) clock: Clock,
     pub(crate) k: usize,
     pub(crate) alpha: u32,
+    /// the model's constants (the operator's set points; the demand `q_s` follows them)
     pub(crate) consts: Arc<Vec<ModeConstants>>,
+    /// the road's constants at the nominal `v_f` (its equilibria: the forcing follows them)
+    pub(crate) road_consts: Arc<Vec<ModeConstants>>,
     /// each mode's diagram with its drawn `v_f` offset
     pub(crate) diagrams: Arc<Vec<FundamentalDiagram>>,
     pub(crate) draws: Draws,
@@ -192,10 +195,10 @@ impl<R: Recorder> Simulation<R> {
         if mode != self.alpha {
             self.alpha = mode;
             let i = mode_index(mode);
-            self.plant
-                .set_diagram(self.diagrams[i], self.consts[i].rho_star);
+            let eq = self.road_consts[i];
+            self.plant.set_diagram(self.diagrams[i], eq.rho_star);
             if let Some(f) = self.forcing.as_mut() {
-                f.set_equilibrium(self.consts[i].q_star, self.consts[i].v_star);
+                f.set_equilibrium(eq.q_star, eq.v_star);
             }
         }
         let alpha = self.alpha;

@@ -9,11 +9,14 @@ use rampguard_attack::AttackKind;
 use rampguard_model::{mode_index, time_reached};
 use std::collections::BTreeMap;
 
+use rampguard_model::DiagramShape;
 use rampguard_schema::{
     AttackSummary, Conservation, DetectionSummary, Impact, ModeSummary, NumericsSummary,
-    SensorSummary, Summary, SwitchSummary, UncertaintySummary,
+    RoadSummary, SensorSummary, Summary, SwitchSummary, UncertaintySummary,
 };
 
+use crate::road::Road;
+use crate::scenario::Scenario;
 use crate::uncertainty::stream;
 
 use super::{Recorder, Simulation};
@@ -188,6 +191,44 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f
         sensors: sensor_summaries(sim),
         units: units(),
         version: format!("rampguard {}", env!("CARGO_PKG_VERSION")),
+        model: Some(model_summary(sc)),
+        plant: Some(plant_summary(sc)),
+    }
+}
+
+/// `summary.model`: what the operator's side used.
+fn model_summary(sc: &Scenario) -> RoadSummary {
+    let seg = sc.segment;
+    let u = &sc.uncertainty;
+    RoadSummary {
+        length: seg.length,
+        rho_max: seg.rho_max,
+        gamma: seg.gamma,
+        tau: seg.tau,
+        pressure: DiagramShape::Power,
+        v_f: sc.modes.iter().map(|m| m.v_f).collect(),
+        inlet: sc.detector.nonlinear.inlet.unwrap_or(sc.numerics.inlet),
+        noise_levels: sc
+            .sensor_list()
+            .iter()
+            .map(|s| s.noise_level.unwrap_or(u.noise.level))
+            .collect(),
+    }
+}
+
+/// `summary.plant`: the road the simulation ran.
+fn plant_summary(sc: &Scenario) -> RoadSummary {
+    let road = Road::of(sc);
+    let seg = road.segment;
+    RoadSummary {
+        length: seg.length,
+        rho_max: seg.rho_max,
+        gamma: seg.gamma,
+        tau: seg.tau,
+        pressure: road.shape,
+        v_f: road.modes.iter().map(|m| m.v_f).collect(),
+        inlet: road.inlet,
+        noise_levels: road.noise_levels,
     }
 }
 

@@ -13,6 +13,7 @@ mod initial;
 mod modes;
 mod numerics;
 mod output;
+mod plant;
 mod schedule;
 mod sensors;
 mod uncertainty;
@@ -77,6 +78,8 @@ struct Facts {
     numerics_ok: bool,
     hw_in_range: bool,
     mainline_ok: bool,
+    /// `[plant]` resolves into a road (the clock reads it).
+    plant_ok: bool,
     /// The clock, once everything it reads is valid.
     clock: Option<Clock>,
 }
@@ -106,9 +109,9 @@ impl Scenario {
     ///
     /// The sections in order, each with its own rules and those that relate it to the sections
     /// before it (one file each): the segment and the modes, numerics, the schedule, control and
-    /// the supervisor, uncertainty, the clock, the demand against capacity, the initial state,
-    /// output, the attack, the sensors, the detector, the decision rule, `[plant]`, then the
-    /// work asked for against `[limits]`.
+    /// the supervisor, uncertainty, `[plant]`, the clock (the road's), the demand against
+    /// capacity, the initial state, output, the attack, the sensors, the detector, the decision
+    /// rule, then the work asked for against `[limits]`.
     pub fn validate_with(
         &self,
         k_crit: Option<&[Option<f64>]>,
@@ -120,7 +123,8 @@ impl Scenario {
         schedule::check(self, &mut p, &f);
         control::check(self, &mut p, &f, k_crit);
         uncertainty::check(self, &mut p, &mut f);
-        if f.numerics_ok && f.dx_ok && f.modes_ok() && f.seg_ok && f.hw_in_range {
+        plant::check(self, &mut p, &mut f);
+        if f.numerics_ok && f.dx_ok && f.modes_ok() && f.seg_ok && f.hw_in_range && f.plant_ok {
             match Clock::of(self) {
                 Ok(c) => f.clock = Some(c),
                 Err(e) => p.errors.extend(e),

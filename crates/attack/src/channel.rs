@@ -134,7 +134,7 @@ impl AttackSettings {
         }
     }
 
-    /// The onset `t_a` [s] (0 when absent, which validation refuses unless `kind = none`).
+    /// The onset `t_a` \[s\] (0 when absent, which validation refuses unless `kind = none`).
     pub fn onset(&self) -> f64 {
         self.onset_s.unwrap_or(0.0)
     }

@@ -9,7 +9,7 @@
 //! ```
 //! `B_delta = (v/dx) e_0`; `B_eta = sqrt(n) I`: the in-domain forcing measured in `L2` over
 //! `x~ = x/L` (`||eta||^2 = int_0^1 eta^2 dx~ = sum eta_i^2 / n`), so the robustness gain is the
-//! induced norm `L2(t; L2(x~)) -> L2(t)` [s].
+//! induced norm `L2(t; L2(x~)) -> L2(t)` \[s\].
 //!
 //! Frequency responses use a Hessenberg form of `A^T` (`A^T = Q H Q^T`): each frequency costs one
 //! `O(n^2)` Hessenberg solve, `y(w) = (i w - A^T)^{-1} C^T`, `G_delta = y . b_delta`,
@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 pub struct ErrorSystem {
     /// Number of cells.
     pub n: usize,
-    /// Cell width [m].
+    /// Cell width \[m\].
     pub dx: f64,
     /// `A` (2n x 2n) [1/s].
     pub a: DMatrix<f64>,
@@ -163,7 +163,7 @@ impl ErrorSystem {
         y.iter().zip(self.b_delta.iter()).map(|(a, &b)| a * b).sum()
     }
 
-    /// `||G_eta(i w)||` (largest singular value of the `1 x 2n` row) [s].
+    /// `||G_eta(i w)||` (largest singular value of the `1 x 2n` row) \[s\].
     pub fn g_eta_norm(&self, omega: f64) -> f64 {
         let y = self.response_row(omega);
         self.eta_scale() * y.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt()
@@ -340,14 +340,14 @@ pub struct Indices {
     pub j: u32,
     /// Cells of the grid.
     pub cells: usize,
-    /// `L/v* + L/(v* h)` [s]: finite settling time of the continuous matched error (lambda = 0).
+    /// `L/v* + L/(v* h)` \[s\]: finite settling time of the continuous matched error (lambda = 0).
     #[serde(with = "crate::nullable")]
     pub settling_time_s: f64,
     /// Largest real part of the eigenvalues of `A` [1/s] (a grid property: the continuous
     /// matched system with lambda = 0 is nilpotent).
     #[serde(with = "crate::nullable")]
     pub discrete_abscissa: f64,
-    /// `sup_w ||C (i w - A)^{-1} B_eta||` [s] (space in `x/L`).
+    /// `sup_w ||C (i w - A)^{-1} B_eta||` \[s\] (space in `x/L`).
     #[serde(with = "crate::nullable")]
     pub robustness_gain: f64,
     /// Frequency of the peak [rad/s].

@@ -5,7 +5,7 @@
 //! 1. closed-loop stability of each mode under the ramp law (rightmost root, critical gains of
 //!    both signs, also about the equilibria of `v_f -+ dv_f`), via `rampguard_model::stability`;
 //! 2. Theorem 1 of the paper, literally, for every pair `(alpha, j)`: structural verdicts without
-//!    a solver, an SDP search of the free `mu` behind the `sdp` feature ([`sdp`]);
+//!    a solver, an SDP search of the free `mu` behind the `sdp` feature (`sdp`);
 //! 3. measured indices of the matched detectors on the discretized error system ([`indices`]);
 //! 4. a report ([`DesignReport`], `design.json`, `design.md`).
 
@@ -50,7 +50,7 @@ pub enum DesignError {
     /// The detector grid for the measured indices.
     #[error("detector_dx = {dx} must be finite and > 0")]
     DetectorDx {
-        /// The cell size given [m].
+        /// The cell size given \[m\].
         dx: f64,
     },
     /// The report could not be serialized.
@@ -109,7 +109,7 @@ pub struct DesignInputs {
     pub sign: FeedbackSign,
     /// Free-flow speed uncertainty `dv_f` [m/s] (critical gains also about `v_f -+ dv_f`).
     pub vf_half_width: f64,
-    /// Detector grid width [m] for the measured indices.
+    /// Detector grid width \[m\] for the measured indices.
     pub detector_dx: f64,
     /// Observer gains.
     pub kind: GainKind,

@@ -5,7 +5,7 @@
 //! - `moving-average`: statistic `mean of r over the last window_s`, decide `> J`.
 //! - `persistence` (k of n): on the output-sample clock, the statistic is how many of the last `n`
 //!   samples had `r > J`; decide `>= k`.
-//! - `cusum`: `g <- max(0, g + (r - drift) dt)` from the end of the warm-up [veh]; decide `g > h`.
+//! - `cusum`: `g <- max(0, g + (r - drift) dt)` from the end of the warm-up \[veh\]; decide `g > h`.
 
 use std::collections::VecDeque;
 
@@ -16,7 +16,7 @@ use rampguard_model::time_reached;
 
 use crate::DetectError;
 
-/// Longest moving-average window accepted [s] (an hour of samples).
+/// Longest moving-average window accepted \[s\] (an hour of samples).
 pub const MAX_WINDOW_S: f64 = 3600.0;
 
 /// The rule.
@@ -56,9 +56,9 @@ pub struct DecisionSettings {
     pub rule: RuleKind,
     /// Threshold `J` on the statistic [veh/s] (threshold, moving-average, persistence).
     pub threshold: f64,
-    /// No decision before this time [s]. Default 200 s.
+    /// No decision before this time \[s\]. Default 200 s.
     pub warmup_s: f64,
-    /// Moving-average window [s]. Default 10 s.
+    /// Moving-average window \[s\]. Default 10 s.
     pub window_s: f64,
     /// Persistence: exceedances needed. Default 3.
     pub k: u32,
@@ -66,7 +66,7 @@ pub struct DecisionSettings {
     pub n: u32,
     /// CUSUM drift [veh/s]. Default 0.
     pub drift: f64,
-    /// CUSUM threshold [veh]. Default 0.1.
+    /// CUSUM threshold \[veh\]. Default 0.1.
     pub h: f64,
 }
 

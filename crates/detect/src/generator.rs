@@ -17,7 +17,7 @@ use crate::{DetectError, Hypothesis};
 /// What the monitor knows at one sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MonitorSample<'a> {
-    /// Time `t_n` [s].
+    /// Time `t_n` \[s\].
     pub t: f64,
     /// The supervisor's intended mode `sigma` (1-based).
     pub sigma: u32,

@@ -55,9 +55,9 @@ pub enum DetectError {
         mode: u32,
         /// Its Courant number.
         cfl: f64,
-        /// The step [s].
+        /// The step \[s\].
         dt: f64,
-        /// The largest step allowed [s].
+        /// The largest step allowed \[s\].
         dt_max: f64,
     },
     /// An observer produced a non-finite value.
@@ -73,7 +73,7 @@ pub enum DetectError {
     NonFiniteInput {
         /// Which input.
         field: &'static str,
-        /// Time of the sample [s] (NaN if the time itself is the bad input).
+        /// Time of the sample \[s\] (NaN if the time itself is the bad input).
         t: f64,
         /// The value.
         value: f64,
@@ -83,7 +83,7 @@ pub enum DetectError {
     BadInput {
         /// Which input.
         field: &'static str,
-        /// Time of the sample [s].
+        /// Time of the sample \[s\].
         t: f64,
         /// The value.
         value: f64,
@@ -99,7 +99,7 @@ pub enum DetectError {
     /// Every estimator copy broke down numerically at once.
     #[error("estimator breakdown at t = {t} s: {source}")]
     Estimator {
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
         /// The model's error.
         source: rampguard_model::StepError,

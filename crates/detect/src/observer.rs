@@ -31,7 +31,7 @@ pub struct ObserverSettings {
     pub gains: GainKind,
     /// Target boundary coefficient `lambda` (0: finite-time convergence). Default 0.
     pub lambda: f64,
-    /// Observer grid width [m].
+    /// Observer grid width \[m\].
     pub dx: f64,
     /// The observers' scheme order. Default: second.
     pub order: rampguard_model::Order,
@@ -236,7 +236,7 @@ impl ModeObserver {
     pub fn cells(&self) -> usize {
         self.grid.n
     }
-    /// Cell width [m].
+    /// Cell width \[m\].
     pub fn dx(&self) -> f64 {
         self.grid.dx
     }

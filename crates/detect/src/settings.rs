@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::{GainKind, NonlinearSettings};
 
-/// The observers' default cell size floor [m]. The observers integrate the linear (W, V) system,
+/// The observers' default cell size floor \[m\]. The observers integrate the linear (W, V) system,
 /// whose solutions are smooth between the inlet events: on the linear plant their matched error
 /// after 1.1 T is below 1e-4 of its initial size at 10 m, and a 40-seed case-II campaign gives
 /// the same AUC within 0.001 at 2.5 and 10 m (docs/VALIDATION.md), for a quarter of the cost.
@@ -64,7 +64,7 @@ pub struct DetectorSettings {
     pub kind: DetectorKind,
     /// Gain source (default `derived`).
     pub gains: GainKind,
-    /// Observer cell size [m]; absent = `numerics.dx`, but at least
+    /// Observer cell size \[m\]; absent = `numerics.dx`, but at least
     /// [`DEFAULT_MIN_OBSERVER_DX`] (10 m).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dx: Option<f64>,

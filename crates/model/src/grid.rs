@@ -7,7 +7,7 @@
 pub struct Grid {
     /// Number of cells.
     pub n: usize,
-    /// Cell width [m].
+    /// Cell width \[m\].
     pub dx: f64,
 }
 

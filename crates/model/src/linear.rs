@@ -36,7 +36,7 @@ pub struct Linearization {
     pub gamma_p_star: f64,
     /// `h = (gamma p* - v*)/v*`.
     pub h: f64,
-    /// Relaxation time `tau` [s].
+    /// Relaxation time `tau` \[s\].
     pub tau: f64,
 }
 
@@ -52,7 +52,7 @@ impl Linearization {
         }
     }
 
-    /// The weight `e^{x/(tau v*)}` at position `x` [m].
+    /// The weight `e^{x/(tau v*)}` at position `x` \[m\].
     pub fn weight(&self, x: f64) -> f64 {
         (x / (self.tau * self.v_star)).exp()
     }
@@ -129,19 +129,19 @@ pub enum LinearError {
     /// The time step exceeds the CFL limit `cfl dx / max(v*, v* h)`.
     #[error("dt = {dt} s exceeds the CFL limit dt_max = {dt_max} s (cfl = {cfl}, dx = {dx} m)")]
     CflViolated {
-        /// Requested step [s].
+        /// Requested step \[s\].
         dt: f64,
-        /// Largest admissible step [s].
+        /// Largest admissible step \[s\].
         dt_max: f64,
         /// Courant number limit used.
         cfl: f64,
-        /// Cell size [m].
+        /// Cell size \[m\].
         dx: f64,
     },
     /// A state value became NaN or infinite.
     #[error("non-finite state at t = {t} s in cell {cell}")]
     NonFinite {
-        /// Time of the step that produced it [s].
+        /// Time of the step that produced it \[s\].
         t: f64,
         /// Index of the first offending cell (`n + i` for `V_i`).
         cell: usize,
@@ -573,7 +573,7 @@ impl LinearPlant {
         &self.v
     }
 
-    /// Current time [s].
+    /// Current time \[s\].
     pub fn t(&self) -> f64 {
         self.t
     }
@@ -583,12 +583,12 @@ impl LinearPlant {
         self.n
     }
 
-    /// Cell size [m].
+    /// Cell size \[m\].
     pub fn dx(&self) -> f64 {
         self.dx
     }
 
-    /// Time step [s].
+    /// Time step \[s\].
     pub fn dt(&self) -> f64 {
         self.dt
     }
@@ -608,7 +608,7 @@ impl LinearPlant {
         &self.lin
     }
 
-    /// Centre of cell `i` [m].
+    /// Centre of cell `i` \[m\].
     pub fn cell_centre(&self, i: usize) -> f64 {
         (i as f64 + 0.5) * self.dx
     }

@@ -28,13 +28,13 @@ pub const MIN_V_STAR: f64 = 0.5;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Segment {
-    /// Length `L` [m].
+    /// Length `L` \[m\].
     pub length: f64,
     /// Maximum (jam) density `rho_m` [veh/m].
     pub rho_max: f64,
     /// Pressure exponent `gamma` [-] (> 0).
     pub gamma: f64,
-    /// Relaxation time `tau` [s].
+    /// Relaxation time `tau` \[s\].
     pub tau: f64,
 }
 
@@ -298,9 +298,9 @@ impl TrafficMode {
 /// Constants of one mode at its linearization point, all in SI units.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ModeConstants {
-    /// Segment length `L` [m].
+    /// Segment length `L` \[m\].
     pub length: f64,
-    /// Relaxation time `tau` [s].
+    /// Relaxation time `tau` \[s\].
     pub tau: f64,
     /// Pressure exponent `gamma`.
     pub gamma: f64,
@@ -367,12 +367,12 @@ impl ModeConstants {
         self.v_star * self.h
     }
 
-    /// Transport time of the inlet signal to the outlet `L/v*` [s].
+    /// Transport time of the inlet signal to the outlet `L/v*` \[s\].
     pub fn downstream_time(&self) -> f64 {
         self.length / self.v_star
     }
 
-    /// Round trip `L/v* + L/(v* h)` [s]: the finite settling time of a matched observer.
+    /// Round trip `L/v* + L/(v* h)` \[s\]: the finite settling time of a matched observer.
     pub fn round_trip_time(&self) -> f64 {
         self.length / self.v_star + self.length / self.upstream_speed()
     }

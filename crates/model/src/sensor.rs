@@ -54,7 +54,7 @@ impl Quantity {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorSettings {
-    /// Position `x` [m], `0 < x <= segment.length`.
+    /// Position `x` \[m\], `0 < x <= segment.length`.
     pub position_m: f64,
     /// What it reads: a non-empty list of distinct quantities.
     pub measures: Vec<Quantity>,
@@ -115,7 +115,7 @@ impl SensorSettings {
 pub struct Channel {
     /// Index of the sensor in the layout's list.
     pub sensor: usize,
-    /// Its position [m].
+    /// Its position \[m\].
     pub position_m: f64,
     /// What it reads.
     pub quantity: Quantity,

@@ -2,7 +2,7 @@
 //! (`210.0 + 40.0`): they differ by round-off only, and one tolerance absorbs it everywhere
 //! (the supervisor, the channel, the decision rules, the run's metrics).
 
-/// Tolerance used when comparing two times near `t` [s]: `1e-9 max(1, |t|)`, far below any
+/// Tolerance used when comparing two times near `t` \[s\]: `1e-9 max(1, |t|)`, far below any
 /// sensible step (`dt >= 1e-6 s`).
 pub fn time_eps(t: f64) -> f64 {
     1e-9 * t.abs().max(1.0)

@@ -88,7 +88,7 @@ fn the_diagram_is_newell_daganzo() {
         assert!((fd.density_of_pressure(fd.pressure(rho)) - rho).abs() < 1e-12);
     }
     assert!(fd.eq_speed(RHO_M).abs() < 1e-12);
-    assert_eq!(fd.rho_dp(0.0), 0.0);
+    assert_eq!(fd.rho_dp(0.0).to_bits(), 0.0f64.to_bits());
     assert_eq!(DiagramShape::default(), DiagramShape::Power);
 }
 

@@ -32,13 +32,13 @@ use rampguard_operator::{Knowledge, Operator, OperatorError};
 use crate::lines::{DecisionLine, EndLine, Event, Residuals};
 use crate::record::{Line, Parser, Record, Refusal, RefusalKind};
 
-/// The default longest gap filled by holding the previous record [s].
+/// The default longest gap filled by holding the previous record \[s\].
 pub const DEFAULT_MAX_GAP_S: f64 = 5.0;
 
 /// How the monitor treats its feed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MonitorSettings {
-    /// Longest gap between records filled by holding the previous one [s]; a longer gap resets
+    /// Longest gap between records filled by holding the previous one \[s\]; a longer gap resets
     /// the detector. At least two loop periods. Default [`DEFAULT_MAX_GAP_S`].
     pub max_gap_s: f64,
     /// Give every sample's residual components in its decision line (`--every`).
@@ -162,7 +162,7 @@ impl Monitor {
         })
     }
 
-    /// The loop period the records must come at [s].
+    /// The loop period the records must come at \[s\].
     pub fn dt(&self) -> f64 {
         self.dt
     }
@@ -187,7 +187,7 @@ impl Monitor {
         self.alarm
     }
 
-    /// The times [s] of every alarm raised so far.
+    /// The times \[s\] of every alarm raised so far.
     pub fn alarms(&self) -> &[f64] {
         &self.alarms
     }

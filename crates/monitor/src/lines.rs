@@ -37,7 +37,7 @@ impl Event {
 /// The decision after one sample.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DecisionLine {
-    /// The sample's time [s]: the record's `t` (a held sample: the time it stands for).
+    /// The sample's time \[s\]: the record's `t` (a held sample: the time it stands for).
     pub t: f64,
     /// The decision state after the sample.
     pub alarm: bool,
@@ -56,7 +56,7 @@ pub struct DecisionLine {
     /// True for a sample that holds the previous record over a gap.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub held: bool,
-    /// With `Reset`: the gap that caused it [s].
+    /// With `Reset`: the gap that caused it \[s\].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gap_s: Option<f64>,
     /// With `--every`: every component (`zeta_1`, ...).
@@ -124,7 +124,7 @@ pub struct EndLine {
     pub alarms: u64,
     /// The decision state at the end.
     pub alarm: bool,
-    /// The last sample's time [s].
+    /// The last sample's time \[s\].
     pub last_t: Option<f64>,
     /// Decision lines written.
     pub decisions: u64,

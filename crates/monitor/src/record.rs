@@ -89,7 +89,7 @@ impl Refusal {
 /// One record as read.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Record {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
     /// The supervisor's intended mode.
     pub sigma: u32,

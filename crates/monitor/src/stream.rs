@@ -15,7 +15,7 @@ use crate::engine::Monitor;
 use crate::lines::ErrorLine;
 use crate::record::{Refusal, RefusalKind};
 
-/// Longest line read [bytes]; a longer one is refused (`too_long`) and skipped.
+/// Longest line read \[bytes\]; a longer one is refused (`too_long`) and skipped.
 pub const MAX_LINE_BYTES: usize = 1 << 20;
 
 /// What one read gave.

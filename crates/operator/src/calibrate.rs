@@ -1,6 +1,6 @@
 //! Thresholds from nominal residual series under the knowledge's decision rule, eq.
 //! (threshold): the smallest threshold whose false-alarm rate on attack-free series meets the
-//! target, per output sample or per run ([`rampguard_detect::calibrate`]).
+//! target, per output sample or per run ([`rampguard_detect::calibrate()`]).
 //!
 //! The series come from wherever the operator has attack-free traffic: simulated nominal twins
 //! (the simulation crate `rampguard-sim`), or its own road's recorded feeds run through the generator

@@ -5,7 +5,7 @@
 //! - Line 1, the header ([`InputsHeader`]):
 //!   `{"rampguard":"inputs","version":1,"scenario":"fdi","seed":1,"dt":0.0652,"channels":["flow_1000m"]}`.
 //! - Then one record per loop step ([`InputRecord`]):
-//!   `{"t":0.0,"sigma":3,"u_nominal":-0.0123,"q_s":0.96,"flow_1000m":0.95}`: the time `t` [s],
+//!   `{"t":0.0,"sigma":3,"u_nominal":-0.0123,"q_s":0.96,"flow_1000m":0.95}`: the time `t` \[s\],
 //!   the supervisor's intended mode `sigma`, the command it expects the meter to apply
 //!   `u_nominal` [veh/s], the mainline demand `q_s` [veh/s], then every sensor channel's measured
 //!   value keyed like its `timeseries.csv` column (`flow_1000m`, `speed_500m`, ...).
@@ -24,7 +24,7 @@ pub const VERSION: u32 = 1;
 
 /// The keys of a record (besides the sensor columns) and the header's marker key.
 pub mod key {
-    /// Time [s].
+    /// Time \[s\].
     pub const T: &str = "t";
     /// The supervisor's intended mode.
     pub const SIGMA: &str = "sigma";
@@ -51,7 +51,7 @@ pub struct InputsHeader {
     /// operator knows, so it changes nothing there).
     #[serde(default)]
     pub seed: Option<u64>,
-    /// The loop period of the records [s].
+    /// The loop period of the records \[s\].
     pub dt: f64,
     /// The sensor channels, in channel order (the record keys after `q_s`).
     pub channels: Vec<String>,
@@ -75,7 +75,7 @@ impl InputsHeader {
 /// One record: what the detector was fed at one loop step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InputRecord<'a> {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
     /// The supervisor's intended mode (1-based).
     pub sigma: u32,

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StatedSensor {
-    /// Position `x` [m], `0 < x <= L`.
+    /// Position `x` \[m\], `0 < x <= L`.
     pub position_m: f64,
     /// The quantities it reads, in channel order.
     pub measures: Vec<Quantity>,
@@ -47,7 +47,7 @@ pub struct Knowledge {
     /// The inlet boundary condition the model assumes (`detector.nonlinear.inlet`, else
     /// `numerics.inlet`).
     pub inlet: InletKind,
-    /// The cell size [m] sensor positions are resolved on and the detectors' own cell sizes
+    /// The cell size \[m\] sensor positions are resolved on and the detectors' own cell sizes
     /// default from (`numerics.dx`).
     pub grid_dx: f64,
     /// The scheme order the observers default to (`numerics.order`).
@@ -56,10 +56,10 @@ pub struct Knowledge {
     pub detector: DetectorSettings,
     /// The decision rule (`[decision]`).
     pub decision: DecisionSettings,
-    /// The loop's sample period [s]: the supervisor, the meter and the detector act every
+    /// The loop's sample period \[s\]: the supervisor, the meter and the detector act every
     /// `loop_dt`.
     pub loop_dt: f64,
-    /// The period the decision rule's persistence counts in [s] (`output.dt`).
+    /// The period the decision rule's persistence counts in \[s\] (`output.dt`).
     pub decision_dt: f64,
 }
 

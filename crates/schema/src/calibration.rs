@@ -17,7 +17,7 @@ pub struct CalibrationReport {
     pub rule: String,
     /// The rule's parameters, with the calibrated threshold in place.
     pub decision: DecisionSettings,
-    /// Warm-up [s].
+    /// Warm-up \[s\].
     pub warmup_s: f64,
     /// What `far_target` means: "sample" or "run".
     pub basis: RateBasis,

@@ -59,13 +59,13 @@ pub struct Summary {
 /// `summary.model` or `summary.plant`: a road's parameters (`model.tau`, `plant.tau`, ...).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RoadSummary {
-    /// Length `L` [m].
+    /// Length `L` \[m\].
     pub length: f64,
     /// Jam density `rho_m` [veh/m].
     pub rho_max: f64,
     /// Pressure exponent `gamma` (of the power law).
     pub gamma: f64,
-    /// Relaxation time `tau` [s].
+    /// Relaxation time `tau` \[s\].
     pub tau: f64,
     /// The diagram's shape (`{"kind": "power"}`, `{"kind": "triangular", "wave_speed": w}`).
     pub pressure: DiagramShape,
@@ -81,7 +81,7 @@ pub struct RoadSummary {
 /// One sensor of the run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SensorSummary {
-    /// Position [m].
+    /// Position \[m\].
     pub position_m: f64,
     /// What it reads.
     pub measures: Vec<Quantity>,
@@ -103,7 +103,7 @@ impl Summary {
             .map(|m| m.constants.v_star)
     }
 
-    /// The segment length `L` [m] (every mode carries it).
+    /// The segment length `L` \[m\] (every mode carries it).
     pub fn segment_length(&self) -> Option<f64> {
         self.modes.first().map(|m| m.constants.length)
     }
@@ -112,9 +112,9 @@ impl Summary {
 /// `summary.numerics`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct NumericsSummary {
-    /// Cell size actually used [m].
+    /// Cell size actually used \[m\].
     pub dx: f64,
-    /// Time step of the loop [s].
+    /// Time step of the loop \[s\].
     pub dt: f64,
     /// Spatial order.
     pub order: u32,
@@ -143,7 +143,7 @@ pub struct ModeSummary {
     pub k_crit: Option<f64>,
 }
 
-/// `summary.conservation`: vehicle accounting over the run [veh].
+/// `summary.conservation`: vehicle accounting over the run \[veh\].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Conservation {
     /// On the road at the start.
@@ -171,9 +171,9 @@ pub struct Conservation {
 pub struct AttackSummary {
     /// Attack kind.
     pub kind: AttackKind,
-    /// Onset [s].
+    /// Onset \[s\].
     pub onset_s: Option<f64>,
-    /// First time the delivered command differed from the nominal one [s].
+    /// First time the delivered command differed from the nominal one \[s\].
     pub effective_s: Option<f64>,
 }
 
@@ -184,18 +184,18 @@ pub struct DetectionSummary {
     pub rule: String,
     /// Threshold the rule used (`J`, or `h` for CUSUM).
     pub threshold: f64,
-    /// Warm-up [s].
+    /// Warm-up \[s\].
     pub warmup_s: f64,
-    /// First alarm at or after the attack's effective time [s].
+    /// First alarm at or after the attack's effective time \[s\].
     pub first_alarm_s: Option<f64>,
-    /// `first_alarm_s - effective_s` [s].
+    /// `first_alarm_s - effective_s` \[s\].
     pub delay_s: Option<f64>,
     /// An alarm at or after the effective time exists.
     pub detected: bool,
     /// Alarms in `[warmup_s, effective_s)` (every alarm after warm-up when no attack took
     /// effect): false alarms.
     pub alarms_before_effective: usize,
-    /// Every alarm time after the warm-up [s].
+    /// Every alarm time after the warm-up \[s\].
     pub alarms: Vec<f64>,
     /// Effective time + `L/v*`: no causal detector can see an inlet change at the outlet earlier.
     pub earliest_visible_s: Option<f64>,
@@ -211,10 +211,10 @@ pub struct DetectionSummary {
     #[serde(default)]
     pub causal_bound: String,
     /// `x_s/v*` of the scheduled mode at the effective time, for the sensor nearest the inlet
-    /// (a reference, not a bound) [s].
+    /// (a reference, not a bound) \[s\].
     #[serde(default)]
     pub nominal_transport_s: Option<f64>,
-    /// `first_causal_alarm_s - effective_s` [s].
+    /// `first_causal_alarm_s - effective_s` \[s\].
     #[serde(default)]
     pub causal_delay_s: Option<f64>,
     /// Alarms after the warm-up and before `earliest_visible_s` (false alarms: the attack could
@@ -236,9 +236,9 @@ pub struct Impact {
     pub vehicle_hours_queue: f64,
     /// Their sum.
     pub vehicle_hours_total: f64,
-    /// Largest ramp queue [veh].
+    /// Largest ramp queue \[veh\].
     pub max_queue_veh: f64,
-    /// Smallest spacing `1/rho` in the last cell before the outlet [m].
+    /// Smallest spacing `1/rho` in the last cell before the outlet \[m\].
     pub min_spacing_last_cell_m: f64,
     /// Vehicles that left the segment.
     pub vehicles_out: f64,
@@ -247,7 +247,7 @@ pub struct Impact {
 /// One supervisor switch.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SwitchSummary {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
     /// From mode.
     pub from: u32,

@@ -40,7 +40,7 @@ pub fn plant_grid(scenario: &Scenario) -> Grid {
 }
 
 impl<R: Recorder> Simulation<R> {
-    /// Builds the loop of `scenario` (validated by [`prepare`]) with the detectors on or off.
+    /// Builds the loop of `scenario` (validated by [`crate::prepare()`]) with the detectors on or off.
     pub fn new(
         scenario: &Scenario,
         prepared: &Prepared,
@@ -51,7 +51,7 @@ impl<R: Recorder> Simulation<R> {
     }
 }
 
-/// The loop of `scenario` (validated by [`crate::prepare`]), with the detectors on or off.
+/// The loop of `scenario` (validated by [`crate::prepare()`]), with the detectors on or off.
 pub fn simulation<R: Recorder>(
     scenario: &Scenario,
     prepared: &Prepared,

@@ -8,12 +8,16 @@
 //! - [`build`]: the one place that builds a run (plant, meter, supervisor, channel, sensors,
 //!   detector) and the design inputs from a scenario.
 //! - [`simulation`]: [`Simulation`], the type that owns the closed loop, with its
-//!   [`Recorder`]; [`prepare`] (validation with the stability check), [`run`].
+//!   [`Recorder`]; [`prepare()`] (validation with the stability check); [`run()`] (in [`mod@run`]).
 //! - [`uncertainty`]: the uncertainty settings, the random draws (one `ChaCha8Rng` stream per
 //!   source) and the processes they drive; [`sensors`]: the sensors and their noise;
 //!   [`schedule`]: the true mode over time.
 //! - [`output`]: `summary.json`, `timeseries.csv`, `fields.csv`, `scenario.toml`.
-//! - [`overrides`]: `--set path=value` on the TOML tree; [`presets`]: the embedded presets.
+//! - [`overrides`] (in [`scenario`]): `--set path=value` on the TOML tree; [`presets`]: the
+//!   embedded presets.
+//! - [`validate`]: every rule of a scenario, one module per section.
+//! - [`road`]: the road as it really is ([`scenario::PlantSettings`] applied); [`mod@knowledge`]:
+//!   what the operator knows of it; [`mod@run`]: one run above the loop.
 //! - [`calibrate`]: thresholds from nominal twins; [`campaign`]: Monte Carlo campaigns;
 //!   [`table`]: their typed output tables (CSV, and Parquet with the `parquet` feature).
 
@@ -24,7 +28,6 @@ pub mod causal;
 pub mod clock;
 pub mod knowledge;
 pub mod output;
-pub mod overrides;
 pub mod presets;
 pub mod road;
 pub mod run;
@@ -34,11 +37,11 @@ pub mod sensors;
 pub mod simulation;
 pub mod table;
 pub mod uncertainty;
+pub mod validate;
 
 pub use clock::Clock;
 pub use knowledge::{Knowledge, Operator, knowledge};
 pub use output::{RunDirError, prepare_run_dir, write_outputs};
-pub use overrides::apply_override;
 pub use presets::DEFAULT_PRESET;
 pub use rampguard_attack::{AttackKind, AttackSettings};
 pub use rampguard_control::{ControlSettings, SupervisorSettings};
@@ -46,6 +49,8 @@ pub use rampguard_detect::{DecisionSettings, DetectorKind, DetectorSettings, Rul
 pub use rampguard_model::{FeedbackSign, Quantity, SensorSettings, TrafficMode};
 pub use rampguard_schema as schema;
 pub use run::{run, run_recording, run_with, run_with_inputs};
+pub use scenario::overrides;
+pub use scenario::overrides::apply_override;
 pub use scenario::{
     FieldError, InitialSettings, ModeChange, NumericsSettings, OutputSettings, PlantKind, Scenario,
     ScenarioError, ScheduleSettings, Segment, Warning,

@@ -1,7 +1,7 @@
 //! [`Road`]: the road as the simulation runs it, the model (`[segment]`, `[[modes]]`, the stated
 //! sensor noise) with `[plant]`'s overrides applied. This is the road's truth: the plant, its
 //! clock and the sensors' noise come from here; the operator's side never sees it
-//! ([`crate::knowledge`]). Without `[plant]` the road is the model, bit for bit.
+//! ([`crate::knowledge()`]). Without `[plant]` the road is the model, bit for bit.
 
 use rampguard_model::{
     DiagramShape, FundamentalDiagram, InletKind, ModeConstants, ModelError, Segment, TrafficMode,

@@ -10,7 +10,7 @@ use crate::simulation::{
     InputsLog, InputsRecorder, Recorder, RunRecorder, RunResult, SimError, Simulation, prepare,
 };
 
-/// Runs `scenario` with detection after [`prepare`]; `progress(step, steps)` is called now and
+/// Runs `scenario` with detection after [`prepare()`]; `progress(step, steps)` is called now and
 /// then. With an attack, the nominal twin (same seed, attack off) is simulated too, and the
 /// causal bound is measured against it ([`crate::causal`]).
 pub fn run(

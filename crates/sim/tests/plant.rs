@@ -81,7 +81,10 @@ fn a_sensors_true_noise_stays_on_the_road() {
         "attack.kind=none",
     ])
     .unwrap();
-    assert_eq!(knowledge(&sc).unwrap().sensors[0].noise.level, 0.02);
+    assert_eq!(
+        knowledge(&sc).unwrap().sensors[0].noise.level.to_bits(),
+        0.02f64.to_bits()
+    );
     let prepared = prepare(&sc).unwrap();
     #[derive(Debug, Clone, Default)]
     struct Gap(f64, f64, usize);
@@ -99,7 +102,7 @@ fn a_sensors_true_noise_stays_on_the_road() {
     sim.run_to_end(None).unwrap();
     let gap = sim.recorder();
     assert!(gap.2 > 100);
-    assert_eq!(gap.0, 0.0, "the loop reads exactly");
+    assert_eq!(gap.0.to_bits(), 0.0f64.to_bits(), "the loop reads exactly");
     assert!(
         gap.1 > 0.01 && gap.1 <= 0.02 + 1e-12,
         "the outlet keeps its 2 %: {}",

@@ -120,7 +120,7 @@ pub struct Diagnostics {
     pub observation: Vec<f64>,
     /// The last standardized innovations `(z - yhat_0)/s`.
     pub innovation: Vec<f64>,
-    /// Per component: the start time of the fork that sets it [s] (`None` without a live fork).
+    /// Per component: the start time of the fork that sets it \[s\] (`None` without a live fork).
     pub change_time: Vec<Option<f64>>,
 }
 
@@ -169,7 +169,7 @@ pub struct NonlinearBank {
 impl NonlinearBank {
     /// A bank for `segment` with the admissible `modes` (nominal constants and laws, in any id
     /// order), the monitor's `layout` (resolved on the plant's grid) with each channel's `noise`,
-    /// the supervisor's identification delay [s] and the loop's sample period `sample_dt` [s].
+    /// the supervisor's identification delay \[s\] and the loop's sample period `sample_dt` \[s\].
     /// Nothing is random: the bank is a deterministic function of its inputs.
     pub fn new(
         segment: Segment,

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NonlinearSettings {
-    /// Cell width of the estimators' own grid [m] (the closest width dividing the segment).
+    /// Cell width of the estimators' own grid \[m\] (the closest width dividing the segment).
     /// Default 20 m (10 m and second order detected no better at 2-6 times the cost).
     pub dx: f64,
     /// Scheme order of the estimators (1: Godunov/HLL + Euler, 2: MUSCL + SSP-RK2, as the plant).
@@ -22,7 +22,7 @@ pub struct NonlinearSettings {
     /// CFL number of the estimators' internal step at the largest possible wave speed
     /// `max(1, gamma) (max_m v_f,m + vf_half_width)`. Default 0.9.
     pub cfl: f64,
-    /// Assimilation period [s]: the samples of one block are averaged into one observation and the
+    /// Assimilation period \[s\]: the samples of one block are averaged into one observation and the
     /// estimators advance over the block with the block-averaged demand; rounded to a whole
     /// number of samples (at least one). Default 0.5 s.
     pub block_s: f64,
@@ -34,21 +34,21 @@ pub struct NonlinearSettings {
     pub vf_half_width: f64,
     /// Points of the `v_f` grid (odd, so that the nominal `v_f` is one of them). Default 5.
     pub vf_points: u32,
-    /// Forgetting time of the `v_f` fit [s]; 0 means no forgetting (the offset is constant per
+    /// Forgetting time of the `v_f` fit \[s\]; 0 means no forgetting (the offset is constant per
     /// mode, and the fit restarts at every mode change). Default 0.
     pub vf_memory_s: f64,
     /// Relative standard deviation of the model error of a block-averaged reading (added in
     /// quadrature to the measurement noise of the block mean). Default 0.01.
     pub model_error: f64,
     /// A new "law of mode m since now" hypothesis is forked from the tracker every
-    /// `max(fork_every_s, fork_spacing * x_first / v*_min)` [s] for every mode `m` other than the
+    /// `max(fork_every_s, fork_spacing * x_first / v*_min)` \[s\] for every mode `m` other than the
     /// intended one (`x_first` the position of the sensor nearest the inlet, `v*_min` the slowest
     /// mode's equilibrium speed: the change time needs a resolution that is a fraction of the
     /// time its signature takes to reach a sensor). Default 5 s.
     pub fork_every_s: f64,
     /// See `fork_every_s`. Default 0.1.
     pub fork_spacing: f64,
-    /// A fork older than this is dropped [s]. Default 250 s.
+    /// A fork older than this is dropped \[s\]. Default 250 s.
     pub fork_max_age_s: f64,
     /// A fork whose log-likelihood ratio falls below `-refute` is dropped (refuted). Default 50.
     pub refute: f64,
@@ -56,7 +56,7 @@ pub struct NonlinearSettings {
     /// traffic mode changed), give it the new mode's diagram there and replay the logged inputs
     /// up to the switch. Default true.
     pub replay_at_switch: bool,
-    /// Period of the tracker snapshots kept for the replay [s]. Default 5 s.
+    /// Period of the tracker snapshots kept for the replay \[s\]. Default 5 s.
     pub snapshot_every_s: f64,
     /// The estimators' inlet boundary condition (`characteristic` or `lebacque`): the road's
     /// own. Absent (default): the simulation's `numerics.inlet`; a bank built directly without it
@@ -71,12 +71,12 @@ pub struct NonlinearSettings {
     /// `-log f(u) = u^2/2` for `|u| <= k`, `k |u| - k^2/2` beyond (Huber's least favourable
     /// density). Default 2.
     pub huber_k: f64,
-    /// Timing error of the model [s]: a reading that changes at rate `dz/dt` adds
+    /// Timing error of the model \[s\]: a reading that changes at rate `dz/dt` adds
     /// `(timing_s dz/dt)^2` to the stated variance (the rate from the block means, less three
     /// standard deviations of their noise; the larger of this block's and the previous one's).
     /// Default 1 s.
     pub timing_s: f64,
-    /// The `v_f` grid's copies restart from the main filter's state every `vf_window_s` [s]
+    /// The `v_f` grid's copies restart from the main filter's state every `vf_window_s` \[s\]
     /// (multiple shooting: each window is an open-loop prediction from a synchronised state).
     /// Default 150 s.
     pub vf_window_s: f64,
@@ -86,12 +86,12 @@ pub struct NonlinearSettings {
     /// The offset step of the variants [m/s]. Default 2 (1 m/s: thresholds about 1.3-2 times
     /// higher and interior-sensor FDI delays about 1.5 s longer in the lab).
     pub variant_dv: f64,
-    /// Memory of the variants' recent scores [s]. Default 30 s.
+    /// Memory of the variants' recent scores \[s\]. Default 30 s.
     pub select_memory_s: f64,
-    /// Another variant replaces the selected one when its recent score is lower by this [nats].
+    /// Another variant replaces the selected one when its recent score is lower by this \[nats\].
     /// Default 5.
     pub select_margin: f64,
-    /// Every `adopt_every_s` the worst variant restarts from the selected one [s]. Default 10 s.
+    /// Every `adopt_every_s` the worst variant restarts from the selected one \[s\]. Default 10 s.
     pub adopt_every_s: f64,
     /// A restarted variant whose first cell is within `flip_lambda` [m/s] of the inlet's branch
     /// switch (`|v - gamma p| < flip_lambda`) starts on the other branch (see

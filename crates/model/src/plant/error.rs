@@ -8,11 +8,11 @@ pub enum StepError {
         "CFL violated at t = {t} s: dt = {dt} s > dt_max = {dt_max} s (max wave speed {speed} m/s)"
     )]
     CflViolated {
-        /// Time of the step [s].
+        /// Time of the step \[s\].
         t: f64,
-        /// The run's step [s].
+        /// The run's step \[s\].
         dt: f64,
-        /// The largest step the CFL number allows now [s].
+        /// The largest step the CFL number allows now \[s\].
         dt_max: f64,
         /// The largest wave speed [m/s].
         speed: f64,
@@ -20,7 +20,7 @@ pub enum StepError {
     /// A non-finite value appeared.
     #[error("non-finite value at t = {t} s in cell {cell}: {value}")]
     NonFinite {
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
         /// Cell index (0-based).
         cell: usize,
@@ -30,7 +30,7 @@ pub enum StepError {
     /// Density fell below 0 (vacuum, `rho = 0`, is valid).
     #[error("density out of range at t = {t} s in cell {cell}: rho = {value} veh/m")]
     BadDensity {
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
         /// Cell index (0-based).
         cell: usize,
@@ -43,7 +43,7 @@ pub enum StepError {
         "negative velocity at t = {t} s in cell {cell}: v = {value} m/s (the state left w >= p(rho))"
     )]
     NegativeVelocity {
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
         /// Cell index (0-based).
         cell: usize,

@@ -78,7 +78,7 @@ impl ArzPlant {
         Some((r, v))
     }
 
-    /// Sets the ramp queue [veh] (clamped at 0) leaving the accounting alone.
+    /// Sets the ramp queue \[veh\] (clamped at 0) leaving the accounting alone.
     pub fn correct_queue(&mut self, queue: f64) {
         self.queue = if queue > 0.0 { queue } else { 0.0 };
     }

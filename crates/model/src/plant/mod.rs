@@ -242,7 +242,7 @@ impl ArzPlant {
         self.set_primitive(&rho, v)
     }
 
-    /// Sets the ramp queue [veh] and resets the accounting.
+    /// Sets the ramp queue \[veh\] and resets the accounting.
     pub fn set_queue(&mut self, queue: f64) {
         self.queue = queue.max(0.0);
         self.reset_balance();
@@ -299,11 +299,11 @@ impl ArzPlant {
     pub fn grid(&self) -> Grid {
         self.grid
     }
-    /// The fixed step [s].
+    /// The fixed step \[s\].
     pub fn dt(&self) -> f64 {
         self.dt
     }
-    /// Current time [s].
+    /// Current time \[s\].
     pub fn time(&self) -> f64 {
         self.t
     }
@@ -335,7 +335,7 @@ impl ArzPlant {
     pub fn rho_vac(&self) -> f64 {
         vacuum::VACUUM_FRACTION * self.fd.rho_max
     }
-    /// Cell-centre positions [m].
+    /// Cell-centre positions \[m\].
     pub fn centres(&self) -> &[f64] {
         &self.x
     }

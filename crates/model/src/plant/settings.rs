@@ -110,7 +110,7 @@ impl Default for StepSettings {
 /// `tau = 60 s` never meets it (CFL steps are below 3 s up to dx = 100 m).
 pub const RELAXATION_DT_FRACTION: f64 = 0.5;
 
-/// `RELAXATION_DT_FRACTION * tau`, the largest plant step the relaxation time allows [s].
+/// `RELAXATION_DT_FRACTION * tau`, the largest plant step the relaxation time allows \[s\].
 pub fn relaxation_dt_limit(tau: f64) -> f64 {
     RELAXATION_DT_FRACTION * tau
 }

@@ -70,7 +70,7 @@ pub(crate) struct Shape {
     prepared: Result<Prepared, String>,
 }
 
-/// Runs `spec` into `dir` (`cases.jsonl` streamed; call [`finalize`] for the other outputs).
+/// Runs `spec` into `dir` (`cases.jsonl` streamed; call [`super::finalize`] for the other outputs).
 /// `progress(done, total)` is called after each case.
 ///
 /// Before any case runs, the directory is checked ([`prepare`]): resumed only when its

@@ -89,7 +89,7 @@ fn check_shards(dirs: &[PathBuf], out: &Path, partial: bool) -> Result<Vec<Shard
 
 /// Combines shard directories (their `cases.jsonl`) into `out`: `spec.json` (the shards', no
 /// shard), `cases.jsonl`, the operating points and the [`super::write_outputs`] files. Refused
-/// (nothing written): see [`check_shards`]; a record of another spec hash; without `partial`,
+/// (nothing written): see `check_shards`; a record of another spec hash; without `partial`,
 /// a shard missing cases ([`CampaignError::LimitedShard`] when `--limit` stopped it,
 /// [`CampaignError::IncompleteShard`] otherwise); shards with different operating points.
 /// With `partial`, `campaign.json` has `partial: true` when a shard or a case is missing. Bad

@@ -9,7 +9,7 @@
 //!   forked from its twin just before the attack can act (`run_until`, `clone`, `set_attack`), so
 //!   the common prefix is simulated once. Every finished case is appended to `cases.jsonl`
 //!   (flushed), so `resume` skips what an interrupted campaign finished.
-//! - [`statistics`] (pure over [`CaseRecord`]s), [`roc_of`], [`write_outputs`], [`merge`]; the
+//! - [`statistics`] (pure over [`CaseRecord`]s), [`roc_of`], [`write_outputs`], [`merge()`]; the
 //!   output tables ([`cases_table`], [`roc_table`]) are built once as typed columns and written as
 //!   CSV (and, with the `parquet` feature, as Parquet).
 //!

@@ -9,8 +9,8 @@ use std::borrow::Cow;
 
 use rampguard_schema::CalibrationReport;
 
-use super::{Scenario, ScenarioError};
-use crate::{overrides, presets};
+use super::{Scenario, ScenarioError, overrides};
+use crate::presets;
 
 impl Scenario {
     /// Parses a TOML document. Errors carry toml's message (line, column, key).

@@ -20,13 +20,14 @@
 //! | `[schedule]`, `[initial]`, `[numerics]`, `[output]` | [`schema`] | sim |
 //!
 //! - [`load`]: parsing, printing, loading (preset name or file), `--set` overrides, calibration;
-//! - [`validate`]: every problem at once, as [`FieldError`]s naming the TOML path, the value and
-//!   the rule, plus [`Warning`]s.
+//! - [`crate::validate`]: every problem at once, as [`FieldError`]s naming the TOML path, the value
+//!   and the rule, plus [`Warning`]s.
 
+pub mod limits;
 pub mod load;
+pub mod overrides;
 pub mod plant;
 pub mod schema;
-pub mod validate;
 
 use std::fmt;
 
@@ -36,13 +37,13 @@ use rampguard_detect::{DecisionSettings, DetectorSettings};
 use rampguard_model::{SensorSettings, TrafficMode, samples};
 use serde::{Deserialize, Serialize};
 
+pub use limits::LimitsSettings;
 pub use plant::{PlantMode, PlantSensor, PlantSettings};
 pub use rampguard_model::{FieldError, Segment};
 pub use schema::{
     InitialSettings, ModeChange, NumericsSettings, OutputSettings, PlantKind, ScheduleSettings,
 };
 
-use crate::clock::LimitsSettings;
 use crate::uncertainty::UncertaintySettings;
 
 /// Something legal but probably unintended (a non-equilibrium mode, the paper's control sign).

@@ -1,7 +1,7 @@
 //! `[plant]`: the road as it really is, where it differs from the model the operator's side
 //! uses (`[segment]`, `[[modes]]`, the stated sensor noise). Everything here is the road's truth:
 //! the controller, the supervisor and the detectors never read it (they are built from
-//! [`crate::knowledge`]), and absent `[plant]` the road is the model.
+//! [`crate::knowledge()`]), and absent `[plant]` the road is the model.
 //!
 //! ```toml
 //! [plant]
@@ -28,7 +28,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlantSettings {
-    /// Relaxation time `tau` [s], in `[1, 3600]`; absent: `segment.tau`.
+    /// Relaxation time `tau` \[s\], in `[1, 3600]`; absent: `segment.tau`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tau: Option<f64>,
     /// Pressure exponent `gamma` of the power law, in `[0.1, 10]`; absent: `segment.gamma`.

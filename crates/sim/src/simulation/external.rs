@@ -98,7 +98,7 @@ impl<R: Recorder> Simulation<R> {
         &self.impact
     }
 
-    /// Every alarm (rising edge of the decision) so far [s]; empty without detection.
+    /// Every alarm (rising edge of the decision) so far \[s\]; empty without detection.
     pub fn alarms(&self) -> &[f64] {
         self.detection.as_ref().map_or(&[], |d| d.alarms.as_slice())
     }

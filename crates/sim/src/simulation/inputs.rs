@@ -13,7 +13,7 @@ use super::recorder::{Recorder, StepView};
 /// Records the detector's inputs of every loop step (the time series of the monitor's feed).
 #[derive(Debug, Clone, Default)]
 pub struct InputsRecorder {
-    /// `t_k` [s].
+    /// `t_k` \[s\].
     pub t: Vec<f64>,
     /// The supervisor's intended mode.
     pub sigma: Vec<u32>,

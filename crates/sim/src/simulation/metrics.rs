@@ -11,7 +11,7 @@ pub struct ImpactAccumulator {
     pub road_veh_s: f64,
     /// `sum queue dt` [veh s].
     pub queue_veh_s: f64,
-    /// Largest queue [veh].
+    /// Largest queue \[veh\].
     pub max_queue: f64,
     /// Largest density of the last cell [veh/m].
     pub max_rho_last: f64,

@@ -141,12 +141,12 @@ pub struct Simulation<R: Recorder = ()> {
 }
 
 impl<R: Recorder> Simulation<R> {
-    /// Current time `k dt` [s].
+    /// Current time `k dt` \[s\].
     pub fn time(&self) -> f64 {
         self.clock.time(self.k)
     }
 
-    /// The loop period [s].
+    /// The loop period \[s\].
     pub fn dt(&self) -> f64 {
         self.clock.loop_dt
     }

@@ -27,7 +27,7 @@ fn worst_offsets(scenario: &Scenario) -> Vec<f64> {
 }
 
 /// Critical gain of each mode at its worst `v_f` (`None` where none is found or the mode is
-/// invalid): the smallest over the offsets of [`worst_offsets`].
+/// invalid): the smallest over the offsets of `worst_offsets`.
 pub fn critical_gains(scenario: &Scenario) -> Vec<Option<f64>> {
     let seg = &scenario.segment;
     let sign = scenario.control.sign;

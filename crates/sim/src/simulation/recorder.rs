@@ -35,7 +35,7 @@ pub struct DetectionView<'a> {
 /// The loop's signals at one sample `t_k` (what a timeseries row holds).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Signals {
-    /// Time `t_k` [s].
+    /// Time `t_k` \[s\].
     pub t: f64,
     /// True traffic mode.
     pub alpha: u32,
@@ -62,7 +62,7 @@ pub struct Signals {
 pub struct StepView<'a> {
     /// Loop step index `k`.
     pub k: usize,
-    /// The loop's period [s].
+    /// The loop's period \[s\].
     pub dt: f64,
     /// True for the run's last sample.
     pub last: bool,
@@ -112,7 +112,7 @@ pub struct Sample {
     /// The loop's signals.
     #[serde(flatten)]
     pub signals: Signals,
-    /// Ramp queue [veh].
+    /// Ramp queue \[veh\].
     pub queue: f64,
     /// Measured sensor readings, in channel order.
     pub readings: Vec<f64>,
@@ -123,9 +123,9 @@ pub struct Sample {
 /// One sampled cell of the space-time fields.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FieldSample {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
-    /// Cell centre [m].
+    /// Cell centre \[m\].
     pub x: f64,
     /// Density [veh/m].
     pub rho: f64,

@@ -3,7 +3,7 @@
 //! then the clock ([`crate::clock::Clock::of`]). Every problem is reported
 //! at once; a field whose own check fails is not used in the rules that depend on it, so one bad
 //! value yields one error wherever possible. The stability of the ramp gains (an expensive root
-//! search) is checked after these cheap rules pass ([`crate::prepare`]).
+//! search) is checked after these cheap rules pass ([`crate::prepare()`]).
 
 mod attack;
 mod control;
@@ -21,8 +21,8 @@ mod uncertainty;
 use rampguard_model::ModeConstants;
 use rampguard_model::field::{FieldError, num};
 
-use super::{Scenario, Warning};
 use crate::clock::{Clock, MAX_CELLS, Work};
+use crate::scenario::{Scenario, Warning};
 
 /// Tolerance on `|V(rho*) - v*|` below which a mode counts as an equilibrium [m/s].
 pub const EQUILIBRIUM_TOLERANCE: f64 = 1e-9;

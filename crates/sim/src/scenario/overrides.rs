@@ -17,7 +17,7 @@
 
 use toml::Value;
 
-use crate::ScenarioError;
+use super::ScenarioError;
 
 /// The lists of tables whose entries are all optional: an index past their end pads them with
 /// empty tables (created when missing).

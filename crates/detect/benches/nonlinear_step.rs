@@ -31,6 +31,7 @@ fn bench_nonlinear(c: &mut Criterion) {
         position_m: x,
         measures: vec![Quantity::Flow],
         noise_level: None,
+        fault: None,
     };
     let grid = Grid::with_dx(seg.length, 2.5);
     let dt = 0.0652;
@@ -74,6 +75,7 @@ fn bench_nonlinear(c: &mut Criterion) {
                         u_intended: -1.24 * (y - 0.96),
                         q_s: 0.96,
                         readings: &readings,
+                        fresh: None,
                     }))
                     .expect("step");
                 black_box(s.r)

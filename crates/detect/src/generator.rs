@@ -25,8 +25,20 @@ pub struct MonitorSample<'a> {
     pub u_intended: f64,
     /// Mainline demand `q_s` [veh/s].
     pub q_s: f64,
-    /// The sensors' measured readings, in channel order.
+    /// The sensors' measured readings, in channel order (a channel that delivered nothing at
+    /// this sample holds its last reading).
     pub readings: &'a [f64],
+    /// Which channels delivered a reading at this sample (`None`: all of them). A channel that
+    /// did not (a dropout, a `null` in the feed) is not assimilated.
+    pub fresh: Option<&'a [bool]>,
+}
+
+impl MonitorSample<'_> {
+    /// True when channel `c` delivered a reading at this sample.
+    #[inline]
+    pub fn is_fresh(&self, c: usize) -> bool {
+        self.fresh.is_none_or(|f| f.get(c).copied().unwrap_or(true))
+    }
 }
 
 /// One sample of a generator's output.

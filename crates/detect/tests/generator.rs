@@ -47,6 +47,7 @@ fn generator_view_equals_the_bank_bit_for_bit() {
                 u_intended: u,
                 q_s,
                 readings: &readings,
+                fresh: None,
             })
             .unwrap();
         assert_eq!(a.r.to_bits(), b.r.to_bits(), "r at t = {t}");
@@ -66,6 +67,7 @@ fn generator_view_equals_the_bank_bit_for_bit() {
             u_intended: 0.0,
             q_s: 0.7,
             readings: &[0.7],
+            fresh: None,
         },
     );
     assert!(e.is_err());

@@ -48,6 +48,7 @@ fn flow(x: f64) -> SensorSettings {
         position_m: x,
         measures: vec![Quantity::Flow],
         noise_level: None,
+        fault: None,
     }
 }
 fn plant_grid() -> Grid {
@@ -175,6 +176,7 @@ impl Run {
                     u_intended: law(sigma, y),
                     q_s,
                     readings: &readings,
+                    fresh: None,
                 })
                 .expect("bank step")
                 .clone();
@@ -329,6 +331,7 @@ fn sample<'a>(t: f64, y: f64, readings: &'a [f64]) -> MonitorSample<'a> {
         u_intended: law(2, y),
         q_s: q_star(2),
         readings,
+        fresh: None,
     }
 }
 
@@ -397,6 +400,7 @@ fn vacuum_and_jam_inputs_never_give_nan() {
             u_intended: u,
             q_s,
             readings: &readings,
+            fresh: None,
         };
         let _ = y;
         match b.step(&s) {
@@ -413,6 +417,7 @@ fn vacuum_and_jam_inputs_never_give_nan() {
             u_intended: f64::NAN,
             q_s: 0.9,
             readings: &[0.9, 0.9],
+            fresh: None,
         })
         .unwrap_err();
     assert!(matches!(
@@ -429,6 +434,7 @@ fn vacuum_and_jam_inputs_never_give_nan() {
             u_intended: 0.0,
             q_s: 0.9,
             readings: &[0.9, f64::INFINITY],
+            fresh: None,
         })
         .unwrap_err();
     assert!(matches!(
@@ -445,6 +451,7 @@ fn vacuum_and_jam_inputs_never_give_nan() {
             u_intended: 0.0,
             q_s: 0.9,
             readings: &[0.9, 0.9],
+            fresh: None,
         })
         .unwrap_err();
     assert!(matches!(e, DetectError::BadInput { field: "sigma", .. }));

@@ -38,7 +38,7 @@ pub use plant::{
     ArzPlant, Forcing, InletKind, MassBalance, Order, RELAXATION_DT_FRACTION, SecondOrderScheme,
     StepError, StepReport, StepSettings, relaxation_dt_limit,
 };
-pub use sensor::{Quantity, SensorLayout, SensorSettings};
+pub use sensor::{FaultKind, Quantity, SensorFault, SensorLayout, SensorSettings};
 pub use sign::FeedbackSign;
 pub use stability::{GainSearch, ModeStability, Root, RootSearch, RootSummary, StabilityError};
 pub use time::{time_eps, time_reached};

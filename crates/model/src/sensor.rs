@@ -60,17 +60,140 @@ pub struct SensorSettings {
     pub measures: Vec<Quantity>,
     /// Relative noise level (half-width of the uniform noise, or sigma of the Gaussian; the kind
     /// is `uncertainty.noise.kind`), `0 <= level < 1`; absent = `uncertainty.noise.level`.
+    /// This is the stated level, what the operator's side assumes; `plant.sensors[k]` may give
+    /// the true one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_level: Option<f64>,
+    /// What goes wrong with the sensor on the road ([`SensorFault`]; default none). The road's
+    /// truth: the simulated measurement applies it, the operator's side never sees it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fault: Option<SensorFault>,
+}
+
+/// Which way a sensor fails ([`SensorFault`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FaultKind {
+    /// Every channel holds the reading of the last sample before the fault (a frozen loop).
+    Stuck,
+    /// No reading arrives (`null` in the feed; the monitor holds the last value).
+    Dropout,
+    /// Every channel reads 0.
+    Zero,
+    /// Readings scaled by `1 + value` (relative bias).
+    Bias,
+    /// Readings scaled by `1 + value (t - start_s)/3600` (relative drift per hour).
+    Drift,
+    /// Extra relative noise of level `value` (of `uncertainty.noise.kind`) on top of the sensor's.
+    Noise,
+}
+
+impl FaultKind {
+    /// The name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            FaultKind::Stuck => "stuck",
+            FaultKind::Dropout => "dropout",
+            FaultKind::Zero => "zero",
+            FaultKind::Bias => "bias",
+            FaultKind::Drift => "drift",
+            FaultKind::Noise => "noise",
+        }
+    }
+
+    /// True for the kinds that take a `value`.
+    pub fn takes_value(self) -> bool {
+        matches!(self, FaultKind::Bias | FaultKind::Drift | FaultKind::Noise)
+    }
+}
+
+/// `[[sensors]] fault = { kind = "stuck", start_s = 300.0 }`: a sensor's failure on
+/// `start_s <= t < end_s` (`end_s` absent: to the end of the run).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorFault {
+    /// How it fails.
+    pub kind: FaultKind,
+    /// When the failure starts [s], finite and `>= 0`.
+    pub start_s: f64,
+    /// When it ends [s] (`> start_s`); absent: never.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end_s: Option<f64>,
+    /// The size: bias relative (`> -1`, `|value| <= 10`), drift relative per hour
+    /// (`|value| <= 10`), noise level (`0 <= value < 1`); required by those kinds, refused by the
+    /// others.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value: Option<f64>,
+}
+
+impl SensorFault {
+    /// True while the fault acts at time `t`.
+    pub fn active(&self, t: f64) -> bool {
+        t >= self.start_s && self.end_s.is_none_or(|e| t < e)
+    }
+
+    /// The fault's rules, named `{prefix}.start_s`, ...
+    pub fn validate(&self, prefix: &str) -> Vec<FieldError> {
+        let mut c = Checks::new(prefix);
+        let start_ok = c.require(
+            "start_s",
+            self.start_s,
+            self.start_s.is_finite() && self.start_s >= 0.0,
+            "must be finite and >= 0",
+        );
+        if let Some(e) = self.end_s {
+            let ok = e.is_finite() && (!start_ok || e > self.start_s);
+            c.require("end_s", e, ok, "must be finite and > start_s");
+        }
+        match (self.kind.takes_value(), self.value) {
+            (true, None) => c.err(
+                "value",
+                "(absent)",
+                format!("is required by kind = \"{}\"", self.kind.name()),
+            ),
+            (false, Some(v)) => c.err(
+                "value",
+                num(v),
+                format!(
+                    "is not taken by kind = \"{}\" (only bias, drift and noise take a value)",
+                    self.kind.name()
+                ),
+            ),
+            (true, Some(v)) => match self.kind {
+                FaultKind::Bias => {
+                    c.require(
+                        "value",
+                        v,
+                        v.is_finite() && v > -1.0 && v <= 10.0,
+                        "must be finite, > -1 and <= 10 (a relative bias)",
+                    );
+                }
+                FaultKind::Drift => {
+                    c.within("value", v, -10.0, 10.0);
+                }
+                _ => {
+                    c.fraction("value", v);
+                }
+            },
+            (false, None) => {}
+        }
+        c.into_errors()
+    }
 }
 
 impl SensorSettings {
     /// The paper's only sensor: the outlet flow `y = q(L)`.
     pub fn outlet(length: f64) -> Self {
+        Self::at(length, &[Quantity::Flow])
+    }
+
+    /// A healthy sensor at `position_m` reading `measures`, at the default noise level.
+    pub fn at(position_m: f64, measures: &[Quantity]) -> Self {
         Self {
-            position_m: length,
-            measures: vec![Quantity::Flow],
+            position_m,
+            measures: measures.to_vec(),
             noise_level: None,
+            fault: None,
         }
     }
 
@@ -105,6 +228,9 @@ impl SensorSettings {
         }
         if let Some(l) = self.noise_level {
             c.fraction("noise_level", l);
+        }
+        if let Some(f) = &self.fault {
+            c.extend(f.validate(&c.path("fault")));
         }
         c.into_errors()
     }
@@ -237,6 +363,7 @@ mod tests {
                 position_m: 74.0,
                 measures: vec![Quantity::Flow, Quantity::Speed, Quantity::Density],
                 noise_level: None,
+                fault: None,
             },
             SensorSettings::outlet(1000.0),
         ];
@@ -254,6 +381,7 @@ mod tests {
             position_m: 1000.0,
             measures: vec![Quantity::Density],
             noise_level: None,
+            fault: None,
         };
         assert_eq!(SensorLayout::new(&[end], grid).channels()[0].index, 99);
     }
@@ -264,6 +392,7 @@ mod tests {
             position_m: 0.0,
             measures: vec![Quantity::Flow, Quantity::Flow],
             noise_level: Some(1.5),
+            fault: None,
         };
         let e = bad.validate("sensors[2]", 1000.0);
         let paths: Vec<&str> = e.iter().map(|e| e.path.as_str()).collect();
@@ -279,6 +408,7 @@ mod tests {
             position_m: 1001.0,
             measures: vec![],
             noise_level: None,
+            fault: None,
         };
         assert_eq!(empty.validate("sensors[0]", 1000.0).len(), 2);
         assert!(

@@ -46,6 +46,7 @@ fn everywhere() -> Vec<SensorSettings> {
             position_m: x,
             measures: vec![Quantity::Flow, Quantity::Speed, Quantity::Density],
             noise_level: None,
+            fault: None,
         })
         .collect()
 }
@@ -86,6 +87,7 @@ fn a_first_order_step_moves_exactly_the_measured_interface_fluxes() {
             position_m: x,
             measures: vec![Quantity::Flow],
             noise_level: None,
+            fault: None,
         })
         .collect();
     let layout = SensorLayout::new(&sensors, p.grid());

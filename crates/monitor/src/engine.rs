@@ -104,6 +104,8 @@ pub struct Monitor {
     /// every channel's current value and whether it ever had one
     readings: Vec<f64>,
     has_reading: Vec<bool>,
+    /// which channels the sample being fed delivered (false: held over a `null` or a gap)
+    fresh: Vec<bool>,
     origin: f64,
     alarm: bool,
     best: Option<(usize, Hypothesis)>,
@@ -133,6 +135,7 @@ impl Monitor {
             parser: Parser::new(&columns, n_modes),
             readings: vec![0.0; columns.len()],
             has_reading: vec![false; columns.len()],
+            fresh: vec![true; columns.len()],
             operator,
             settings,
             dt,
@@ -391,6 +394,8 @@ impl Monitor {
             return Ok(out);
         }
         if let Some(last) = self.last.clone() {
+            // a held sample repeats the previous record: nothing new to assimilate
+            self.fresh.iter_mut().for_each(|f| *f = false);
             for i in 1..=fill {
                 let ti = last.t + i as f64 * self.dt;
                 let readings = std::mem::take(&mut self.readings);
@@ -415,6 +420,7 @@ impl Monitor {
     /// Applies the record's readings (holding absent ones) and feeds it.
     fn feed_record(&mut self, rec: &Record, line: u64) -> Result<DecisionLine, Refusal> {
         for (c, v) in rec.readings.iter().enumerate() {
+            self.fresh[c] = v.is_some();
             match v {
                 Some(v) => {
                     self.readings[c] = *v;
@@ -487,6 +493,7 @@ impl Monitor {
             u_intended: u_nominal,
             q_s,
             readings,
+            fresh: Some(&self.fresh),
         });
         let (r, best, components) = match step {
             Ok(res) => (

@@ -87,6 +87,9 @@ pub struct InputRecord<'a> {
     pub channels: &'a [String],
     /// Their measured values, in the same order.
     pub readings: &'a [f64],
+    /// Which values were delivered (`None`: all); an undelivered one is written as `null`, which
+    /// the monitor holds.
+    pub fresh: Option<&'a [bool]>,
 }
 
 /// A JSON object `{"t":..,"sigma":..,"u_nominal":..,"q_s":..,<channel>:..}`.
@@ -97,8 +100,12 @@ impl Serialize for InputRecord<'_> {
         m.serialize_entry(key::SIGMA, &self.sigma)?;
         m.serialize_entry(key::U_NOMINAL, &self.u_nominal)?;
         m.serialize_entry(key::Q_S, &self.q_s)?;
-        for (name, value) in self.channels.iter().zip(self.readings) {
-            m.serialize_entry(name, value)?;
+        for (c, (name, value)) in self.channels.iter().zip(self.readings).enumerate() {
+            if self.fresh.is_none_or(|f| f.get(c).copied().unwrap_or(true)) {
+                m.serialize_entry(name, value)?;
+            } else {
+                m.serialize_entry(name, &None::<f64>)?;
+            }
         }
         m.end()
     }

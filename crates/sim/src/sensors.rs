@@ -9,8 +9,16 @@
 //!   at its `noise_level` (default `uncertainty.noise.level`), one draw per channel per step in
 //!   channel order. An outlet flow channel *is* the meter's measurement: it reads `y_meas` and
 //!   draws nothing.
+//! - A sensor's `fault` (the road's truth, [`rampguard_model::SensorFault`]) then acts on its
+//!   measured channels while active: `stuck` holds the readings of the last sample before the
+//!   fault, `dropout` delivers nothing (the channel is not fresh and keeps its last delivered
+//!   value, as the monitor holds a `null`), `zero` reads 0, `bias` scales by `1 + value`,
+//!   `drift` by `1 + value (t - start_s)/3600`, `noise` adds `value` of relative noise from the
+//!   sensor's own fault stream `stream::FAULT_BASE + k`. A fault of the outlet flow sensor is
+//!   the meter's too (the meter reads that loop). The noise-free readings (the causal bound)
+//!   are the physics and see no fault.
 
-use rampguard_model::{ArzPlant, Grid, SensorLayout, SensorSettings};
+use rampguard_model::{ArzPlant, FaultKind, Grid, SensorFault, SensorLayout, SensorSettings};
 
 use crate::uncertainty::{Noise, UncertaintySettings, stream};
 
@@ -28,6 +36,12 @@ pub struct SensorSuite {
     channel_sensor: Vec<usize>,
     clean: Vec<f64>,
     measured: Vec<f64>,
+    /// Whether each channel delivered a reading at the last read (false: a dropout).
+    fresh: Vec<bool>,
+    /// The faulty sensors: `(sensor, fault, its noise stream)`.
+    faults: Vec<(usize, SensorFault, Noise)>,
+    /// Each channel's last delivered reading (what a stuck sensor holds and a dropout keeps).
+    held: Vec<f64>,
 }
 
 impl SensorSuite {
@@ -54,6 +68,20 @@ impl SensorSuite {
         let y_level = outlet.map_or(u.noise.level, |c| levels[layout.channels()[c].sensor]);
         let channel_sensor = layout.channels().iter().map(|c| c.sensor).collect();
         let m = layout.len();
+        let faults = sensors
+            .iter()
+            .enumerate()
+            .filter_map(|(k, s)| {
+                let f = s.fault?;
+                let noise = Noise::always(
+                    u.noise.kind,
+                    seed,
+                    stream::FAULT_BASE + k as u64,
+                    f.value.unwrap_or(0.0),
+                );
+                Some((k, f, noise))
+            })
+            .collect();
         Self {
             layout,
             outlet,
@@ -63,13 +91,17 @@ impl SensorSuite {
             channel_sensor,
             clean: vec![0.0; m],
             measured: vec![0.0; m],
+            fresh: vec![true; m],
+            faults,
+            held: vec![0.0; m],
         }
     }
 
-    /// Reads every sensor at the plant's current state; returns the meter's `(y, y_meas)`.
-    pub fn read(&mut self, plant: &ArzPlant) -> (f64, f64) {
+    /// Reads every sensor at the plant's current state at time `t`; returns the meter's
+    /// `(y, y_meas)`.
+    pub fn read(&mut self, plant: &ArzPlant, t: f64) -> (f64, f64) {
         let y = plant.outflow();
-        let y_meas = y * (1.0 + self.y_noise.draw());
+        let mut y_meas = y * (1.0 + self.y_noise.draw());
         if self.needs_measure {
             plant.measure(&self.layout, &mut self.clean);
         }
@@ -81,7 +113,50 @@ impl SensorSuite {
                 *m = *c * (1.0 + self.noises[self.channel_sensor[i]].draw());
             }
         }
+        if !self.faults.is_empty() {
+            self.apply_faults(t);
+            if let Some(o) = self.outlet {
+                y_meas = self.measured[o];
+            }
+        }
         (y, y_meas)
+    }
+
+    /// The module header's fault semantics on the channels of each faulty sensor.
+    fn apply_faults(&mut self, t: f64) {
+        for (k, f, noise) in &mut self.faults {
+            let active = f.active(t);
+            for i in 0..self.measured.len() {
+                if self.channel_sensor[i] != *k {
+                    continue;
+                }
+                let m = &mut self.measured[i];
+                self.fresh[i] = true;
+                if active {
+                    match f.kind {
+                        FaultKind::Stuck => *m = self.held[i],
+                        FaultKind::Dropout => {
+                            *m = self.held[i];
+                            self.fresh[i] = false;
+                        }
+                        FaultKind::Zero => *m = 0.0,
+                        FaultKind::Bias => *m *= 1.0 + f.value.unwrap_or(0.0),
+                        FaultKind::Drift => {
+                            *m *= 1.0 + f.value.unwrap_or(0.0) * (t - f.start_s) / 3600.0;
+                        }
+                        FaultKind::Noise => *m += self.clean[i] * noise.draw(),
+                    }
+                }
+                if !(active && f.kind == FaultKind::Stuck) {
+                    self.held[i] = *m;
+                }
+            }
+        }
+    }
+
+    /// Whether each channel delivered a reading at the last read (a dropout delivers none).
+    pub fn fresh(&self) -> &[bool] {
+        &self.fresh
     }
 
     /// The measured readings of the last [`SensorSuite::read`], in channel order.

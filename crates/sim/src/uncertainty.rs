@@ -249,6 +249,8 @@ pub mod stream {
     pub const NOISE: u64 = 3;
     /// Sensor `k` of `[[sensors]]` draws on stream `SENSOR_BASE + k`.
     pub const SENSOR_BASE: u64 = 16;
+    /// The extra noise of sensor `k`'s `noise` fault draws on stream `FAULT_BASE + k`.
+    pub const FAULT_BASE: u64 = 1 << 20;
 }
 
 /// The generator of source `stream` for master seed `seed`.
@@ -306,6 +308,17 @@ impl Noise {
             kind: u.noise.kind,
             level,
             on: u.enabled && u.noise.enabled && level > 0.0,
+        }
+    }
+
+    /// Noise of `kind` at `level` on source `stream`, on whatever the `uncertainty` switches say
+    /// (a sensor fault's extra noise: the fault acts on its own).
+    pub fn always(kind: NoiseKind, seed: u64, stream: u64, level: f64) -> Self {
+        Self {
+            rng: source_rng(seed, stream),
+            kind,
+            level,
+            on: level > 0.0,
         }
     }
 

@@ -172,6 +172,7 @@ fn recorded_inputs_replayed_into_a_fresh_detector_give_the_run_alarms() {
                 u_intended: inputs.u_nominal[i],
                 q_s: inputs.q_s[i],
                 readings: inputs.readings_at(i),
+                fresh: None,
             })
             .unwrap()
             .r;

@@ -189,3 +189,97 @@ seeds = 2
         assert_eq!(k.segment, k0.segment);
     }
 }
+
+/// A sensor's fault acts on the road's measurement only, with the documented semantics.
+#[test]
+fn sensor_faults_act_on_the_measured_readings_only() {
+    type Row = (f64, Vec<f64>, Vec<f64>, Vec<bool>);
+    #[derive(Debug, Clone, Default)]
+    struct Rows(Vec<Row>);
+    impl rampguard_sim::Recorder for Rows {
+        fn record(&mut self, s: &rampguard_sim::simulation::StepView<'_>) {
+            self.0.push((
+                s.signals.t,
+                s.readings.to_vec(),
+                s.clean.to_vec(),
+                s.fresh.to_vec(),
+            ));
+        }
+    }
+    let run_with = |fault: &str| {
+        let sc = fdi(&[
+            "attack.kind=none",
+            "numerics.t_end=40",
+            &format!("sensors[0].fault={fault}"),
+        ])
+        .unwrap();
+        let prepared = prepare(&sc).unwrap();
+        let mut sim = Simulation::new(&sc, &prepared, false, Rows::default()).unwrap();
+        sim.run_to_end(None).unwrap();
+        sim.recorder().0.clone()
+    };
+    let healthy = run_with("{ kind = \"bias\", start_s = 1000.0, value = 0.5 }");
+    let at = |rows: &[Row], t: f64| {
+        rows.iter().position(|r| r.0 >= t - 1e-9).unwrap()
+    };
+    let k20 = at(&healthy, 20.0);
+    // stuck: from 20 s, the readings of the last sample before it
+    let stuck = run_with("{ kind = \"stuck\", start_s = 20.0 }");
+    for r in &stuck[k20..] {
+        assert_eq!(r.1[..2], stuck[k20 - 1].1[..2]);
+    }
+    assert_ne!(
+        stuck[k20 - 1].1[0].to_bits(),
+        stuck[k20 - 2].1[0].to_bits(),
+        "noisy before"
+    );
+    // the physics and the other sensors do not change
+    for (a, b) in stuck.iter().zip(&healthy) {
+        assert_eq!(a.2, b.2);
+        assert_eq!(a.1[2].to_bits(), b.1[2].to_bits());
+    }
+    // zero, bias and drift, against the healthy run's readings, for 20 s <= t < 30 s
+    let zero = run_with("{ kind = \"zero\", start_s = 20.0, end_s = 30.0 }");
+    let bias = run_with("{ kind = \"bias\", start_s = 20.0, value = 0.1 }");
+    let drift = run_with("{ kind = \"drift\", start_s = 20.0, value = 3.6 }");
+    let k30 = at(&healthy, 30.0);
+    for k in k20..k30 {
+        let t = healthy[k].0;
+        for c in 0..2 {
+            let h = healthy[k].1[c];
+            assert_eq!(zero[k].1[c].to_bits(), 0f64.to_bits());
+            assert!((bias[k].1[c] - 1.1 * h).abs() <= 1e-12 * h.abs());
+            let d = 1.0 + 3.6 * (t - 20.0) / 3600.0;
+            assert!((drift[k].1[c] - d * h).abs() <= 1e-12 * h.abs());
+        }
+    }
+    assert_eq!(
+        zero[k30].1[0].to_bits(),
+        healthy[k30].1[0].to_bits(),
+        "ended"
+    );
+    // dropout: nothing delivered (not fresh), the last reading held; the others deliver
+    let dropout = run_with("{ kind = \"dropout\", start_s = 20.0, end_s = 30.0 }");
+    for row in &dropout[k20..k30] {
+        assert_eq!(row.3, [false, false, true]);
+        assert_eq!(row.1[..2], healthy[k20 - 1].1[..2]);
+    }
+    assert!(dropout[k30].3.iter().all(|&f| f) && healthy.iter().all(|r| r.3.iter().all(|&f| f)));
+    // extra noise: a 20 % noise fault spreads the readings far beyond the stated 2 %
+    let noisy = run_with("{ kind = \"noise\", start_s = 20.0, value = 0.2 }");
+    let spread = noisy[k20..]
+        .iter()
+        .map(|r| (r.1[0] / r.2[0] - 1.0).abs())
+        .fold(0.0, f64::max);
+    assert!(spread > 0.1, "{spread}");
+    // a value where the kind takes none, or none where it needs one, is refused by its path
+    for bad in [
+        "{ kind = \"stuck\", start_s = 20.0, value = 1.0 }",
+        "{ kind = \"bias\", start_s = 20.0 }",
+        "{ kind = \"bias\", start_s = 20.0, end_s = 10.0, value = 0.1 }",
+    ] {
+        let sc = fdi(&[&format!("sensors[0].fault={bad}")]).unwrap();
+        let e = prepare(&sc).unwrap_err().to_string();
+        assert!(e.contains("sensors[0].fault."), "{bad}: {e}");
+    }
+}

@@ -104,6 +104,7 @@ impl ObservationMap {
                 position_m: x,
                 measures: vec![q],
                 noise_level: None,
+                fault: None,
             });
             sensors.len() - 1
         };

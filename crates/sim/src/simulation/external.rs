@@ -23,7 +23,10 @@ impl<R: Recorder> Simulation<R> {
     pub(crate) fn read_sensors(&mut self) -> (f64, f64) {
         match self.sensed.take() {
             Some((k, y, y_meas)) if k == self.k => (y, y_meas),
-            _ => self.sensors.read(&self.plant),
+            _ => {
+                let t = self.clock.time(self.k);
+                self.sensors.read(&self.plant, t)
+            }
         }
     }
 
@@ -51,7 +54,8 @@ impl<R: Recorder> Simulation<R> {
     /// and returns the measured readings in channel order ([`Simulation::sensor_columns`]).
     pub fn sense(&mut self) -> &[f64] {
         if !matches!(self.sensed, Some((k, ..)) if k == self.k) {
-            let (y, y_meas) = self.sensors.read(&self.plant);
+            let t = self.clock.time(self.k);
+            let (y, y_meas) = self.sensors.read(&self.plant, t);
             self.sensed = Some((self.k, y, y_meas));
         }
         self.sensors.measured()

@@ -23,6 +23,8 @@ pub struct InputsRecorder {
     pub q_s: Vec<f64>,
     /// The measured readings, step after step (`channels` values per step).
     pub readings: Vec<f64>,
+    /// Whether each reading was delivered (`channels` per step; false: written as `null`).
+    pub fresh: Vec<bool>,
     /// Readings per step (fixed by the first step).
     pub channels: usize,
 }
@@ -37,6 +39,7 @@ impl Recorder for InputsRecorder {
         self.q_s.push(g.q_s);
         self.channels = s.readings.len();
         self.readings.extend_from_slice(s.readings);
+        self.fresh.extend_from_slice(s.fresh);
     }
 }
 
@@ -54,6 +57,11 @@ impl InputsRecorder {
     /// The readings of step `i`.
     pub fn readings_at(&self, i: usize) -> &[f64] {
         &self.readings[i * self.channels..(i + 1) * self.channels]
+    }
+
+    /// Which readings of step `i` were delivered.
+    pub fn fresh_at(&self, i: usize) -> &[bool] {
+        &self.fresh[i * self.channels..(i + 1) * self.channels]
     }
 }
 
@@ -80,6 +88,7 @@ impl InputsLog {
                 q_s: r.q_s[i],
                 channels: &self.header.channels,
                 readings: r.readings_at(i),
+                fresh: Some(r.fresh_at(i)),
             };
             serde_json::to_writer(&mut *w, &rec).map_err(io::Error::other)?;
             w.write_all(b"\n")?;

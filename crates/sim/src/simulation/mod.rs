@@ -218,6 +218,7 @@ impl<R: Recorder> Simulation<R> {
                         u_intended: out.u_nominal,
                         q_s,
                         readings: self.sensors.measured(),
+                        fresh: Some(self.sensors.fresh()),
                     })
                     .map_err(SimError::Detect)?;
                 let (r, best) = (res.r, res.best);
@@ -273,6 +274,7 @@ impl<R: Recorder> Simulation<R> {
             },
             readings: self.sensors.measured(),
             clean: self.sensors.clean(),
+            fresh: self.sensors.fresh(),
             detection,
             plant: &self.plant,
         });

@@ -72,6 +72,8 @@ pub struct StepView<'a> {
     pub readings: &'a [f64],
     /// Noise-free sensor readings, in channel order.
     pub clean: &'a [f64],
+    /// Which channels delivered a reading (false: a dropout; the reading is the last one held).
+    pub fresh: &'a [bool],
     /// Detector outputs (runs with detection).
     pub detection: Option<DetectionView<'a>>,
     /// The plant at `t_k` (before the step to `t_{k+1}`).

@@ -114,9 +114,9 @@ impl FaultKind {
 pub struct SensorFault {
     /// How it fails.
     pub kind: FaultKind,
-    /// When the failure starts [s], finite and `>= 0`.
+    /// When the failure starts \[s\], finite and `>= 0`.
     pub start_s: f64,
-    /// When it ends [s] (`> start_s`); absent: never.
+    /// When it ends \[s\] (`> start_s`); absent: never.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub end_s: Option<f64>,
     /// The size: bias relative (`> -1`, `|value| <= 10`), drift relative per hour

@@ -11,7 +11,7 @@ use pyo3::types::PyDict;
 
 use rampguard_detect::{RateBasis, RuleKind};
 use rampguard_sim::calibrate::calibrate_scenario;
-use rampguard_sim::campaign::{CampaignSpec, RunOptions, finalize, run_campaign};
+use rampguard_sim::campaign::{CampaignSpec, RunOptions, finalize_run, run_campaign};
 use rampguard_sim::schema::CalibrationReport;
 use rampguard_sim::{RunResult, run_with};
 
@@ -284,7 +284,7 @@ pub fn campaign(
     let report = py
         .detach(move || {
             let run = run_campaign(&spec, &out, &opts, None)?;
-            finalize(&out, run.timings)
+            finalize_run(&out, &run)
         })
         .map_err(|e| errors::campaign(py, e))?;
     to_py(py, &report)

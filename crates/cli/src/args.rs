@@ -23,6 +23,9 @@ pub enum Command {
     Run(RunArgs),
     /// The closed loop without detectors (preset name or TOML file); writes the outputs.
     Simulate(SimulateArgs),
+    /// Validate a scenario (preset or file, with `--set`) and print it resolved, every key with
+    /// its value and the defaults in place, without running it; exit 2 when it is invalid.
+    Check(CheckArgs),
     /// List the presets, or print one as TOML that runs unchanged.
     Presets {
         /// Preset to print.
@@ -139,6 +142,15 @@ pub struct RunArgs {
 }
 
 #[derive(Args)]
+pub struct CheckArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Apply the decision rule, threshold and parameters of a calibration.json first.
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+}
+
+#[derive(Args)]
 pub struct SimulateArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
@@ -164,7 +176,7 @@ pub struct CalibrateArgs {
     /// What --far means.
     #[arg(long, value_enum, default_value_t = Basis::Sample)]
     pub basis: Basis,
-    /// Decision rule (its parameters come from the scenario's [decision]).
+    /// Decision rule (its parameters come from the scenario's `[decision]`).
     #[arg(long, value_enum)]
     pub rule: Option<Rule>,
     /// Output directory (default `out/<scenario>-calibration`).

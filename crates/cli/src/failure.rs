@@ -1,30 +1,101 @@
-//! Failures and their exit codes: 0 ran (whatever the traffic or the detector did), 1 numerical
-//! breakdown, 2 bad input (each problem on its own line, naming the field), 3 an input or output
-//! file or directory that cannot be read or written.
+//! The exit-code table (README.md, "Exit codes") and the one function that applies it,
+//! [`exit`]:
+//!
+//! | code | meaning |
+//! |---|---|
+//! | 0 | ran (whatever the traffic or the detector did; a monitor read its feed to the end) |
+//! | 1 | numerical breakdown |
+//! | 2 | bad input: a value, an option, a scenario, a data file's content, a directory that holds something else, a lock held by another writer |
+//! | 3 | a file or directory that cannot be read or written (missing, a directory where a file is expected, permissions, a full disk), standard output included |
+//! | 141 | standard output closed by its reader (`rampguard presets fdi \| head -1`): ends quietly, as a process killed by SIGPIPE |
+//!
+//! Every failure is a [`Failure`] of one [`Code`]; the commands never choose a number.
+
+use std::io;
+use std::process::ExitCode;
 
 use rampguard_sim::campaign::CampaignError;
 use rampguard_sim::{ScenarioError, SimError};
 
-/// A failure with its exit code and the lines to print on stderr.
+/// The rows of the exit-code table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Code {
+    /// 1: numerical breakdown.
+    Breakdown,
+    /// 2: bad input.
+    Input,
+    /// 3: a file or directory that cannot be read or written.
+    Io,
+    /// 141: standard output closed by its reader.
+    ClosedPipe,
+}
+
+impl Code {
+    /// The process exit status of the row.
+    pub fn status(self) -> u8 {
+        match self {
+            Code::Breakdown => 1,
+            Code::Input => 2,
+            Code::Io => 3,
+            Code::ClosedPipe => 141,
+        }
+    }
+}
+
+/// A failure with its row of the table and the lines to print on stderr.
+#[derive(Debug)]
 pub struct Failure {
-    pub code: u8,
+    pub code: Code,
     pub lines: Vec<String>,
 }
 
 impl Failure {
-    /// Bad input (exit 2).
-    pub fn input(line: impl Into<String>) -> Self {
+    fn of(code: Code, line: impl Into<String>) -> Self {
         Self {
-            code: 2,
+            code,
             lines: vec![format!("error: {}", line.into())],
         }
     }
 
+    /// Bad input (exit 2).
+    pub fn input(line: impl Into<String>) -> Self {
+        Self::of(Code::Input, line)
+    }
+
     /// A file or directory could not be read or written (exit 3).
     pub fn io(line: impl Into<String>) -> Self {
-        Self {
-            code: 3,
-            lines: vec![format!("error: {}", line.into())],
+        Self::of(Code::Io, line)
+    }
+
+    /// Writing standard output failed: a closed pipe ends quietly (141), anything else (a full
+    /// disk) is exit 3.
+    pub fn stdout(e: &io::Error) -> Self {
+        if e.kind() == io::ErrorKind::BrokenPipe {
+            Self {
+                code: Code::ClosedPipe,
+                lines: Vec::new(),
+            }
+        } else {
+            Self::io(format!("cannot write to standard output: {e}"))
+        }
+    }
+
+    /// Reading or writing `what` failed with `e` (exit 3), named with the path.
+    pub fn file(what: &str, path: &std::path::Path, e: &io::Error) -> Self {
+        Self::io(format!("cannot {what} {}: {e}", path.display()))
+    }
+}
+
+/// Applies the table: prints the failure's lines on stderr (a closed stderr is ignored) and
+/// returns its status; `Ok` is 0.
+pub fn exit(result: Result<(), Failure>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            for l in &f.lines {
+                crate::print::warn(l);
+            }
+            ExitCode::from(f.code.status())
         }
     }
 }
@@ -33,6 +104,7 @@ impl From<ScenarioError> for Failure {
     fn from(e: ScenarioError) -> Self {
         match e {
             ScenarioError::Invalid(errors) => invalid(&errors),
+            e @ ScenarioError::Io { .. } => Failure::io(e.to_string()),
             e => Failure::input(e.to_string()),
         }
     }
@@ -41,17 +113,17 @@ impl From<ScenarioError> for Failure {
 fn invalid(errors: &[rampguard_sim::FieldError]) -> Failure {
     let mut lines = vec!["error: invalid scenario:".to_string()];
     lines.extend(errors.iter().map(|e| format!("  {e}")));
-    Failure { code: 2, lines }
+    Failure {
+        code: Code::Input,
+        lines,
+    }
 }
 
 impl From<SimError> for Failure {
     fn from(e: SimError) -> Self {
         match e {
             SimError::Invalid(errors) => invalid(&errors),
-            e => Failure {
-                code: 1,
-                lines: vec![format!("error: {e}")],
-            },
+            e => Failure::of(Code::Breakdown, e.to_string()),
         }
     }
 }
@@ -63,6 +135,15 @@ impl From<CampaignError> for Failure {
             CampaignError::Scenario(e) => e.into(),
             CampaignError::Sim(e) => e.into(),
             e => Failure::input(e.to_string()),
+        }
+    }
+}
+
+impl From<rampguard_sim::LockError> for Failure {
+    fn from(e: rampguard_sim::LockError) -> Self {
+        match e {
+            e @ rampguard_sim::LockError::Held { .. } => Failure::input(e.to_string()),
+            e @ rampguard_sim::LockError::Io { .. } => Failure::io(e.to_string()),
         }
     }
 }
@@ -80,7 +161,7 @@ mod tests {
             value: f64::NAN,
         })
         .into();
-        assert_eq!(f.code, 1);
+        assert_eq!(f.code.status(), 1);
         assert!(f.lines[0].contains("numerical breakdown") && f.lines[0].contains("cell 7"));
         let f: Failure = SimError::Invalid(vec![rampguard_sim::FieldError::new(
             "numerics.dx",
@@ -88,7 +169,22 @@ mod tests {
             "must be finite and > 0",
         )])
         .into();
-        assert_eq!(f.code, 2);
+        assert_eq!(f.code.status(), 2);
         assert!(f.lines.iter().any(|l| l.contains("numerics.dx = 0.0")));
+    }
+
+    #[test]
+    fn a_closed_pipe_is_quiet_and_a_full_disk_is_exit_3() {
+        let f = Failure::stdout(&io::Error::from(io::ErrorKind::BrokenPipe));
+        assert_eq!((f.code.status(), f.lines.len()), (141, 0));
+        let f = Failure::stdout(&io::Error::from(io::ErrorKind::StorageFull));
+        assert_eq!(f.code.status(), 3);
+        assert!(f.lines[0].contains("standard output"), "{:?}", f.lines);
+        let f: Failure = ScenarioError::Io {
+            path: "a.toml".into(),
+            message: "permission denied".into(),
+        }
+        .into();
+        assert_eq!(f.code.status(), 3);
     }
 }

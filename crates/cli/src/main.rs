@@ -1,7 +1,8 @@
 //! `rampguard`: run ramp-metering scenarios under switching attacks.
 //!
-//! The binary parses ([`args`]), wires ([`commands`]) and prints ([`print`]); the libraries do
-//! the work. Exit codes ([`failure`]): 0 ran, 1 numerical breakdown, 2 bad input.
+//! The binary parses ([`args`]), wires ([`commands`]) and prints ([`mod@print`]); the libraries do
+//! the work. Exit codes: the table of [`failure`] (README.md, "Exit codes"), applied by
+//! [`failure::exit`] alone.
 
 mod args;
 mod commands;
@@ -19,6 +20,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Simulate(a) => commands::run::simulate(a),
         Command::Run(a) => commands::run::run(a),
+        Command::Check(a) => commands::check::check(a),
         Command::Presets { name } => commands::presets::presets(name),
         Command::Calibrate(a) => commands::calibrate::calibrate(a),
         Command::Design(a) => commands::design::design(a),
@@ -33,13 +35,5 @@ fn main() -> ExitCode {
         Command::Monitor(a) => commands::monitor::monitor(a),
         Command::Replay(a) => commands::monitor::replay(a),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(f) => {
-            for l in f.lines {
-                eprintln!("{l}");
-            }
-            ExitCode::from(f.code)
-        }
-    }
+    failure::exit(result)
 }

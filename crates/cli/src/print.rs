@@ -1,30 +1,105 @@
-//! What the commands print on stdout.
+//! What the commands print: [`Out`], standard output that remembers its first error (a closed
+//! pipe, a full disk) for the exit-code table ([`crate::failure`]), and [`warn`] for stderr.
 
+use std::io::{self, Write};
 use std::path::Path;
 
 use rampguard_sim::RunResult;
 use rampguard_sim::schema::{CalibrationReport, CampaignReport};
 
+use crate::failure::Failure;
+
+/// Standard output, buffered; the first write error is kept and ends the printing
+/// ([`Out::finish`] turns it into a [`Failure`]).
+pub struct Out {
+    w: io::BufWriter<io::Stdout>,
+    err: Option<io::Error>,
+}
+
+impl Out {
+    /// Standard output.
+    pub fn stdout() -> Self {
+        Self {
+            w: io::BufWriter::new(io::stdout()),
+            err: None,
+        }
+    }
+
+    /// Writes `args` and a newline (nothing after a first error).
+    pub fn line(&mut self, args: std::fmt::Arguments<'_>) {
+        self.text(format_args!("{args}\n"));
+    }
+
+    /// Writes `args` as they are.
+    pub fn text(&mut self, args: std::fmt::Arguments<'_>) {
+        if self.err.is_none()
+            && let Err(e) = self.w.write_fmt(args)
+        {
+            self.err = Some(e);
+        }
+    }
+
+    /// Flushes; the first error as a failure (a closed pipe: 141, quietly; else exit 3).
+    pub fn finish(mut self) -> Result<(), Failure> {
+        if self.err.is_none()
+            && let Err(e) = self.w.flush()
+        {
+            self.err = Some(e);
+        }
+        match self.err.take() {
+            Some(e) => Err(Failure::stdout(&e)),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Prints a line on `Out` (format arguments as `println!`).
+macro_rules! say {
+    ($o:expr, $($arg:tt)*) => {
+        $o.line(format_args!($($arg)*))
+    };
+}
+pub(crate) use say;
+
+/// A line on stderr (a warning, a note, an error); a stderr that cannot be written is ignored.
+pub fn warn(line: &str) {
+    let mut e = io::stderr().lock();
+    let _ = writeln!(e, "{line}");
+}
+
 /// The result of `rampguard calibrate`.
-pub fn calibration(rep: &CalibrationReport, wall: f64, path: &Path) {
-    println!(
+pub fn calibration(o: &mut Out, rep: &CalibrationReport, wall: f64, path: &Path) {
+    say!(
+        o,
         "scenario        {} ({} nominal runs, {wall:.1} s wall)",
-        rep.scenario, rep.runs
+        rep.scenario,
+        rep.runs
     );
-    println!("rule            {} (warm-up {} s)", rep.rule, rep.warmup_s);
+    say!(
+        o,
+        "rule            {} (warm-up {} s)",
+        rep.rule,
+        rep.warmup_s
+    );
     let basis = match rep.basis {
         rampguard_detect::RateBasis::Sample => "sample",
         rampguard_detect::RateBasis::Run => "run",
     };
-    println!(
+    say!(
+        o,
         "threshold       {:.6} for a {basis} false-alarm rate of {}",
-        rep.threshold, rep.far_target
+        rep.threshold,
+        rep.far_target
     );
-    println!(
+    say!(
+        o,
         "per sample      {:.4} [{:.4}, {:.4}]",
-        rep.per_sample_far.value, rep.per_sample_far.lo, rep.per_sample_far.hi
+        rep.per_sample_far.value,
+        rep.per_sample_far.lo,
+        rep.per_sample_far.hi
     );
-    println!(
+    say!(
+        o,
         "per run         {:.3} [{:.3}, {:.3}] ({} of {})",
         rep.per_run_far.value,
         rep.per_run_far.lo,
@@ -33,13 +108,13 @@ pub fn calibration(rep: &CalibrationReport, wall: f64, path: &Path) {
         rep.per_run_far.trials
     );
     for n in &rep.notes {
-        println!("note            {n}");
+        say!(o, "note            {n}");
     }
-    println!("written         {}", path.display());
+    say!(o, "written         {}", path.display());
 }
 
 /// The one-screen summary of `rampguard run`.
-pub fn run_summary(r: &RunResult, out: &Path, wall: f64) {
+pub fn run_summary(o: &mut Out, r: &RunResult, out: &Path, written: &[String], wall: f64) {
     let s = &r.summary;
     let (ymin, ymax) = r
         .timeseries
@@ -47,12 +122,17 @@ pub fn run_summary(r: &RunResult, out: &Path, wall: f64) {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
             (lo.min(x.signals.y), hi.max(x.signals.y))
         });
-    println!("scenario      {} (seed {})", s.scenario, s.seed);
-    println!(
+    say!(o, "scenario      {} (seed {})", s.scenario, s.seed);
+    say!(
+        o,
         "numerics      dx = {} m, dt = {:.4} s, order {}, {} steps",
-        s.numerics.dx, s.numerics.dt, s.numerics.order, s.numerics.steps
+        s.numerics.dx,
+        s.numerics.dt,
+        s.numerics.order,
+        s.numerics.steps
     );
-    println!(
+    say!(
+        o,
         "conservation  relative error {:.3e} (in {:.2}, out {:.2}, queue {:.2} veh)",
         s.conservation.relative_error,
         s.conservation.inflow,
@@ -63,11 +143,12 @@ pub fn run_summary(r: &RunResult, out: &Path, wall: f64) {
         .attack
         .effective_s
         .map_or_else(|| "never".to_string(), |t| format!("{t:.2} s"));
-    println!("attack        {}, effective at {eff}", s.attack.kind);
-    println!("outflow y     [{ymin:.4}, {ymax:.4}] veh/s");
+    say!(o, "attack        {}, effective at {eff}", s.attack.kind);
+    say!(o, "outflow y     [{ymin:.4}, {ymax:.4}] veh/s");
     match &s.detection {
         Some(d) => {
-            println!(
+            say!(
+                o,
                 "detection     {} detector, rule {}, threshold {}, warm-up {} s",
                 d.detector,
                 d.rule,
@@ -82,9 +163,10 @@ pub fn run_summary(r: &RunResult, out: &Path, wall: f64) {
                 (Some(b), _) => format!("{b:.1} s (estimated: effective + x_s/v*)"),
                 (None, _) => "never (no sensor reading ever departed from the twin's)".into(),
             };
-            println!("causal bound  {bound}");
+            say!(o, "causal bound  {bound}");
             match (d.first_causal_alarm_s, d.causal_delay_s) {
-                (Some(a), Some(dl)) => println!(
+                (Some(a), Some(dl)) => say!(
+                    o,
                     "detected      at {a:.1} s, {dl:.1} s after the effective time{}",
                     d.hypothesis
                         .as_deref()
@@ -93,62 +175,91 @@ pub fn run_summary(r: &RunResult, out: &Path, wall: f64) {
                             hypothesis_text(h)
                         ))
                 ),
-                _ => println!("detected      no (no alarm at or after the causal bound)"),
+                _ => say!(
+                    o,
+                    "detected      no (no alarm at or after the causal bound)"
+                ),
             }
-            println!(
+            say!(
+                o,
                 "false alarms  {} after the warm-up and before the causal bound",
                 d.alarms_before_bound
             );
             if let Some(n) = d.nominal_transport_s {
-                println!("reference     x_s/v* = {n:.1} s for the sensor nearest the inlet");
+                say!(
+                    o,
+                    "reference     x_s/v* = {n:.1} s for the sensor nearest the inlet"
+                );
             }
             match (d.first_alarm_s, d.delay_s) {
-                (Some(a), Some(dl)) => println!(
+                (Some(a), Some(dl)) => say!(
+                    o,
                     "paper's view  first alarm at or after the effective time {a:.1} s (delay \
                      {dl:.1} s), {} alarms before it: an alarm before the causal bound is a false \
                      alarm",
                     d.alarms_before_effective
                 ),
-                _ => println!(
+                _ => say!(
+                    o,
                     "paper's view  no alarm at or after the effective time ({} before it)",
                     d.alarms_before_effective
                 ),
             }
         }
-        None => println!("detection     off"),
+        None => say!(o, "detection     off"),
     }
     let im = &s.impact;
-    println!(
+    say!(
+        o,
         "impact        {:.2} veh-h on the road, {:.2} veh-h queued (max queue {:.1} veh), min spacing at the outlet {:.2} m",
-        im.vehicle_hours_road, im.vehicle_hours_queue, im.max_queue_veh, im.min_spacing_last_cell_m
+        im.vehicle_hours_road,
+        im.vehicle_hours_queue,
+        im.max_queue_veh,
+        im.min_spacing_last_cell_m
     );
-    println!(
+    say!(
+        o,
         "steps         {} redone as {} plant substeps (CFL); {} redone at first order (positivity)",
-        s.numerics.substepped_steps, s.numerics.substeps, s.fallback_steps
+        s.numerics.substepped_steps,
+        s.numerics.substeps,
+        s.fallback_steps
     );
-    println!("wall time     {wall:.2} s");
-    println!(
-        "outputs       {} (summary.json, timeseries.csv, fields.csv, scenario.toml, report.html)",
-        out.display()
+    say!(o, "wall time     {wall:.2} s");
+    say!(
+        o,
+        "outputs       {} ({})",
+        out.display(),
+        written.join(", ")
     );
 }
 
 /// The per-group statistics of a campaign.
-pub fn campaign(rep: &CampaignReport, out: &Path) {
+pub fn campaign(o: &mut Out, rep: &CampaignReport, out: &Path) {
     let t = &rep.timings;
-    println!(
+    say!(
+        o,
         "campaign      {} ({} of {} cases recorded, {} failed)",
-        rep.name, rep.cases, rep.cases_total, rep.failed
+        rep.name,
+        rep.cases,
+        rep.cases_total,
+        rep.failed
     );
     if rep.partial {
-        println!(
+        say!(
+            o,
             "partial       merged without every shard or case: {} of {} cases",
-            rep.cases, rep.cases_total
+            rep.cases,
+            rep.cases_total
         );
     }
-    println!(
+    say!(
+        o,
         "timings       {} cases ({} simulations) in {:.2} s on {} threads: {:.1} cases/s",
-        t.cases, t.simulations, t.wall_s, t.threads, t.cases_per_second
+        t.cases,
+        t.simulations,
+        t.wall_s,
+        t.threads,
+        t.cases_per_second
     );
     for g in &rep.groups {
         let name = if g.group.is_empty() {
@@ -161,40 +272,61 @@ pub fn campaign(rep: &CampaignReport, out: &Path) {
                 .join(" ")
         };
         let d = &g.detection;
-        println!("group         {name} (at the scenario's own decision rule and threshold)");
-        println!(
+        say!(
+            o,
+            "group         {name} (at the scenario's own decision rule and threshold)"
+        );
+        say!(
+            o,
             "  detection   {:.3} [{:.3}, {:.3}] ({} of {}, {} missed)",
-            d.value, d.lo, d.hi, d.count, d.trials, g.misses
+            d.value,
+            d.lo,
+            d.hi,
+            d.count,
+            d.trials,
+            g.misses
         );
         if let Some(dl) = &g.delay_s {
-            println!(
+            say!(
+                o,
                 "  delay       p10 {:.1} / median {:.1} / p90 {:.1} s (min {:.1}, max {:.1})",
-                dl.p10, dl.p50, dl.p90, dl.min, dl.max
+                dl.p10,
+                dl.p50,
+                dl.p90,
+                dl.min,
+                dl.max
             );
         }
         let f = &g.false_alarm_per_run;
-        println!(
+        say!(
+            o,
             "  FAR run     {:.3} [{:.3}, {:.3}] ({} of {} twins)",
-            f.value, f.lo, f.hi, f.count, f.trials
+            f.value,
+            f.lo,
+            f.hi,
+            f.count,
+            f.trials
         );
         let s = &g.false_alarm_per_sample;
-        println!("  FAR sample  {:.4} [{:.4}, {:.4}]", s.value, s.lo, s.hi);
+        say!(o, "  FAR sample  {:.4} [{:.4}, {:.4}]", s.value, s.lo, s.hi);
         if let Some(a) = g.auc {
-            println!("  AUC         {a:.3}");
+            say!(o, "  AUC         {a:.3}");
         }
         if let Some(op) = &g.operating_point {
-            operating_point(op);
+            operating_point(o, op);
         }
     }
     if let (Some(a), Some(c), Some(w)) = (rep.auc, rep.auc_causal, rep.auc_window) {
-        println!(
+        say!(
+            o,
             "ROC           AUC {a:.3}, causal AUC {c:.3}, window-matched AUC {w:.3} (threshold rule on r)"
         );
     }
     for (i, e) in rep.failures.iter().take(5) {
-        println!("failed        case {i}: {e}");
+        say!(o, "failed        case {i}: {e}");
     }
-    println!(
+    say!(
+        o,
         "outputs       {} ({})",
         out.display(),
         rampguard_sim::campaign::OUTPUT_FILES.join(", ")
@@ -221,32 +353,42 @@ fn hypothesis_text(h: &str) -> String {
 
 /// A group's operating point: the threshold calibrated on held-out nominal twins, and what it
 /// gives on the evaluated runs (the honest detection figures of a campaign).
-fn operating_point(op: &rampguard_sim::schema::OperatingPoint) {
+fn operating_point(o: &mut Out, op: &rampguard_sim::schema::OperatingPoint) {
     let rate = |r: &rampguard_detect::Rate| {
         format!(
             "{:.3} [{:.3}, {:.3}] ({} of {})",
             r.value, r.lo, r.hi, r.count, r.trials
         )
     };
-    println!(
+    say!(
+        o,
         "  operating point: threshold {:.6} on r, calibrated on held-out nominal twins for a \
          per-run false-alarm rate of {:.1} %",
         op.threshold,
         100.0 * op.far_target
     );
-    println!("    detection {}", rate(&op.detection));
-    println!(
+    say!(o, "    detection {}", rate(&op.detection));
+    say!(
+        o,
         "    twins     {} alarmed (the evaluated runs' nominal twins)",
         rate(&op.false_alarm_per_run)
     );
     if let (Some(d), Some(b)) = (&op.delay_s, &op.delay_after_bound_s) {
-        println!(
+        say!(
+            o,
             "    delay     median {:.1} s after the effective time (p10 {:.1}, p90 {:.1}), median \
              {:.1} s after the measured causal bound",
-            d.p50, d.p10, d.p90, b.p50
+            d.p50,
+            d.p10,
+            d.p90,
+            b.p50
         );
     }
     if let Some(i) = &op.isolation {
-        println!("    isolation {} named the law the meter applied", rate(i));
+        say!(
+            o,
+            "    isolation {} named the law the meter applied",
+            rate(i)
+        );
     }
 }

@@ -86,7 +86,7 @@ fn campaign_refusals_exit_2_and_bad_lines_are_reported() {
     let o = campaign(&d, &["--set", "decision.threshold=0.14", "--resume"]);
     let (out, err) = text(&o);
     assert_eq!(o.status.code(), Some(0), "{err}");
-    assert!(err.contains("cut 1 unreadable line"), "{err}");
+    assert!(err.contains("cut 1 bad line(s) (1 unreadable"), "{err}");
     assert!(out.contains("4 of 4 cases recorded"), "{out}");
     let cj = std::fs::read_to_string(d.join("campaign.json")).unwrap();
     assert!(cj.contains("\"bad_lines\": 1"), "{cj}");

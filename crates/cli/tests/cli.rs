@@ -495,8 +495,9 @@ fn requests_for_unbounded_work_are_refused_before_any_work() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `--out` is checked before simulating: unwritable is exit 3; another scenario's outputs are
-/// refused (exit 2) unless `--force`, which clears what a run writes; the same scenario reruns.
+/// `--out` is checked before simulating: unwritable is exit 3; a rerun of the same scenario name
+/// replaces its run and says so; another scenario's outputs are refused (exit 2) unless
+/// `--force`, which clears what a run writes.
 #[test]
 fn the_output_directory_is_checked_before_simulating() {
     let o = rampguard(&["simulate", "fdi", "--out", "/proc/rampguard-x"]);
@@ -511,24 +512,38 @@ fn the_output_directory_is_checked_before_simulating() {
     let dir = tmp_dir("force");
     let out = dir.display().to_string();
     let fast = ["--set", "numerics.dx=20", "--set", "numerics.t_end=30"];
-    let sim = |extra: &[&str]| {
-        let mut a = vec!["simulate", "nominal", "--out", &out];
+    let sim = |preset: &str, extra: &[&str]| {
+        let mut a = vec!["simulate", preset, "--out", &out];
         a.extend(fast);
         a.extend(extra);
         rampguard(&a)
     };
-    assert_eq!(sim(&[]).status.code(), Some(0));
+    assert_eq!(sim("nominal", &[]).status.code(), Some(0));
     // the same scenario again: fine, and a stale file of a run is cleared
     std::fs::write(dir.join("report.html"), "stale").unwrap();
-    assert_eq!(sim(&[]).status.code(), Some(0));
+    assert_eq!(sim("nominal", &[]).status.code(), Some(0));
     assert!(!dir.join("report.html").exists(), "stale report cleared");
+    // the same scenario name with another seed: replaced, and said so
+    let before = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let o = sim("nominal", &["--seed", "8"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("earlier run of `nominal` (seed: 1 there, 8 here)")
+            && err.contains("replaced"),
+        "{err}"
+    );
+    assert_ne!(
+        std::fs::read_to_string(dir.join("summary.json")).unwrap(),
+        before
+    );
     // another scenario: refused, named, nothing touched
     let before = std::fs::read_to_string(dir.join("summary.json")).unwrap();
-    let o = sim(&["--seed", "2"]);
+    let o = sim("mode1", &[]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("--force") && err.contains("another scenario"),
+        err.contains("--force") && err.contains("another scenario (`nominal`, not `mode1`)"),
         "{err}"
     );
     assert_eq!(
@@ -536,7 +551,7 @@ fn the_output_directory_is_checked_before_simulating() {
         before
     );
     // --force replaces it
-    assert_eq!(sim(&["--seed", "2", "--force"]).status.code(), Some(0));
+    assert_eq!(sim("mode1", &["--force"]).status.code(), Some(0));
     assert_ne!(
         std::fs::read_to_string(dir.join("summary.json")).unwrap(),
         before

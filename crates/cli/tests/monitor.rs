@@ -259,6 +259,16 @@ fn the_monitor_reads_a_file_refuses_a_mismatched_feed_and_bad_options() {
             vec!["monitor", "fdi", "--set", "numerics.dx=-1"],
             "numerics.dx",
         ),
+    ] {
+        let out = bin().args(&args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(needle),
+            "{args:?}"
+        );
+    }
+    // files that cannot be read: exit 3 (the table's I/O row)
+    for (args, needle) in [
         (
             vec!["monitor", "fdi", "--input", "/nonexistent/feed.jsonl"],
             "--input",
@@ -266,7 +276,7 @@ fn the_monitor_reads_a_file_refuses_a_mismatched_feed_and_bad_options() {
         (vec!["replay", "/nonexistent/run"], "inputs.jsonl"),
     ] {
         let out = bin().args(&args).output().unwrap();
-        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert_eq!(out.status.code(), Some(3), "{args:?}");
         assert!(
             String::from_utf8_lossy(&out.stderr).contains(needle),
             "{args:?}"

@@ -15,6 +15,18 @@ use crate::engine::Monitor;
 use crate::lines::ErrorLine;
 use crate::record::{Refusal, RefusalKind};
 
+/// Why a stream stopped early: its input could not be read, or its output not written (a
+/// closed pipe, a full disk); the two have different exit codes.
+#[derive(Debug, thiserror::Error)]
+pub enum StreamError {
+    /// Reading the input failed.
+    #[error("cannot read the feed: {0}")]
+    Read(io::Error),
+    /// Writing the output failed.
+    #[error("cannot write the decisions: {0}")]
+    Write(io::Error),
+}
+
 /// Longest line read [bytes]; a longer one is refused (`too_long`) and skipped.
 pub const MAX_LINE_BYTES: usize = 1 << 20;
 
@@ -78,17 +90,18 @@ fn write_json(out: &mut impl Write, value: &impl serde::Serialize) -> io::Result
 
 /// Runs `monitor` over `input`, writing to `out`: decision lines on change (every sample with
 /// `every`), error lines, and the end line. Returns true when the input was read to its end,
-/// false when a header stopped the monitor. Only writing (or reading) can fail.
+/// false when a header stopped the monitor. Only reading or writing can fail.
 pub fn run(
     monitor: &mut Monitor,
     mut input: impl BufRead,
     out: &mut impl Write,
     every: bool,
-) -> io::Result<bool> {
+) -> Result<bool, StreamError> {
+    let w = StreamError::Write;
     let mut buf = Vec::with_capacity(256);
     let mut line = 0u64;
     loop {
-        let read = read_line(&mut input, &mut buf, MAX_LINE_BYTES)?;
+        let read = read_line(&mut input, &mut buf, MAX_LINE_BYTES).map_err(StreamError::Read)?;
         line += 1;
         let result = match read {
             Read::End => break,
@@ -109,16 +122,16 @@ pub fn run(
         match result {
             Ok(decisions) => {
                 for d in decisions.iter().filter(|d| every || d.event.is_change()) {
-                    write_json(out, d)?;
+                    write_json(out, d).map_err(w)?;
                     monitor.count_written();
                 }
             }
-            Err(r) => write_json(out, &ErrorLine::of(&r, line))?,
+            Err(r) => write_json(out, &ErrorLine::of(&r, line)).map_err(w)?,
         }
         if monitor.stopped() {
             break;
         }
     }
-    write_json(out, monitor.counts())?;
+    write_json(out, monitor.counts()).map_err(w)?;
     Ok(!monitor.stopped())
 }

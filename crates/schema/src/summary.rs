@@ -38,6 +38,11 @@ pub struct Summary {
     pub source_limited_steps: u64,
     /// Validation warnings.
     pub warnings: Vec<String>,
+    /// The sections of the scenario (`numerics`, `uncertainty.noise`, ...) that its file left
+    /// out, so that they took their defaults (empty for a complete file or a preset; a scenario
+    /// built in memory has none).
+    #[serde(default)]
+    pub defaulted_sections: Vec<String>,
     /// The sensors the detectors read, with their noise streams.
     #[serde(default)]
     pub sensors: Vec<SensorSummary>,

@@ -12,8 +12,9 @@
 //! - [`uncertainty`]: the uncertainty settings, the random draws (one `ChaCha8Rng` stream per
 //!   source) and the processes they drive; [`sensors`]: the sensors and their noise;
 //!   [`schedule`]: the true mode over time.
-//! - [`output`]: `summary.json`, `timeseries.csv`, `fields.csv`, `scenario.toml`; [`fsio`]:
-//!   output directories shared by processes (a lock per directory, atomic writes, staging).
+//! - [`output`]: `summary.json`, `timeseries.csv`, `fields.csv`, `scenario.toml`, and the run
+//!   directory ([`RunDir`]); [`fsio`]: output directories shared by processes (a lock per
+//!   directory, atomic writes, staging).
 //! - [`overrides`]: `--set path=value` on the TOML tree; [`presets`]: the embedded presets.
 //! - [`calibrate`]: thresholds from nominal twins; [`campaign`]: Monte Carlo campaigns;
 //!   [`table`]: their typed output tables (CSV, and Parquet with the `parquet` feature).
@@ -36,7 +37,7 @@ pub mod uncertainty;
 
 pub use clock::Clock;
 pub use fsio::{DirLock, LockError};
-pub use output::{RunDirError, prepare_run_dir, write_outputs};
+pub use output::{RunDir, RunDirError, write_outputs};
 pub use overrides::apply_override;
 pub use presets::DEFAULT_PRESET;
 pub use rampguard_control::{AttackKind, AttackSettings, ControlSettings, SupervisorSettings};

@@ -302,3 +302,136 @@ fn merge_takes_each_shard_of_one_spec_exactly_once() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+/// Every file of `dir` (name, bytes), the lock file aside.
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.file_type().unwrap().is_file())
+        .map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            (name, std::fs::read(e.path()).unwrap())
+        })
+        .filter(|(n, _)| !n.starts_with('.'))
+        .collect();
+    v.sort();
+    v
+}
+
+/// Two twin shapes (the noise axis), two seeds each: cases 0, 1 are the first shape.
+fn two_shapes() -> CampaignSpec {
+    let text = "base = \"fdi\"\ncalibration_runs = 2\n[axes]\nseeds = 2\n\
+                \"uncertainty.noise.level\" = [0.01, 0.02]\n";
+    let sets: Vec<String> = FAST.iter().map(ToString::to_string).collect();
+    CampaignSpec::from_toml(text, None, &sets).unwrap()
+}
+
+#[test]
+fn a_resume_leaves_a_finished_campaign_as_it_was_and_calibrates_every_shape() {
+    let s = two_shapes();
+    let full = tmp("r-full");
+    run(&s, &full, &opts()).unwrap();
+    let before = files(&full);
+    assert!(before.iter().any(|(n, _)| n == "campaign.json"));
+    // resumed when finished: nothing runs and every file stays byte for byte
+    let r = run_campaign(&s, &full, &resume(), None).unwrap();
+    assert!(r.complete && r.timings.cases == 0);
+    let rep = rampguard_sim::campaign::finalize_run(&full, &r).unwrap();
+    assert_eq!(files(&full), before);
+    assert_eq!(
+        rep.calibration.len(),
+        2,
+        "both operating points are read back"
+    );
+    // stopped after the first shape's cases: the resume calibrates both shapes again, so the
+    // operating points and the statistics are those of the uninterrupted campaign
+    let part = tmp("r-part");
+    run(
+        &s,
+        &part,
+        &RunOptions {
+            limit: Some(2),
+            ..opts()
+        },
+    )
+    .unwrap();
+    let r = run_campaign(&s, &part, &resume(), None).unwrap();
+    assert!(!r.complete && r.timings.cases == 2);
+    rampguard_sim::campaign::finalize_run(&part, &r).unwrap();
+    let read = |d: &Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
+    assert_eq!(
+        read(&part, "operating-point.json"),
+        read(&full, "operating-point.json")
+    );
+    let json = |d: &Path| {
+        let mut v: serde_json::Value = serde_json::from_str(&read(d, "campaign.json")).unwrap();
+        v.as_object_mut().unwrap().remove("timings");
+        v
+    };
+    assert_eq!(json(&part), json(&full));
+    for d in [full, part] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn records_that_are_not_their_cases_are_cut_on_resume_and_left_out_of_a_merge() {
+    let s = spec("fdi", 4, &[]);
+    let full = tmp("x-full");
+    run(&s, &full, &opts()).unwrap();
+    let s1 = tmp("x-s1");
+    let s2 = tmp("x-s2");
+    run(&s, &s1, &shard(1, 2, None)).unwrap();
+    run(&s, &s2, &shard(2, 2, None)).unwrap();
+    let jsonl = |d: &Path| std::fs::read_to_string(d.join("cases.jsonl")).unwrap();
+    let clean = jsonl(&s1);
+    let first = clean.lines().next().unwrap().to_string();
+    let of_s2 = jsonl(&s2).lines().next().unwrap().to_string();
+    let mut v: serde_json::Value = serde_json::from_str(&first).unwrap();
+    v["index"] = 99.into();
+    let outside = v.to_string();
+    let mut v: serde_json::Value = serde_json::from_str(&first).unwrap();
+    v["seed"] = 12345.into();
+    let wrong_seed = v.to_string();
+    // case 0 with another seed first: it must not replace the real case 0
+    let dirty = format!("{wrong_seed}\n{clean}{first}\n{of_s2}\n{outside}\n");
+    std::fs::write(s1.join("cases.jsonl"), &dirty).unwrap();
+    // the merge leaves the four lines out, counts them, and equals the unsharded campaign
+    let out = tmp("x-out");
+    let rep = merge(&[s1.clone(), s2.clone()], &out).unwrap();
+    assert_eq!(rep.bad_lines, 4);
+    let strip = |d: &Path| {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("campaign.json")).unwrap())
+                .unwrap();
+        for k in ["timings", "bad_lines"] {
+            v.as_object_mut().unwrap().remove(k);
+        }
+        v
+    };
+    assert_eq!(strip(&out), strip(&full));
+    // a resume cuts them away (atomically) and counts them
+    let r = run_campaign(
+        &s,
+        &s1,
+        &RunOptions {
+            resume: true,
+            ..shard(1, 2, None)
+        },
+        None,
+    )
+    .unwrap();
+    assert_eq!((r.bad_lines, r.timings.cases), (4, 0));
+    assert!(
+        r.bad_reasons.contains("1 a case recorded twice")
+            && r.bad_reasons.contains("2 an index outside")
+            && r.bad_reasons.contains("1 a seed"),
+        "{}",
+        r.bad_reasons
+    );
+    assert_eq!(jsonl(&s1), clean);
+    for d in [full, s1, s2, out] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

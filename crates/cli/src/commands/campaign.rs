@@ -8,7 +8,7 @@ use rampguard_sim::campaign::{CampaignSpec, RunOptions, finalize_run, run_campai
 use crate::args::CampaignArgs;
 use crate::commands::read_calibration;
 use crate::failure::Failure;
-use crate::print;
+use crate::print::{self, Out, say};
 
 /// `--shard i/n`, 1-based.
 fn parse_shard(s: &str) -> Result<(usize, usize), Failure> {
@@ -58,44 +58,59 @@ pub fn campaign(a: CampaignArgs) -> Result<(), Failure> {
     }
     let run = run?;
     if run.bad_lines > 0 {
-        eprintln!(
-            "warning: {}: cut {} unreadable line(s) (truncated, corrupt or not UTF-8); their \
-             cases ran again",
+        print::warn(&format!(
+            "warning: {}: cut {} bad line(s) ({}); their cases ran again",
             a.out.join("cases.jsonl").display(),
-            run.bad_lines
-        );
+            run.bad_lines,
+            run.bad_reasons
+        ));
     }
     let rep = finalize_run(&a.out, &run)?;
+    let mut o = Out::stdout();
+    if run.complete {
+        // a finished campaign: its outputs stay byte for byte as they were
+        print::campaign(&mut o, &rep, &a.out);
+        say!(
+            o,
+            "complete      all {} cases were already done: nothing ran, the outputs are as they \
+             were",
+            run.total
+        );
+        return o.finish();
+    }
     if !a.no_plots
         && let Err(e) = rampguard_report::render_campaign(&a.out)
     {
-        eprintln!("warning: campaign plots not drawn: {e}");
+        print::warn(&format!("warning: campaign plots not drawn: {e}"));
     }
-    print::campaign(&rep, &a.out);
+    print::campaign(&mut o, &rep, &a.out);
     if run.skipped > 0 {
-        println!("resumed       {} cases already done", run.skipped);
+        say!(o, "resumed       {} cases already done", run.skipped);
     }
     if run.limited {
-        println!(
+        say!(
+            o,
             "limited       stopped at --limit {}: --resume completes it",
             a.limit.unwrap_or_default()
         );
     }
-    Ok(())
+    o.finish()
 }
 
 /// `rampguard merge`: every shard exactly once, complete and of one spec, unless `partial`.
 pub fn merge(dirs: &[PathBuf], out: &Path, partial: bool, force: bool) -> Result<(), Failure> {
     let rep = rampguard_sim::campaign::merge_shards(dirs, out, partial, force)?;
     if rep.bad_lines > 0 {
-        eprintln!(
-            "warning: {} unreadable line(s) of the shards' cases.jsonl left out",
+        print::warn(&format!(
+            "warning: {} bad line(s) of the shards' cases.jsonl left out (unreadable, outside \
+             their shard, not their case's, or repeated)",
             rep.bad_lines
-        );
+        ));
     }
     if let Err(e) = rampguard_report::render_campaign(out) {
-        eprintln!("warning: campaign plots not drawn: {e}");
+        print::warn(&format!("warning: campaign plots not drawn: {e}"));
     }
-    print::campaign(&rep, out);
-    Ok(())
+    let mut o = Out::stdout();
+    print::campaign(&mut o, &rep, out);
+    o.finish()
 }

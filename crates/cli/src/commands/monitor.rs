@@ -2,7 +2,7 @@
 //! replay` (a run's `inputs.jsonl` as that feed).
 
 use std::io::{self, BufRead, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use clap::Args;
@@ -28,7 +28,7 @@ pub struct MonitorArgs {
     /// changes.
     #[arg(long)]
     pub every: bool,
-    /// Longest gap between records filled by holding the previous record [s]; a longer gap
+    /// Longest gap between records filled by holding the previous record (seconds); a longer gap
     /// restarts the detector.
     #[arg(long, default_value_t = rampguard_monitor::DEFAULT_MAX_GAP_S, value_name = "SECONDS")]
     pub max_gap: f64,
@@ -45,7 +45,7 @@ pub struct ReplayArgs {
 }
 
 pub fn monitor(a: MonitorArgs) -> Result<(), Failure> {
-    let scenario = load_decided(&a.scenario, a.calibration.as_deref())?;
+    let scenario = load_decided(&a.scenario, a.calibration.as_deref())?.scenario;
     let settings = MonitorSettings {
         max_gap_s: a.max_gap,
         seed: a.scenario.seed,
@@ -57,34 +57,43 @@ pub fn monitor(a: MonitorArgs) -> Result<(), Failure> {
             Failure::input(format!("--max-gap: {e}"))
         }
     })?;
-    let stdout = io::stdout();
-    let mut out = io::BufWriter::new(stdout.lock());
     let input: Box<dyn BufRead> = if a.input == "-" {
         Box::new(io::BufReader::with_capacity(1 << 16, io::stdin().lock()))
     } else {
-        let f = std::fs::File::open(&a.input)
-            .map_err(|e| Failure::input(format!("--input {}: {e}", a.input)))?;
-        Box::new(io::BufReader::with_capacity(1 << 16, f))
+        Box::new(io::BufReader::with_capacity(
+            1 << 16,
+            open_file(Path::new(&a.input), "--input")?,
+        ))
     };
+    let stdout = io::stdout();
+    let mut out = io::BufWriter::new(stdout.lock());
     match stream::run(&mut monitor, input, &mut out, a.every) {
         Ok(true) => Ok(()),
         Ok(false) => Err(Failure::input(format!(
             "the feed does not fit the scenario: {}",
             monitor.counts().stopped.clone().unwrap_or_default()
         ))),
-        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Ok(()),
-        Err(e) => Err(Failure::io(format!("monitor: {e}"))),
+        Err(stream::StreamError::Write(e)) => Err(Failure::stdout(&e)),
+        Err(stream::StreamError::Read(e)) => Err(Failure::io(format!(
+            "cannot read the feed {}: {e}",
+            if a.input == "-" { "(stdin)" } else { &a.input }
+        ))),
     }
 }
 
-pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
-    let path = a.dir.join("inputs.jsonl");
-    let f = std::fs::File::open(&path).map_err(|e| {
-        Failure::input(format!(
-            "{}: {e} (`rampguard run` writes inputs.jsonl into its output directory)",
+/// Opens a file to read (`what`: the option or file it is): missing, a directory or
+/// unreadable is exit 3.
+fn open_file(path: &Path, what: &str) -> Result<std::fs::File, Failure> {
+    if path.is_dir() {
+        return Err(Failure::io(format!(
+            "{what} {}: is a directory, not a file",
             path.display()
-        ))
-    })?;
+        )));
+    }
+    std::fs::File::open(path).map_err(|e| Failure::io(format!("{what} {}: {e}", path.display())))
+}
+
+pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
     if let Some(s) = a.speed
         && !(s.is_finite() && s > 0.0)
     {
@@ -92,27 +101,111 @@ pub fn replay(a: ReplayArgs) -> Result<(), Failure> {
             "--speed {s}: must be finite and > 0"
         )));
     }
+    let path = a.dir.join("inputs.jsonl");
+    let hint = "(`rampguard run` writes inputs.jsonl into its output directory)";
+    let open = || {
+        open_file(&path, "replay:").map_err(|mut f| {
+            if let Some(l) = f.lines.first_mut() {
+                l.push_str(&format!(" {hint}"));
+            }
+            f
+        })
+    };
+    // the whole file is checked before a line is written: a truncated or corrupt feed is
+    // refused (exit 2) instead of being replayed in part
+    check_feed(io::BufReader::with_capacity(1 << 16, open()?)).map_err(|e| match e {
+        FeedError::Read(e) => Failure::file("read", &path, &e),
+        FeedError::Bad { line, why } => Failure::input(format!(
+            "{}: line {line} {why}: not a feed `rampguard run` wrote (truncated or corrupt)",
+            path.display()
+        )),
+    })?;
     let stdout = io::stdout();
     let mut out = io::BufWriter::with_capacity(1 << 16, stdout.lock());
-    match copy_lines(io::BufReader::with_capacity(1 << 16, f), &mut out, a.speed) {
+    match copy_lines(
+        io::BufReader::with_capacity(1 << 16, open()?),
+        &mut out,
+        a.speed,
+    ) {
         Ok(()) => Ok(()),
-        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Ok(()),
-        Err(e) => Err(Failure::io(format!("replay {}: {e}", path.display()))),
+        Err(CopyError::Write(e)) => Err(Failure::stdout(&e)),
+        Err(CopyError::Read(e)) => Err(Failure::file("read", &path, &e)),
     }
+}
+
+/// Why a feed file is refused.
+enum FeedError {
+    Read(io::Error),
+    Bad { line: u64, why: String },
+}
+
+/// Checks a saved feed: a first line that is an `inputs.jsonl` header, then lines that are
+/// each one JSON object (`{...}`, not blank), the last one ended by a newline.
+fn check_feed(mut input: impl BufRead) -> Result<(), FeedError> {
+    let mut buf = Vec::new();
+    let mut line = 0u64;
+    loop {
+        buf.clear();
+        let n = input.read_until(b'\n', &mut buf).map_err(FeedError::Read)?;
+        if n == 0 {
+            break;
+        }
+        line += 1;
+        let bad = |why: &str| FeedError::Bad {
+            line,
+            why: why.to_string(),
+        };
+        if buf.last() != Some(&b'\n') {
+            return Err(bad("has no newline at its end"));
+        }
+        let text = std::str::from_utf8(&buf)
+            .map_err(|_| bad("is not UTF-8"))?
+            .trim();
+        if line == 1 {
+            serde_json::from_str::<rampguard_sim::schema::InputsHeader>(text)
+                .map_err(|e| bad(&format!("is not an inputs.jsonl header ({e})")))?;
+        } else if !(text.starts_with('{') && text.ends_with('}')) {
+            return Err(bad("is not a JSON object"));
+        }
+    }
+    if line == 0 {
+        return Err(FeedError::Bad {
+            line: 1,
+            why: "is missing (the file is empty)".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Which side of a copy failed.
+enum CopyError {
+    Read(io::Error),
+    Write(io::Error),
 }
 
 /// Copies the lines of `input` to `out`; with `speed`, each record is written (and flushed) when
 /// `t / speed` seconds have passed since its first record.
-fn copy_lines(input: impl BufRead, out: &mut impl Write, speed: Option<f64>) -> io::Result<()> {
+fn copy_lines(
+    mut input: impl BufRead,
+    out: &mut impl Write,
+    speed: Option<f64>,
+) -> Result<(), CopyError> {
     let Some(speed) = speed else {
-        let mut input = input;
-        io::copy(&mut input, out)?;
-        return out.flush();
+        loop {
+            let chunk = input.fill_buf().map_err(CopyError::Read)?;
+            if chunk.is_empty() {
+                break;
+            }
+            let n = chunk.len();
+            out.write_all(chunk).map_err(CopyError::Write)?;
+            input.consume(n);
+        }
+        return out.flush().map_err(CopyError::Write);
     };
     let start = Instant::now();
     let mut t0 = None;
     for line in input.lines() {
-        let line = line?;
+        let line = line.map_err(CopyError::Read)?;
         let t = serde_json::from_str::<serde_json::Value>(&line)
             .ok()
             .and_then(|v| v.get("t").and_then(serde_json::Value::as_f64));
@@ -123,9 +216,10 @@ fn copy_lines(input: impl BufRead, out: &mut impl Write, speed: Option<f64>) -> 
                 std::thread::sleep(wait);
             }
         }
-        out.write_all(line.as_bytes())?;
-        out.write_all(b"\n")?;
-        out.flush()?;
+        out.write_all(line.as_bytes())
+            .and_then(|()| out.write_all(b"\n"))
+            .and_then(|()| out.flush())
+            .map_err(CopyError::Write)?;
     }
     Ok(())
 }

@@ -3,8 +3,10 @@
 use rampguard_sim::{DEFAULT_PRESET, Scenario, presets};
 
 use crate::failure::Failure;
+use crate::print::{Out, say};
 
 pub fn presets(name: Option<String>) -> Result<(), Failure> {
+    let mut o = Out::stdout();
     match name {
         Some(n) => {
             let text = presets::get(&n).ok_or_else(|| {
@@ -13,7 +15,7 @@ pub fn presets(name: Option<String>) -> Result<(), Failure> {
                     presets::names().join(", ")
                 ))
             })?;
-            print!("{text}");
+            o.text(format_args!("{text}"));
         }
         None => {
             for n in presets::names() {
@@ -23,9 +25,9 @@ pub fn presets(name: Option<String>) -> Result<(), Failure> {
                 } else {
                     ""
                 };
-                println!("{n:<12} {}{default}", s.description);
+                say!(o, "{n:<12} {}{default}", s.description);
             }
         }
     }
-    Ok(())
+    o.finish()
 }

@@ -2,65 +2,94 @@
 //! loop alone).
 
 use std::io::IsTerminal;
+use std::path::Path;
 use std::time::Instant;
 
 use rampguard_sim::simulation::run_with_inputs;
-use rampguard_sim::{Clock, RunDirError, Scenario, prepare_run_dir, write_outputs};
+use rampguard_sim::{Clock, RunDir, RunDirError, Scenario, write_outputs};
 
 use crate::args::{RunArgs, SimulateArgs};
-use crate::commands::{load, load_decided, out_dir};
+use crate::commands::{Loaded, load, load_decided, out_dir};
 use crate::failure::Failure;
-use crate::print;
+use crate::print::{self, Out, say};
 
 pub fn run(a: RunArgs) -> Result<(), Failure> {
-    let scenario = load_decided(&a.scenario, a.calibration.as_deref())?;
-    let out = out_dir(a.out.as_deref(), &scenario, &a.scenario.scenario, "");
-    ready(&out, &scenario, a.force)?;
-    let (result, wall) = simulate_to(&scenario, true, &out)?;
+    let loaded = load_decided(&a.scenario, a.calibration.as_deref())?;
+    let scenario = &loaded.scenario;
+    let out = out_dir(a.out.as_deref(), scenario, &a.scenario.scenario, "")?;
+    let mut dir = ready(&out, scenario, a.force)?;
+    let (result, wall) = simulate_to(&loaded, true, &dir)?;
     if !a.no_plots
-        && let Err(e) = rampguard_report::render_run(&out)
+        && let Err(e) = rampguard_report::render_run(dir.staging())
     {
-        eprintln!("warning: plots not drawn: {e}");
+        print::warn(&format!("warning: plots not drawn: {e}"));
     }
-    print::run_summary(&result, &out, wall);
-    Ok(())
+    let written = commit(&mut dir)?;
+    let mut o = Out::stdout();
+    print::run_summary(&mut o, &result, &out, &written, wall);
+    o.finish()
 }
 
 pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
-    let scenario = load(&a.scenario)?;
-    let out = out_dir(a.out.as_deref(), &scenario, &a.scenario.scenario, "");
-    ready(&out, &scenario, a.force)?;
-    let (result, wall) = simulate_to(&scenario, false, &out)?;
+    let loaded = load(&a.scenario)?;
+    let scenario = &loaded.scenario;
+    let out = out_dir(a.out.as_deref(), scenario, &a.scenario.scenario, "")?;
+    let mut dir = ready(&out, scenario, a.force)?;
+    let (result, wall) = simulate_to(&loaded, false, &dir)?;
+    let written = commit(&mut dir)?;
     let s = &result.summary;
-    println!(
-        "{}: {} steps of {:.4} s in {wall:.2} s wall; outputs in {}",
+    let mut o = Out::stdout();
+    say!(
+        o,
+        "{}: {} steps of {:.4} s in {wall:.2} s wall; outputs in {} ({})",
         scenario.name,
         s.numerics.steps,
         s.numerics.dt,
-        out.display()
+        out.display(),
+        written.join(", ")
     );
-    Ok(())
+    o.finish()
 }
 
-/// `out` readied before any simulation (validation comes first: the scenario was loaded):
-/// another scenario's outputs refused without `force` (exit 2), an unwritable directory exit 3.
-fn ready(out: &std::path::Path, scenario: &Scenario, force: bool) -> Result<(), Failure> {
-    // every check of the scenario, the gains' stability included (milliseconds), comes first
-    rampguard_sim::prepare(scenario)?;
-    match prepare_run_dir(out, scenario, force) {
-        Ok(()) => Ok(()),
-        Err(e @ RunDirError::Other { .. }) => Err(Failure::input(e.to_string())),
-        Err(e @ RunDirError::Io { .. }) => Err(Failure::io(e.to_string())),
+fn dir_failure(e: RunDirError) -> Failure {
+    match e {
+        e @ RunDirError::Other { .. } => Failure::input(e.to_string()),
+        RunDirError::Locked(e) => e.into(),
+        e @ RunDirError::Io { .. } => Failure::io(e.to_string()),
     }
 }
 
-/// Runs `scenario` (detection on or off) with a progress bar on terminals and writes its
-/// outputs into `out`; returns the result and the wall time.
+/// `out` readied before any simulation (validation comes first: the scenario was loaded):
+/// locked (a second writer is exit 2), another scenario's outputs refused without `force`
+/// (exit 2), an unwritable directory exit 3; an earlier run of the same scenario name is
+/// replaced, and a note says how it differed.
+fn ready(out: &Path, scenario: &Scenario, force: bool) -> Result<RunDir, Failure> {
+    // every check of the scenario, the gains' stability included (milliseconds), comes first
+    rampguard_sim::prepare(scenario)?;
+    let dir = RunDir::open(out, scenario, force).map_err(dir_failure)?;
+    if let Some(how) = dir.replaces() {
+        print::warn(&format!(
+            "note: {} held an earlier run of `{}` ({how}): its outputs are replaced",
+            out.display(),
+            scenario.name
+        ));
+    }
+    Ok(dir)
+}
+
+/// Moves the staged outputs into place; the names written.
+fn commit(dir: &mut RunDir) -> Result<Vec<String>, Failure> {
+    dir.commit().map_err(dir_failure)
+}
+
+/// Runs the scenario (detection on or off) with a progress bar on terminals and writes its
+/// outputs into the staging directory of `dir`; returns the result and the wall time.
 fn simulate_to(
-    scenario: &Scenario,
+    loaded: &Loaded,
     detect: bool,
-    out: &std::path::Path,
+    dir: &RunDir,
 ) -> Result<(rampguard_sim::RunResult, f64), Failure> {
+    let scenario = &loaded.scenario;
     let start = Instant::now();
     let bar = progress_bar(scenario);
     let mut tick = |k: usize, n: usize| {
@@ -73,18 +102,23 @@ fn simulate_to(
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let (result, inputs) = result?;
+    let (mut result, inputs) = result?;
+    result
+        .summary
+        .defaulted_sections
+        .clone_from(&loaded.defaulted);
     let wall = start.elapsed().as_secs_f64();
-    write_outputs(out, &result)
-        .and_then(|()| inputs.write_file(&out.join("inputs.jsonl")))
+    let staging = dir.staging();
+    write_outputs(staging, &result)
+        .and_then(|()| inputs.write_file(&staging.join("inputs.jsonl")))
         .map_err(|e| {
             Failure::io(format!(
-                "cannot write the outputs into {}: {e}",
-                out.display()
+                "cannot write the outputs into {}: {e} (the directory is left as it was)",
+                dir.dir().display()
             ))
         })?;
     for w in &result.summary.warnings {
-        eprintln!("warning: {w}");
+        print::warn(&format!("warning: {w}"));
     }
     Ok((result, wall))
 }

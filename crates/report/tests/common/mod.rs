@@ -180,6 +180,7 @@ pub fn summary_value(detection: bool) -> Summary {
         fallback_steps: 0,
         source_limited_steps: 0,
         warnings: vec!["synthetic data: <not> from a simulation & only for tests".into()],
+        defaulted_sections: Vec::new(),
         sensors: vec![SensorSummary {
             position_m: L,
             measures: vec![Quantity::Flow],

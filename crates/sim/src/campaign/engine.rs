@@ -18,10 +18,12 @@ use rampguard_schema::{CampaignCalibration, CaseRecord, Timings};
 use rayon::prelude::*;
 
 use super::integrity::spec_file;
+use super::jsonl::expected;
 use super::outdir::prepare;
 use super::record::{CaseRecorder, base_record, fin, finish_run};
 use super::spec::{CampaignSpec, Case};
 use super::{CampaignError, io_err};
+use crate::fsio::{DirLock, write_atomic};
 use crate::scenario::Scenario;
 use crate::simulation::{
     Prepared, ResidualRecorder, SimError, Simulation, critical_gains, prepare_with,
@@ -51,6 +53,11 @@ pub struct RunOptions {
 /// What [`run_campaign`] did.
 #[derive(Debug, Clone)]
 pub struct CampaignRun {
+    /// `--resume` of a finished campaign: nothing ran and nothing was written (its outputs are
+    /// as they were; finalizing would only change its timings).
+    pub complete: bool,
+    /// Why the bad lines were bad (`1 a case recorded twice`), empty without bad lines.
+    pub bad_reasons: String,
     /// Timings of this invocation.
     pub timings: Timings,
     /// Cases skipped (already in `cases.jsonl`).
@@ -73,9 +80,14 @@ pub(crate) struct Shape {
 /// Runs `spec` into `dir` (`cases.jsonl` streamed; call [`finalize`] for the other outputs).
 /// `progress(done, total)` is called after each case.
 ///
-/// Before any case runs, the directory is checked ([`prepare`]): resumed only when its
-/// `spec.json` is this spec and shard, refused when it holds a campaign and neither `resume` nor
-/// `force` is set. Every record written carries the spec hash and code version of `spec.json`.
+/// Before any case runs, the directory is locked (a second writer is refused,
+/// [`CampaignError::Locked`]) and checked ([`prepare`]): resumed only when its `spec.json` is
+/// this spec and shard, refused when it holds a campaign and neither `resume` nor `force` is set.
+/// Every record written carries the spec hash and code version of `spec.json`. A resumed
+/// campaign calibrates the operating points of every shape of its shard (not only of the cases
+/// left), so they do not depend on where it stopped; a resumed campaign with nothing left to
+/// run and its outputs written returns at once ([`CampaignRun::complete`]), writing nothing.
+/// A case whose run panics is recorded as failed with the panic's message.
 pub fn run_campaign(
     spec: &CampaignSpec,
     dir: &Path,
@@ -94,18 +106,41 @@ pub fn run_campaign(
         cases.retain(|c| c.index % n == i - 1);
     }
     let mut sf = spec_file(spec, opts.shard)?;
-    std::fs::create_dir_all(dir).map_err(|e| io_err("create", dir, e))?;
-    let found = prepare(dir, &sf, opts.resume, opts.force)?;
+    let _lock = DirLock::acquire(dir)?;
+    let found = prepare(dir, &sf, &expected(spec, &cases), opts.resume, opts.force)?;
     let total = cases.len();
     let jsonl = dir.join("cases.jsonl");
+    // every shape of the shard: the operating points do not depend on the cases left
+    let all_combos: BTreeSet<usize> = cases.iter().map(|c| c.combo).collect();
     cases.retain(|c| !found.done.contains(&c.index));
     let skipped = total - cases.len();
+    let outcome = |complete: bool, threads: usize, limited: bool| CampaignRun {
+        complete,
+        bad_reasons: found.bad_reasons.clone(),
+        timings: Timings {
+            threads,
+            ..Timings::default()
+        },
+        skipped,
+        total,
+        bad_lines: found.bad_lines,
+        limited,
+    };
+    if cases.is_empty()
+        && opts.resume
+        && found.bad_lines == 0
+        && ["campaign.json", "spec.json", OPERATING_POINT_FILE]
+            .iter()
+            .all(|f| dir.join(f).is_file())
+    {
+        return Ok(outcome(true, 0, false));
+    }
     if let Some(k) = opts.limit {
         sf.limited = cases.len() > k;
         cases.truncate(k);
     }
     let sp = dir.join("spec.json");
-    std::fs::write(
+    write_atomic(
         &sp,
         serde_json::to_string_pretty(&sf).unwrap_or_default() + "\n",
     )
@@ -117,7 +152,7 @@ pub fn run_campaign(
     let combos: BTreeSet<usize> = cases.iter().map(|c| c.combo).collect();
     let mut kcrit: HashMap<String, (Scenario, CriticalGains)> = HashMap::new();
     let mut shapes: HashMap<usize, Shape> = HashMap::new();
-    for &c in &combos {
+    for &c in &all_combos {
         let key = spec.twin_combo_key(c);
         if !kcrit.contains_key(&key) {
             let nominal = spec.scenario(c, true)?;
@@ -127,6 +162,9 @@ pub fn run_campaign(
                 prepare_with(&nominal, &kc).map(|_| kc)
             });
             kcrit.insert(key.clone(), (nominal, ok));
+        }
+        if !combos.contains(&c) {
+            continue;
         }
         let attacked = spec.scenario(c, false)?;
         let prepared = match &kcrit[&key].1 {
@@ -169,7 +207,7 @@ pub fn run_campaign(
     let op_path = dir.join(OPERATING_POINT_FILE);
     let mut cal: Vec<CampaignCalibration> = points.values().cloned().collect();
     cal.sort_by(|a, b| a.shape.cmp(&b.shape));
-    std::fs::write(
+    write_atomic(
         &op_path,
         serde_json::to_string_pretty(&cal).unwrap_or_default() + "\n",
     )
@@ -188,7 +226,23 @@ pub fn run_campaign(
         jobs.par_iter().for_each(|((tkey, _), job)| {
             let (nominal, kc) = &kcrit[tkey];
             let op = points.get(tkey).map(|p| p.threshold);
-            let recs = run_job(spec, nominal, kc, &shapes, job, opts.no_fork, op, &sims);
+            let recs = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                run_job(spec, nominal, kc, &shapes, job, opts.no_fork, op, &sims)
+            }))
+            .unwrap_or_else(|panic| {
+                let why = panic
+                    .downcast_ref::<&str>()
+                    .map(ToString::to_string)
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_default();
+                job.iter()
+                    .map(|c| {
+                        let kind = shapes[&c.combo].attacked.attack.kind;
+                        let e = format!("internal error (a panic; please report it): {why}");
+                        base_record(spec, c, kind, Some(e))
+                    })
+                    .collect()
+            });
             let mut w = writer.lock().unwrap_or_else(|e| e.into_inner());
             for mut r in recs {
                 r.spec_hash.clone_from(&hash);
@@ -209,23 +263,19 @@ pub fn run_campaign(
     if let Some(e) = err {
         return Err(io_err("append to", &jsonl, e));
     }
-    Ok(CampaignRun {
-        timings: Timings {
-            cases: n_cases,
-            simulations: sims.load(Ordering::Relaxed),
-            wall_s: wall,
-            cases_per_second: if wall > 0.0 {
-                n_cases as f64 / wall
-            } else {
-                0.0
-            },
-            threads,
+    let mut run = outcome(false, threads, sf.limited);
+    run.timings = Timings {
+        cases: n_cases,
+        simulations: sims.load(Ordering::Relaxed),
+        wall_s: wall,
+        cases_per_second: if wall > 0.0 {
+            n_cases as f64 / wall
+        } else {
+            0.0
         },
-        skipped,
-        total,
-        bad_lines: found.bad_lines,
-        limited: sf.limited,
-    })
+        threads,
+    };
+    Ok(run)
 }
 
 /// The file of a campaign directory that holds the operating points (one per twin shape).

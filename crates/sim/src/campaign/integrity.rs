@@ -99,6 +99,62 @@ pub fn spec_file(
     })
 }
 
+/// The cases of the campaign a `spec.json` describes (all of them, in index order), rebuilt
+/// from its `resolved` spec (the campaign seed, `runs` or `seeds`, the axes and `sample`), so
+/// that `merge` can check each shard's records against the cases they claim to be. `None`
+/// when the file has no resolved spec (an older version wrote it) or it does not read.
+pub fn spec_cases(sf: &SpecFile) -> Option<(CampaignSpec, Vec<super::spec::Case>)> {
+    let r = sf.resolved.as_ref()?;
+    let seed = match r.get("seed")? {
+        Value::Number(n) => n.as_u64()?,
+        Value::String(t) => t.parse().ok()?,
+        _ => return None,
+    };
+    let seeds = match (r.get("runs"), r.get("seeds")) {
+        (Some(n), _) => Seeds::Count(n.as_u64()?),
+        (None, Some(Value::Array(l))) => {
+            Seeds::List(l.iter().map(Value::as_u64).collect::<Option<Vec<u64>>>()?)
+        }
+        _ => return None,
+    };
+    let axes = r
+        .get("axes")?
+        .as_array()?
+        .iter()
+        .map(|a| {
+            let path = a.get("path")?.as_str()?.to_string();
+            let values = a
+                .get("values")?
+                .as_array()?
+                .iter()
+                .map(|v| v.as_str().map(str::to_string))
+                .collect::<Option<Vec<String>>>()?;
+            Some((path, values))
+        })
+        .collect::<Option<Vec<_>>>()?;
+    let sample = match r.get("sample") {
+        None | Some(Value::Null) => None,
+        Some(v) => Some(usize::try_from(v.as_u64()?).ok()?),
+    };
+    let spec = CampaignSpec {
+        name: sf.name.clone(),
+        base: sf.base.clone(),
+        base_text: String::new(),
+        sets: Vec::new(),
+        decision: None,
+        seed,
+        seeds,
+        axes,
+        sample,
+        group_by: sf.group_by.clone(),
+        calibration_runs: 0,
+        far: 0.0,
+    };
+    spec.check_size("spec.json").ok()?;
+    let cases = spec.cases();
+    (cases.len() == sf.cases).then_some((spec, cases))
+}
+
 /// One field in which two specs differ: its path (`decision.threshold`, `runs`, `axes[0].path`,
 /// `version`, ...) and its JSON text in each (`absent` where it is missing).
 #[derive(Debug, Clone, PartialEq, Eq)]

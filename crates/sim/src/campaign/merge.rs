@@ -1,14 +1,14 @@
 //! The merge of shard directories: shards `1..=n` each exactly once, of one spec hash, each
 //! complete, unless `partial` (then `campaign.json` says `partial: true`).
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use rampguard_schema::{CampaignReport, CaseRecord, SpecFile, Timings};
 
 use super::engine::OPERATING_POINT_FILE;
-use super::integrity::differences;
-use super::jsonl::{check_hashes, read_lines};
+use super::integrity::{differences, spec_cases};
+use super::jsonl::{check_hashes, expected, read_lines};
 use super::outdir::{canonical, prepare_merge};
 use super::output::{Marks, read_operating_points, read_spec, write_outputs_marked};
 use super::{CampaignError, io_err};
@@ -107,24 +107,28 @@ pub fn merge_shards(
     let sf = first.spec.clone();
     let hash = sf.spec_hash.clone().unwrap_or_default();
     let n = first.shard.1;
+    let (cspec, all_cases) = spec_cases(&sf).ok_or_else(|| CampaignError::NoCases {
+        path: first.dir.join("spec.json"),
+    })?;
     let mut recs: Vec<CaseRecord> = Vec::new();
     let mut bad_lines = 0;
     let mut incomplete = shards.len() < n;
     let mut t = Timings::default();
     for s in &shards {
         let path = s.dir.join("cases.jsonl");
-        let lines = read_lines(&path)?;
+        let mut lines = read_lines(&path)?;
         check_hashes(&path, &lines, &hash)?;
-        bad_lines += lines.bad.len();
         let i = s.shard.0;
-        let expected = (0..sf.cases).filter(|k| k % n == i - 1).count();
-        let done = lines
-            .records
+        // a record must be one of this shard's cases, as run, once
+        let shard_cases: Vec<_> = all_cases
             .iter()
-            .map(|r| r.index)
-            .filter(|k| *k < sf.cases && k % n == i - 1)
-            .collect::<BTreeSet<_>>()
-            .len();
+            .filter(|c| c.index % n == i - 1)
+            .cloned()
+            .collect();
+        lines.refuse_strays(&expected(&cspec, &shard_cases));
+        bad_lines += lines.bad.len();
+        let expected = shard_cases.len();
+        let done = lines.records.len();
         if done < expected {
             if !partial {
                 return Err(if s.spec.limited {
@@ -176,14 +180,14 @@ pub fn merge_shards(
         limited: false,
         ..sf
     };
+    // the merged directory is written by this process alone from here on (created only now:
+    // a refused merge writes nothing)
+    let _lock = crate::fsio::DirLock::acquire(out)?;
     prepare_merge(out, &merged, force)?;
-    std::fs::create_dir_all(out).map_err(|e| io_err("create", out, e))?;
-    let mut seen = BTreeSet::new();
-    recs.retain(|r| seen.insert(r.index));
     recs.sort_by_key(|r| r.index);
     let write = |name: &str, text: String| -> Result<(), CampaignError> {
         let p = out.join(name);
-        std::fs::write(&p, text).map_err(|e| io_err("write", &p, e))
+        crate::fsio::write_atomic(&p, text).map_err(|e| io_err("write", &p, e))
     };
     write(
         "spec.json",

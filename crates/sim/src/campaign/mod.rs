@@ -41,7 +41,7 @@ pub use rampguard_schema::{
     CampaignReport, CaseRecord, Distribution, GroupStats, RocPoint, SpecFile, Timings,
 };
 pub use record::read_records;
-pub use spec::{CampaignSpec, Case, Seeds};
+pub use spec::{CampaignSpec, Case, MAX_CASES, Seeds};
 pub use stats::{RocKind, auc, group_name, group_stats, roc_kind, roc_of, statistics};
 
 use crate::scenario::ScenarioError;
@@ -156,6 +156,17 @@ pub enum CampaignError {
         /// The `spec.json`.
         path: PathBuf,
     },
+    /// A shard's `spec.json` does not say which cases the campaign has (no resolved spec, or
+    /// one that does not read): its records cannot be checked.
+    #[error(
+        "merge: {} does not describe its campaign's cases (no resolved spec, or one that does \
+         not read): run that shard again",
+        path.display()
+    )]
+    NoCases {
+        /// The `spec.json`.
+        path: PathBuf,
+    },
     /// Shards split the campaign into different numbers of shards.
     #[error(
         "merge: {} is a shard of {n}, {} a shard of {first_n}",
@@ -241,6 +252,9 @@ pub enum CampaignError {
         /// The cases of the shard.
         expected: usize,
     },
+    /// The output directory is being written by another process (or cannot be locked).
+    #[error(transparent)]
+    Locked(#[from] crate::fsio::LockError),
     /// Reading or writing the output directory.
     #[error("cannot {action} {}: {message}", path.display())]
     Io {

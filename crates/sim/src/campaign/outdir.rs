@@ -1,14 +1,14 @@
 //! The output directory of a campaign before any case runs: resumed only by the same spec,
 //! never silently replaced, cleared only with `--force`.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 
 use rampguard_schema::SpecFile;
 
 use super::engine::OPERATING_POINT_FILE;
 use super::integrity::{FieldDiff, SpecDiff, differences, shard_text};
-use super::jsonl::{check_hashes, cut_bad_lines, read_lines};
+use super::jsonl::{Expected, check_hashes, cut_bad_lines, read_lines};
 use super::output::OUTPUT_FILES;
 use super::{CampaignError, io_err};
 
@@ -27,6 +27,8 @@ pub struct Prepared {
     pub done: BTreeSet<usize>,
     /// Bad lines cut from `cases.jsonl` (resume).
     pub bad_lines: usize,
+    /// Why they were bad (`2 a case recorded twice, ...`).
+    pub bad_reasons: String,
 }
 
 /// Reads a directory's `spec.json` (`None` when there is none).
@@ -58,8 +60,10 @@ fn full_differences(there: &SpecFile, here: &SpecFile) -> SpecDiff {
 /// - `force`: removes what a campaign writes ([`campaign_files`]); nothing else is touched.
 /// - `resume`: the directory's `spec.json` (if any) must equal `here` in every field and the
 ///   shard, else [`CampaignError::ResumeDiffers`]; every `cases.jsonl` record must carry `here`'s
-///   hash, else [`CampaignError::ForeignRecord`]; bad lines are cut away (counted in
-///   [`Prepared::bad_lines`]) and the recorded indices returned.
+///   hash, else [`CampaignError::ForeignRecord`]; bad lines (unreadable ones, and records that
+///   are not one of the `expected` cases of the shard, or repeat one:
+///   [`super::jsonl::Lines::refuse_strays`]) are cut away (counted in [`Prepared::bad_lines`])
+///   and the recorded indices returned.
 /// - neither: a directory with a `spec.json` is refused, [`CampaignError::OtherCampaign`] for
 ///   another spec, [`CampaignError::SameCampaign`] for the same one.
 ///
@@ -67,6 +71,7 @@ fn full_differences(there: &SpecFile, here: &SpecFile) -> SpecDiff {
 pub fn prepare(
     dir: &Path,
     here: &SpecFile,
+    expected: &HashMap<usize, Expected>,
     resume: bool,
     force: bool,
 ) -> Result<Prepared, CampaignError> {
@@ -102,16 +107,18 @@ pub fn prepare(
             diff,
         });
     }
-    let lines = read_lines(&jsonl)?;
+    let mut lines = read_lines(&jsonl)?;
     check_hashes(
         &jsonl,
         &lines,
         here.spec_hash.as_deref().unwrap_or_default(),
     )?;
+    lines.refuse_strays(expected);
     cut_bad_lines(&jsonl, &lines)?;
     Ok(Prepared {
         done: lines.records.iter().map(|r| r.index).collect(),
         bad_lines: lines.bad.len(),
+        bad_reasons: lines.reasons_text(),
     })
 }
 
@@ -148,9 +155,7 @@ pub fn prepare_merge(dir: &Path, here: &SpecFile, force: bool) -> Result<(), Cam
 fn remove_campaign_files(dir: &Path) -> Result<(), CampaignError> {
     for f in campaign_files() {
         let p = dir.join(f);
-        if p.exists() {
-            std::fs::remove_file(&p).map_err(|e| io_err("remove", &p, e))?;
-        }
+        crate::fsio::remove_entry(&p).map_err(|e| io_err("remove", &p, e))?;
     }
     Ok(())
 }

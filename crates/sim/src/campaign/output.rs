@@ -169,7 +169,7 @@ pub fn write_outputs_marked(
     rep.bad_lines = marks.bad_lines;
     let w = |name: &str, text: String| -> Result<(), CampaignError> {
         let p = out.join(name);
-        std::fs::write(&p, text).map_err(|e| io_err("write", &p, e))
+        crate::fsio::write_atomic(&p, text).map_err(|e| io_err("write", &p, e))
     };
     let cases = cases_table(sf, &recs);
     w("cases.csv", cases.to_csv())?;
@@ -194,14 +194,20 @@ pub fn write_outputs_marked(
 }
 
 /// Writes the outputs of a campaign directory from its `cases.jsonl` (records read back, so a
-/// run, a resumed run and a merge give the same files).
+/// run, a resumed run and a merge give the same files), with the directory locked.
 pub fn finalize(dir: &Path, timings: Timings) -> Result<CampaignReport, CampaignError> {
     finalize_marked(dir, timings, 0)
 }
 
 /// [`finalize`] after [`super::run_campaign`]: its timings, and its cut bad lines counted in
-/// `campaign.json`'s `bad_lines`.
+/// `campaign.json`'s `bad_lines`. A run that found the campaign complete
+/// ([`CampaignRun::complete`]) writes nothing: its `campaign.json` is read back as it is.
 pub fn finalize_run(dir: &Path, run: &CampaignRun) -> Result<CampaignReport, CampaignError> {
+    if run.complete {
+        let p = dir.join("campaign.json");
+        let t = std::fs::read_to_string(&p).map_err(|e| io_err("read", &p, e))?;
+        return serde_json::from_str(&t).map_err(|e| io_err("parse", &p, e));
+    }
     finalize_marked(dir, run.timings, run.bad_lines)
 }
 
@@ -210,6 +216,7 @@ fn finalize_marked(
     timings: Timings,
     bad_lines: usize,
 ) -> Result<CampaignReport, CampaignError> {
+    let _lock = crate::fsio::DirLock::acquire(dir)?;
     let sf = read_spec(dir)?;
     let recs = read_records(dir)?;
     let cal = read_operating_points(dir)?;

@@ -86,6 +86,10 @@ pub struct CampaignSpec {
     pub far: f64,
 }
 
+/// Most cases a campaign may have (the product of its seeds and axis values, before `sample`):
+/// more would need gigabytes before the first case runs (every case is listed up front).
+pub const MAX_CASES: usize = 1_000_000;
+
 /// Default number of held-out calibration twins per twin shape.
 pub const DEFAULT_CALIBRATION_RUNS: usize = 40;
 /// Default per-run false-alarm rate of the operating point.
@@ -156,11 +160,32 @@ fn value_text(v: &toml::Value) -> String {
 }
 
 impl CampaignSpec {
+    /// The number of cases of the product of the seeds and the axes, refused (named `key`)
+    /// above [`MAX_CASES`].
+    pub(crate) fn check_size(&self, key: &str) -> Result<usize, CampaignError> {
+        let product = self
+            .axes
+            .iter()
+            .try_fold(self.seeds.len(), |n, (_, v)| n.checked_mul(v.len()));
+        match product {
+            Some(n) if n <= MAX_CASES => Ok(n),
+            _ => Err(bad(
+                key,
+                format!(
+                    "asks for {} cases ({} seeds x the axis values), more than {MAX_CASES}; \
+                     split the campaign into several",
+                    product.map_or_else(|| "more than 2^64".to_string(), |n| n.to_string()),
+                    self.seeds.len()
+                ),
+            )),
+        }
+    }
+
     /// A plain scenario (preset or file) as a campaign: one axis, `runs` seeds.
     pub fn from_scenario(spec: &str, runs: u64, sets: &[String]) -> Result<Self, CampaignError> {
         let (_, text) = resolve_text(spec, None)?;
         let sc = Scenario::parse_with_overrides(&text, spec, sets)?;
-        Ok(Self {
+        let s = Self {
             name: sc.name.clone(),
             base: spec.to_string(),
             base_text: text,
@@ -173,7 +198,9 @@ impl CampaignSpec {
             group_by: Vec::new(),
             calibration_runs: DEFAULT_CALIBRATION_RUNS,
             far: DEFAULT_FAR,
-        })
+        };
+        s.check_size("--runs")?;
+        Ok(s)
     }
 
     /// Parses a campaign file's text (`dir`: where relative `base` files are looked up).
@@ -306,6 +333,7 @@ impl CampaignSpec {
             calibration_runs,
             far,
         };
+        spec.check_size("axes")?;
         // every axis value must give a valid scenario file
         for c in 0..spec.combos() {
             spec.scenario(c, false)?;
@@ -326,6 +354,7 @@ impl CampaignSpec {
                 let mut s = Self::from_toml(&text, p.parent(), sets)?;
                 if let Some(n) = runs {
                     s.seeds = Seeds::Count(n);
+                    s.check_size("--runs")?;
                 }
                 return Ok(s);
             }

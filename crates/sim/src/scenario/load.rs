@@ -23,6 +23,23 @@ impl Scenario {
         toml::to_string(self).map_err(|e| ScenarioError::Serialize(e.to_string()))
     }
 
+    /// [`Scenario::to_toml_string`] with every section written out, those left out while at
+    /// their defaults (`[detector.nonlinear]`, `[limits]`) included: what `rampguard check`
+    /// prints. Optional keys that are absent stay absent. Parses back to an equal scenario.
+    pub fn to_full_toml_string(&self) -> Result<String, ScenarioError> {
+        let ser = |e: toml::ser::Error| ScenarioError::Serialize(e.to_string());
+        let mut text = self.to_toml_string()?;
+        if self.detector.nonlinear == rampguard_detect::NonlinearSettings::default() {
+            let t = toml::to_string(&self.detector.nonlinear).map_err(ser)?;
+            text.push_str(&format!("\n[detector.nonlinear]\n{t}"));
+        }
+        if self.limits.is_default() {
+            let t = toml::to_string(&self.limits).map_err(ser)?;
+            text.push_str(&format!("\n[limits]\n{t}"));
+        }
+        Ok(text)
+    }
+
     /// Loads a preset by name or a scenario file by path.
     ///
     /// A spec ending in `.toml` or containing a path separator is a file; otherwise a preset of
@@ -41,6 +58,26 @@ impl Scenario {
     ) -> Result<Scenario, ScenarioError> {
         let (origin, text) = resolve(spec)?;
         Self::parse_with_overrides(&text, &origin, assignments)
+    }
+
+    /// [`Scenario::load_with_overrides`], and the sections of a printed scenario
+    /// ([`printed_sections`]) that neither the file nor an override gives: they took their
+    /// defaults (a truncated file runs as something else than it says).
+    pub fn load_with_defaults(
+        spec: &str,
+        assignments: &[String],
+    ) -> Result<(Scenario, Vec<String>), ScenarioError> {
+        let (origin, text) = resolve(spec)?;
+        let scenario = Self::parse_with_overrides(&text, &origin, assignments)?;
+        let mut tree =
+            toml::Value::Table(toml::from_str(&text).map_err(|e| ScenarioError::Parse {
+                origin: origin.clone(),
+                message: e.to_string().trim_end().to_string(),
+            })?);
+        for a in assignments {
+            overrides::apply_override(&mut tree, a)?;
+        }
+        Ok((scenario, missing_sections(&tree)))
     }
 
     /// Parses `text` (named `origin` in errors) and applies `assignments` to it.
@@ -147,6 +184,46 @@ impl Scenario {
             .find(|(_, changed)| *changed)
             .map(|(s, _)| *s)
     }
+}
+
+/// The sections a printed scenario always has: the tables (and arrays of tables) of
+/// [`Scenario::default`] printed as TOML, and their sub-tables (`uncertainty.noise`), in
+/// alphabetical order. Sections printed only when they differ from their defaults (`sensors`,
+/// `limits`, `detector.nonlinear`) are not among them.
+pub fn printed_sections() -> Vec<String> {
+    let mut out = Vec::new();
+    let Ok(toml::Value::Table(t)) = toml::Value::try_from(Scenario::default()) else {
+        return out;
+    };
+    for (k, v) in &t {
+        match v {
+            toml::Value::Table(sub) => {
+                out.push(k.clone());
+                out.extend(
+                    sub.iter()
+                        .filter(|(_, v)| v.is_table())
+                        .map(|(s, _)| format!("{k}.{s}")),
+                );
+            }
+            toml::Value::Array(a) if a.iter().all(toml::Value::is_table) && !a.is_empty() => {
+                out.push(k.clone());
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// The [`printed_sections`] that `tree` lacks (a missing table's sub-tables are not listed
+/// again).
+fn missing_sections(tree: &toml::Value) -> Vec<String> {
+    printed_sections()
+        .into_iter()
+        .filter(|s| match s.split_once('.') {
+            None => tree.get(s).is_none(),
+            Some((top, sub)) => tree.get(top).is_some_and(|t| t.get(sub).is_none()),
+        })
+        .collect()
 }
 
 fn parse_from(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {

@@ -188,6 +188,31 @@ impl Default for Scenario {
     }
 }
 
+/// Longest scenario name, in bytes: it names a directory (`out/<name>-calibration`), whose name
+/// may be at most 255 bytes on common file systems.
+pub const MAX_NAME_BYTES: usize = 200;
+
+/// The rule of a name that becomes a file name (`name`: the default output directory
+/// `out/<name>`): empty, or a plain file name, i.e. no `/`, `\`, NUL or other control
+/// character, not `.` or `..`, at most [`MAX_NAME_BYTES`] bytes. `None` when `name` keeps it.
+pub fn plain_name_error(path: &str, name: &str) -> Option<FieldError> {
+    let bad = name.contains(['/', '\\'])
+        || name.chars().any(char::is_control)
+        || name == "."
+        || name == ".."
+        || name.len() > MAX_NAME_BYTES;
+    bad.then(|| {
+        FieldError::new(
+            path,
+            format!("{name:?}"),
+            format!(
+                "must be a plain file name (no /, \\ or control characters, not . or .., at \
+                 most {MAX_NAME_BYTES} bytes): it names the default output directory out/<name>"
+            ),
+        )
+    })
+}
+
 impl Scenario {
     /// The sensors in effect: `[[sensors]]`, or the outlet flow sensor when none is listed.
     pub fn sensor_list(&self) -> Vec<SensorSettings> {

@@ -66,6 +66,7 @@ impl Scenario {
         k_crit: Option<&[Option<f64>]>,
     ) -> Result<Vec<Warning>, Vec<FieldError>> {
         let mut p = Problems::default();
+        p.errors.extend(super::plain_name_error("name", &self.name));
         let seg_errors = self.segment.validate("segment");
         let length_ok = !seg_errors.iter().any(|e| e.path == "segment.length");
         let rho_max_ok = !seg_errors.iter().any(|e| e.path == "segment.rho_max");

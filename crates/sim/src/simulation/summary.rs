@@ -185,6 +185,7 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f
         fallback_steps: plant.fallback_steps(),
         source_limited_steps: plant.source_limited_steps(),
         warnings,
+        defaulted_sections: Vec::new(),
         sensors: sensor_summaries(sim),
         units: units(),
         version: format!("rampguard {}", env!("CARGO_PKG_VERSION")),

@@ -61,8 +61,7 @@ impl std::fmt::Display for AttackKind {
 }
 
 /// `[attack]`: the attack on the command channel. All keys but `kind` are optional; which are
-/// required depends on `kind`. Only the keys the chosen `kind` uses are checked; with
-/// `kind = "none"` all others are ignored.
+/// required depends on `kind`. Every key given is checked, used by `kind` or not.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AttackSettings {
@@ -168,16 +167,19 @@ impl AttackSettings {
         Some(start + phase)
     }
 
-    /// Checks the keys `kind` uses, naming them `{prefix}.onset_s`, `{prefix}.target_mode`, ...
+    /// Checks every key given, whether `kind` uses it or not (an inactive key is still part of
+    /// the scenario: a campaign axis or a later `--set attack.kind` makes it active), naming
+    /// them `{prefix}.onset_s`, `{prefix}.target_mode`, ...
     ///
-    /// Rules: `onset_s` required, finite and >= 0; `end_s > onset_s`; FDI needs `target_mode`
-    /// in `1..=n_modes`; replay needs `0 <= record_start_s < record_end_s <= onset_s`. Every
-    /// problem is reported; a key that fails is not used in the rules that depend on it.
+    /// Rules of a key given: every time finite and >= 0; `end_s > onset_s` and
+    /// `record_end_s > record_start_s` when both are given; `target_mode` in `1..=n_modes`.
+    /// Rules of the `kind`: it needs `onset_s`
+    /// (unless `none`); FDI needs `target_mode`; replay needs `record_start_s` and
+    /// `record_end_s <= onset_s`. Every problem is reported; a key that fails is not used in the
+    /// rules that depend on it.
     pub fn validate(&self, prefix: &str, n_modes: u32) -> Vec<FieldError> {
+        use rampguard_model::field::num;
         let mut c = Checks::new(prefix);
-        if self.kind == AttackKind::None {
-            return c.into_errors(); // every other key is ignored
-        }
         let kind = self.kind;
         let required = |c: &mut Checks<'_>, key: &str| {
             c.err(
@@ -187,71 +189,66 @@ impl AttackSettings {
             );
         };
         let onset = match self.onset_s {
-            None => {
+            None if kind != AttackKind::None => {
                 required(&mut c, "onset_s");
                 None
             }
+            None => None,
             Some(t) => c.non_negative("onset_s", t).then_some(t),
         };
         if let Some(end) = self.end_s
-            && c.finite("end_s", end)
+            && c.non_negative("end_s", end)
             && let Some(on) = onset
             && end <= on
         {
             c.err(
                 "end_s",
-                rampguard_model::field::num(end),
-                format!(
-                    "must be > {} = {}",
-                    c.path("onset_s"),
-                    rampguard_model::field::num(on)
-                ),
+                num(end),
+                format!("must be > {} = {}", c.path("onset_s"), num(on)),
             );
         }
-        match kind {
-            AttackKind::None | AttackKind::Dos => {}
-            AttackKind::Fdi => match self.target_mode {
-                None => required(&mut c, "target_mode"),
-                Some(j) if !(1..=n_modes).contains(&j) => c.err(
-                    "target_mode",
-                    j.to_string(),
-                    format!("must be a mode id (1..={n_modes})"),
-                ),
-                Some(_) => {}
-            },
-            AttackKind::Replay => {
-                let start = match self.record_start_s {
-                    None => {
-                        required(&mut c, "record_start_s");
-                        None
-                    }
-                    Some(t) => c.non_negative("record_start_s", t).then_some(t),
-                };
-                match self.record_end_s {
-                    None => required(&mut c, "record_end_s"),
-                    Some(t) if c.finite("record_end_s", t) => {
-                        use rampguard_model::field::num;
-                        if let Some(s0) = start
-                            && t <= s0
-                        {
-                            c.err(
-                                "record_end_s",
-                                num(t),
-                                format!("must be > {} = {}", c.path("record_start_s"), num(s0)),
-                            );
-                        } else if let Some(on) = onset
-                            && t > on
-                        {
-                            c.err(
-                                "record_end_s",
-                                num(t),
-                                format!("must be <= {} = {}", c.path("onset_s"), num(on)),
-                            );
-                        }
-                    }
-                    Some(_) => {}
+        match self.target_mode {
+            None if kind == AttackKind::Fdi => required(&mut c, "target_mode"),
+            Some(j) if !(1..=n_modes).contains(&j) => c.err(
+                "target_mode",
+                j.to_string(),
+                format!("must be a mode id (1..={n_modes})"),
+            ),
+            _ => {}
+        }
+        let replay = kind == AttackKind::Replay;
+        let start = match self.record_start_s {
+            None if replay => {
+                required(&mut c, "record_start_s");
+                None
+            }
+            None => None,
+            Some(t) => c.non_negative("record_start_s", t).then_some(t),
+        };
+        match self.record_end_s {
+            None if replay => required(&mut c, "record_end_s"),
+            None => {}
+            Some(t) if c.non_negative("record_end_s", t) => {
+                if let Some(s0) = start
+                    && t <= s0
+                {
+                    c.err(
+                        "record_end_s",
+                        num(t),
+                        format!("must be > {} = {}", c.path("record_start_s"), num(s0)),
+                    );
+                } else if replay
+                    && let Some(on) = onset
+                    && t > on
+                {
+                    c.err(
+                        "record_end_s",
+                        num(t),
+                        format!("must be <= {} = {}", c.path("onset_s"), num(on)),
+                    );
                 }
             }
+            Some(_) => {}
         }
         c.into_errors()
     }

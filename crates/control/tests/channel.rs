@@ -200,7 +200,7 @@ fn check(e: Vec<rampguard_model::FieldError>) -> Result<(), String> {
 #[test]
 fn validation_names_the_field() {
     let v = |s: AttackSettings| check(s.validate("attack", 3));
-    // kind = none ignores everything else.
+    // every key given is checked, whether the kind uses it or not
     let junk = AttackSettings {
         kind: AttackKind::None,
         onset_s: Some(f64::NAN),
@@ -209,16 +209,39 @@ fn validation_names_the_field() {
         record_start_s: Some(10.0),
         record_end_s: Some(1.0),
     };
-    assert!(v(junk).is_ok());
-    assert!(Channel::new(junk, 3).is_ok());
-    // Dos ignores target/record keys.
-    let dos_with_junk = AttackSettings {
+    let paths: Vec<String> = junk
+        .validate("attack", 3)
+        .into_iter()
+        .map(|e| e.path)
+        .collect();
+    assert_eq!(
+        paths,
+        [
+            "attack.onset_s",
+            "attack.end_s",
+            "attack.target_mode",
+            "attack.record_end_s"
+        ]
+    );
+    assert!(Channel::new(junk, 3).is_err());
+    // keys the kind does not use are checked by their own rules only: a DoS with a valid
+    // target and recording window is fine (the window need not precede its onset)
+    let dos_with_extras = AttackSettings {
         kind: AttackKind::Dos,
         onset_s: Some(5.0),
         end_s: None,
-        ..junk
+        target_mode: Some(2),
+        record_start_s: Some(10.0),
+        record_end_s: Some(20.0),
     };
-    assert!(v(dos_with_junk).is_ok());
+    assert!(v(dos_with_extras).is_ok());
+    let dos_with_nan = AttackSettings {
+        record_start_s: Some(f64::NAN),
+        ..dos_with_extras
+    };
+    assert_eq!(v(dos_with_nan).unwrap_err(), "attack.record_start_s");
+    // kind = none requires nothing
+    assert!(v(AttackSettings::none()).is_ok());
 
     assert_eq!(
         v(AttackSettings::dos(-1.0, None)).unwrap_err(),

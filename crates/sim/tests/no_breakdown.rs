@@ -277,6 +277,115 @@ mod physics {
     }
 }
 
+mod nonlinear_settings {
+    //! The nonlinear detector's settings, the way the plant's envelope is tested: any value of
+    //! one to three `[detector.nonlinear]` fields at once (around the default by up to six
+    //! orders of magnitude either way, or an extreme: 0, -1, 1e-300, 1e300, NaN), on the
+    //! `fdi-sensors` preset. Either validation refuses it, naming only fields that were drawn
+    //! (a work-limit refusal included), or the run with its nominal twin goes to its end with a
+    //! finite statistic: never a panic, a breakdown, or a late refusal from the detector's
+    //! builder. Found with it: `rho_cap_fraction = 1e-4` passed validation and panicked in
+    //! `ObservationMap::nudge` (a density cap below the estimators' density floor).
+
+    use proptest::prelude::*;
+    use rampguard_sim::{Scenario, SimError};
+    use serde_json::Value;
+
+    /// Every key of `[detector.nonlinear]` with its default (the schema's own list).
+    fn keys() -> Vec<(String, Value)> {
+        match serde_json::to_value(rampguard_sim::DetectorSettings::default().nonlinear) {
+            Ok(Value::Object(m)) => m.into_iter().collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// The TOML text of a drawn value of a key whose default is `default`.
+    fn value(default: &Value, u: f64, extreme: usize) -> Option<String> {
+        const EXTREMES: [&str; 6] = ["0.0", "-1.0", "1e-300", "1e300", "nan", "-1e-9"];
+        match default {
+            Value::Bool(_) => Some((u < 0.5).to_string()),
+            Value::Number(n) if n.is_u64() => Some(((u * 50.0) as i64 - 2).to_string()),
+            Value::Number(n) => {
+                if extreme == 0 {
+                    return Some(EXTREMES[(u * 6.0) as usize % 6].to_string());
+                }
+                let d = n.as_f64().filter(|d| *d != 0.0).unwrap_or(1.0);
+                Some(format!("{:?}", d * 10f64.powf(12.0 * u - 6.0)))
+            }
+            _ => None,
+        }
+    }
+
+    fn sets() -> impl Strategy<Value = Vec<String>> {
+        prop::collection::vec((0usize..64, 0.0f64..1.0, 0usize..8), 1..=3).prop_map(|draws| {
+            let keys = keys();
+            let mut sets: Vec<String> = [
+                "numerics.t_end=300",
+                "numerics.dx=20",
+                "numerics.order=1",
+                "attack.onset_s=150",
+                "decision.warmup_s=50",
+                // a bounded cost per case: more work is refused, naming a drawn field
+                "limits.cell_updates=3e8",
+            ]
+            .iter()
+            .map(ToString::to_string)
+            .collect();
+            for (i, u, extreme) in draws {
+                let (key, default) = &keys[i % keys.len()];
+                if let Some(v) = value(default, u, extreme) {
+                    sets.push(format!("detector.nonlinear.{key}={v}"));
+                }
+            }
+            sets
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: super::cases_or(48), ..ProptestConfig::default() })]
+        #[test]
+        fn any_setting_is_refused_by_name_or_runs(sets in sets()) {
+            let drawn: Vec<String> = sets[6..]
+                .iter()
+                .filter_map(|s| s.split_once('=').map(|(p, _)| p.to_string()))
+                .collect();
+            let sc = match Scenario::load_with_overrides("fdi-sensors", &sets) {
+                Ok(s) => s,
+                // a value of the wrong type (a negative count): refused by its path
+                Err(rampguard_sim::ScenarioError::Override { path, .. }) if drawn.contains(&path) => {
+                    return Ok(());
+                }
+                Err(e) => return Err(TestCaseError::fail(format!("{sets:?}: {e}"))),
+            };
+            match rampguard_sim::prepare(&sc) {
+                Err(SimError::Invalid(e)) => {
+                    prop_assert!(
+                        e.iter().all(|f| drawn.contains(&f.path)),
+                        "{sets:?}: refused naming another field: {e:?}"
+                    );
+                    return Ok(());
+                }
+                Err(e) => prop_assert!(false, "{sets:?}: {e}"),
+                Ok(_) => {}
+            }
+            let run = std::panic::catch_unwind(|| rampguard_sim::run(&sc, None));
+            match run {
+                Ok(Ok(r)) => {
+                    prop_assert!(r.timeseries.last().unwrap().signals.t >= 299.0);
+                    let finite = r
+                        .timeseries
+                        .iter()
+                        .filter_map(|s| s.detection.as_ref())
+                        .all(|d| d.r.is_finite() && d.r_stat.is_finite());
+                    prop_assert!(finite, "{sets:?}: a non-finite statistic");
+                }
+                Ok(Err(e)) => prop_assert!(false, "{sets:?}: accepted, then {e}"),
+                Err(_) => prop_assert!(false, "{sets:?}: accepted, then a panic"),
+            }
+        }
+    }
+}
+
 /// The `fdi` preset with `sets` validates, runs to its end (300 s) and conserves vehicles to
 /// 1e-10. A refusal that names only paths in `outside` (the envelope's edge) is skipped; any
 /// other refusal or error fails.

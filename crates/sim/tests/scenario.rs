@@ -515,10 +515,10 @@ fn rule_attack() {
         "attack.target_mode",
         "(missing)",
     );
-    // nominal has kind = none: target_mode is ignored there (checked on fdi below)
-    with("nominal", &["attack.target_mode=4"])
-        .validate()
-        .unwrap();
+    // nominal has kind = none: a target_mode given is still checked (a campaign axis or a
+    // later --set attack.kind makes it active)
+    let s = with("nominal", &["attack.target_mode=4"]);
+    assert_field_error(&s, "attack.target_mode", "4");
 }
 
 #[test]
@@ -564,14 +564,14 @@ fn rule_attack_fdi_target_and_replay_window() {
 }
 
 #[test]
-fn attack_none_ignores_the_other_keys() {
+fn attack_none_checks_the_keys_given_but_not_against_the_clock() {
     for name in ["dos", "fdi"] {
         let s = with(name, &["attack.kind=none"]);
         assert_eq!(s.attack.kind, AttackKind::None);
         assert_eq!(s.validate().unwrap(), vec![], "{name}");
     }
-    // even nonsense in the other keys is ignored
-    with(
+    // a key given is checked by its own rules, used or not (it was ignored: NaN ran)
+    let s = with(
         "fdi",
         &[
             "attack.kind=none",
@@ -579,9 +579,17 @@ fn attack_none_ignores_the_other_keys() {
             "attack.target_mode=9",
             "attack.end_s=nan",
         ],
-    )
-    .validate()
-    .unwrap();
+    );
+    let paths: Vec<String> = errors(&s).into_iter().map(|e| e.path).collect();
+    assert_eq!(
+        paths,
+        ["attack.onset_s", "attack.end_s", "attack.target_mode"]
+    );
+    // the rules against the run's clock concern an attack only: a nominal twin of an attack at
+    // the very end (or a calibration with a shorter run) keeps its onset
+    with("fdi", &["attack.kind=none", "numerics.t_end=300"])
+        .validate()
+        .unwrap();
 }
 
 #[test]
@@ -1009,5 +1017,59 @@ proptest! {
                 );
             }
         }
+    }
+}
+
+/// Values the validator once accepted and the code could not run (a panic, a plant that
+/// refused its grid as a "numerical breakdown", a late refusal naming `detector`), and values of
+/// keys the attack kind does not use: each is refused before any work, naming its own field.
+#[test]
+fn what_the_code_cannot_run_is_refused_by_name() {
+    for (preset, sets, path) in [
+        (
+            "fdi-sensors",
+            &["numerics.dx=10", "detector.nonlinear.rho_cap_fraction=1e-4"][..],
+            "detector.nonlinear.rho_cap_fraction",
+        ),
+        (
+            "fdi-sensors",
+            &["numerics.dx=10", "detector.nonlinear.dx=300"],
+            "detector.nonlinear.dx",
+        ),
+        (
+            "fdi-sensors",
+            &["numerics.dx=10", "detector.nonlinear.dx=1e300"],
+            "detector.nonlinear.dx",
+        ),
+        (
+            "fdi-sensors",
+            &["numerics.dx=10", "detector.nonlinear.cfl=1e-300"],
+            "detector.nonlinear.cfl",
+        ),
+        (
+            "fdi-sensors",
+            &["numerics.dx=10", "detector.nonlinear.fork_every_s=1e-9"],
+            "detector.nonlinear.fork_every_s",
+        ),
+        ("fdi", &["numerics.dx=300"], "numerics.dx"),
+        (
+            "fdi",
+            &["attack.record_start_s=nan"],
+            "attack.record_start_s",
+        ),
+        ("fdi", &["attack.record_end_s=inf"], "attack.record_end_s"),
+        ("nominal", &["attack.onset_s=inf"], "attack.onset_s"),
+        ("nominal", &["attack.target_mode=9"], "attack.target_mode"),
+        ("dos", &["attack.end_s=nan"], "attack.end_s"),
+        ("fdi", &["name=\"../../etc/x\""], "name"),
+        ("fdi", &["name=\"/tmp/x\""], "name"),
+    ] {
+        let sc = with(preset, sets);
+        let e = match rampguard_sim::prepare(&sc) {
+            Err(rampguard_sim::SimError::Invalid(e)) => e,
+            other => panic!("{preset} {sets:?}: {other:?}"),
+        };
+        assert_eq!(e.len(), 1, "{preset} {sets:?}: {e:?}");
+        assert_eq!(e[0].path, path, "{preset} {sets:?}: {}", e[0]);
     }
 }

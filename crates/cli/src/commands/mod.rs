@@ -58,9 +58,8 @@ pub fn load_decided(a: &ScenarioArgs, calibration: Option<&Path>) -> Result<Load
         let cal = read_calibration(path)?;
         scenario.apply_calibration(&cal, &path.display().to_string())?;
     }
-    scenario
-        .validate()
-        .map_err(rampguard_sim::ScenarioError::Invalid)?;
+    // every check first (the gains' stability included): a refusal comes before any warning
+    rampguard_sim::prepare(scenario)?;
     if calibration.is_none()
         && !a.sets.is_empty()
         && let Ok(base) = Scenario::load_with_overrides(&a.scenario, &[])

@@ -27,7 +27,9 @@ pub struct NonlinearSettings {
     /// number of samples (at least one). Default 0.5 s.
     pub block_s: f64,
     /// The inlet density cap of the estimators as a fraction of `rho_m` (the plant's
-    /// `numerics.rho_cap_fraction`). Default 0.98.
+    /// `numerics.rho_cap_fraction`), in `[0.5, 1]` as the plant's: the estimators model the
+    /// same inlet, and their nudging keeps densities in `[1e-3 rho_m, cap]`, so a cap below
+    /// that floor has no state to keep. Default 0.98.
     pub rho_cap_fraction: f64,
     /// Half-width of the `v_f` offset range the grid spans about each mode's nominal `v_f` [m/s]
     /// (the plant draws the offset uniformly in `+-2.5`). Default 2.5.
@@ -151,7 +153,7 @@ impl NonlinearSettings {
         }
         c.above_within("cfl", self.cfl, 0.0, 1.0);
         c.positive("block_s", self.block_s);
-        c.above_within("rho_cap_fraction", self.rho_cap_fraction, 0.0, 1.0);
+        c.within("rho_cap_fraction", self.rho_cap_fraction, 0.5, 1.0);
         c.non_negative("vf_half_width", self.vf_half_width);
         if self.vf_points == 0 || self.vf_points.is_multiple_of(2) || self.vf_points > 41 {
             c.err(

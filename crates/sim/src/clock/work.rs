@@ -152,26 +152,15 @@ impl Work {
         self.plant_cell_updates + self.detector_cell_updates
     }
 
-    /// The counts above `limits`, each naming the field that drives it and the limit to raise.
+    /// The counts above `limits`, each naming the field that drives it ([`blame`]) and the
+    /// limit to raise.
     pub fn check(&self, scenario: &Scenario, limits: &LimitsSettings) -> Vec<FieldError> {
         let mut errors = Vec::new();
         if !(self.cell_updates() <= limits.cell_updates) {
-            let (path, value) = if self.detector_cell_updates > self.plant_cell_updates {
-                match scenario.detector.kind {
-                    DetectorKind::Backstepping => (
-                        "detector.dx",
-                        scenario.detector.resolved_dx(scenario.numerics.dx),
-                    ),
-                    DetectorKind::Nonlinear => {
-                        ("detector.nonlinear.dx", scenario.detector.nonlinear.dx)
-                    }
-                }
-            } else {
-                ("numerics.dx", scenario.numerics.dx)
-            };
+            let (path, value) = blame(scenario, Work::cell_updates, &cell_update_fields(scenario));
             errors.push(FieldError::new(
                 path,
-                num(value),
+                value,
                 format!(
                     "asks for {:.3e} cell updates over numerics.t_end = {} s ({:.3e} plant, \
                      {:.3e} detector), more than limits.cell_updates = {:e}; coarsen the grid, \
@@ -185,44 +174,183 @@ impl Work {
             ));
         }
         if !(self.samples <= limits.samples) {
+            let (path, value) = blame(scenario, |w| w.samples, &[OUTPUT_DT, T_END]);
             errors.push(FieldError::new(
-                "output.dt",
-                num(scenario.output.dt),
+                path,
+                value,
                 format!(
-                    "asks for {:.3e} time-series rows over numerics.t_end = {} s, more than \
-                     limits.samples = {:e}",
+                    "asks for {:.3e} time-series rows (numerics.t_end = {} s every output.dt = \
+                     {} s), more than limits.samples = {:e}",
                     self.samples,
                     num(scenario.numerics.t_end),
+                    num(scenario.output.dt),
                     limits.samples
                 ),
             ));
         }
         if !(self.field_values <= limits.field_values) {
+            let (path, value) = blame(
+                scenario,
+                |w| w.field_values,
+                &[FIELDS_DT, FIELDS_DX, NUMERICS_DX, T_END],
+            );
             errors.push(FieldError::new(
-                "output.fields_dt",
-                num(scenario.output.fields_dt),
+                path,
+                value,
                 format!(
-                    "with output.fields_dx = {} m asks for {:.3e} field values, more than \
-                     limits.field_values = {:e}",
-                    num(scenario.output.fields_dx),
+                    "asks for {:.3e} field values (output.fields_dt = {} s, output.fields_dx = \
+                     {} m), more than limits.field_values = {:e}",
                     self.field_values,
+                    num(scenario.output.fields_dt),
+                    num(scenario.output.fields_dx),
                     limits.field_values
                 ),
             ));
         }
         if !(self.window_samples <= limits.window_samples) {
+            let (path, value) = blame(
+                scenario,
+                |w| w.window_samples,
+                &[WINDOW_S, NUMERICS_DX, NUMERICS_DT, SAMPLE_DT],
+            );
             errors.push(FieldError::new(
-                "decision.window_s",
-                num(scenario.decision.window_s),
+                path,
+                value,
                 format!(
-                    "holds {:.3e} samples of {} s, more than limits.window_samples = {:e}",
+                    "holds {:.3e} samples of {} s (decision.window_s = {} s), more than \
+                     limits.window_samples = {:e}",
                     self.window_samples,
                     num(self.loop_dt),
+                    num(scenario.decision.window_s),
                     limits.window_samples
                 ),
             ));
         }
         errors
+    }
+}
+
+/// A field a work count depends on: its path, its value as text, and how to put it back to
+/// its default.
+#[derive(Clone, Copy)]
+pub struct Driver {
+    path: &'static str,
+    value: fn(&Scenario) -> String,
+    reset: fn(&mut Scenario),
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or_else(|| "(absent)".to_string(), num)
+}
+
+const T_END: Driver = Driver {
+    path: "numerics.t_end",
+    value: |s| num(s.numerics.t_end),
+    reset: |s| s.numerics.t_end = crate::NumericsSettings::default().t_end,
+};
+const NUMERICS_DX: Driver = Driver {
+    path: "numerics.dx",
+    value: |s| num(s.numerics.dx),
+    reset: |s| s.numerics.dx = crate::NumericsSettings::default().dx,
+};
+const NUMERICS_CFL: Driver = Driver {
+    path: "numerics.cfl",
+    value: |s| num(s.numerics.cfl),
+    reset: |s| s.numerics.cfl = crate::NumericsSettings::default().cfl,
+};
+const NUMERICS_DT: Driver = Driver {
+    path: "numerics.dt",
+    value: |s| opt(s.numerics.dt),
+    reset: |s| s.numerics.dt = None,
+};
+const SAMPLE_DT: Driver = Driver {
+    path: "numerics.sample_dt",
+    value: |s| opt(s.numerics.sample_dt),
+    reset: |s| s.numerics.sample_dt = None,
+};
+const OUTPUT_DT: Driver = Driver {
+    path: "output.dt",
+    value: |s| num(s.output.dt),
+    reset: |s| s.output.dt = crate::OutputSettings::default().dt,
+};
+const FIELDS_DT: Driver = Driver {
+    path: "output.fields_dt",
+    value: |s| num(s.output.fields_dt),
+    reset: |s| s.output.fields_dt = crate::OutputSettings::default().fields_dt,
+};
+const FIELDS_DX: Driver = Driver {
+    path: "output.fields_dx",
+    value: |s| num(s.output.fields_dx),
+    reset: |s| s.output.fields_dx = crate::OutputSettings::default().fields_dx,
+};
+const WINDOW_S: Driver = Driver {
+    path: "decision.window_s",
+    value: |s| num(s.decision.window_s),
+    reset: |s| s.decision.window_s = rampguard_detect::DecisionSettings::default().window_s,
+};
+
+/// A `[detector.nonlinear]` field that the bank's work depends on.
+macro_rules! nonlinear {
+    ($field:ident) => {
+        Driver {
+            path: concat!("detector.nonlinear.", stringify!($field)),
+            // Debug: shortest round-trip text of a float (`1e-300`), an integer as it is
+            value: |s| format!("{:?}", s.detector.nonlinear.$field),
+            reset: |s| {
+                s.detector.nonlinear.$field = rampguard_detect::NonlinearSettings::default().$field
+            },
+        }
+    };
+}
+
+/// The fields the cell updates of `scenario` depend on: the plant's clock and grid, then the
+/// detector's own grid and, for the nonlinear bank, its copies and step.
+fn cell_update_fields(scenario: &Scenario) -> Vec<Driver> {
+    let mut v = vec![NUMERICS_DX, T_END, NUMERICS_CFL, NUMERICS_DT, SAMPLE_DT];
+    match scenario.detector.kind {
+        DetectorKind::Backstepping => v.push(Driver {
+            path: "detector.dx",
+            value: |s| num(s.detector.resolved_dx(s.numerics.dx)),
+            reset: |s| s.detector.dx = None,
+        }),
+        DetectorKind::Nonlinear => v.extend([
+            nonlinear!(dx),
+            nonlinear!(cfl),
+            nonlinear!(vf_half_width),
+            nonlinear!(vf_points),
+            nonlinear!(variants),
+            nonlinear!(fork_every_s),
+            nonlinear!(fork_max_age_s),
+        ]),
+    }
+    v
+}
+
+/// The field among `fields` that drives `count` of `scenario` the most: the one whose return to
+/// its default lowers the count by the largest factor (the first listed on a tie). When none
+/// lowers it (the limit was set below what the defaults need), the first listed.
+pub fn blame(
+    scenario: &Scenario,
+    count: fn(&Work) -> f64,
+    fields: &[Driver],
+) -> (&'static str, String) {
+    let of = |s: &Scenario| Clock::of(s).ok().map(|c| count(&Work::of(s, &c)));
+    let Some(now) = of(scenario) else {
+        return (fields[0].path, (fields[0].value)(scenario));
+    };
+    let mut best: Option<(f64, &Driver)> = None;
+    for f in fields {
+        let mut s = scenario.clone();
+        (f.reset)(&mut s);
+        let Some(w) = of(&s) else { continue };
+        let factor = now / w;
+        if factor > 1.0 && best.is_none_or(|(b, _)| factor > b) {
+            best = Some((factor, f));
+        }
+    }
+    match best {
+        Some((_, f)) => (f.path, (f.value)(scenario)),
+        None => (fields[0].path, (fields[0].value)(scenario)),
     }
 }
 
@@ -251,6 +379,42 @@ mod tests {
         assert_eq!(w.samples.to_bits(), 601.0f64.to_bits());
         assert_eq!(w.field_values.to_bits(), (121.0f64 * 100.0).to_bits());
         assert!(w.check(&sc, &LimitsSettings::default()).is_empty());
+    }
+
+    #[test]
+    fn the_field_that_drives_the_work_is_named() {
+        for (set, path) in [
+            ("detector.nonlinear.cfl=1e-300", "detector.nonlinear.cfl"),
+            ("detector.nonlinear.dx=1e-3", "detector.nonlinear.dx"),
+            (
+                "detector.nonlinear.fork_every_s=1e-9",
+                "detector.nonlinear.fork_every_s",
+            ),
+            (
+                "detector.nonlinear.fork_max_age_s=1e12",
+                "detector.nonlinear.fork_max_age_s",
+            ),
+            (
+                "detector.nonlinear.vf_half_width=1e12",
+                "detector.nonlinear.vf_half_width",
+            ),
+            ("numerics.t_end=86400", "numerics.t_end"),
+        ] {
+            let sets = vec!["detector.kind=\"nonlinear\"".to_string(), set.to_string()];
+            let sc = Scenario::load_with_overrides("fdi", &sets).unwrap();
+            let clock = Clock::of(&sc).unwrap();
+            let limits = LimitsSettings {
+                cell_updates: 1e9,
+                ..LimitsSettings::default()
+            };
+            let e = Work::of(&sc, &clock).check(&sc, &limits);
+            assert_eq!(e.len(), 1, "{set}: {e:?}");
+            assert_eq!(e[0].path, path, "{set}: {}", e[0]);
+        }
+        // output rows: output.dt, not the run's length
+        let (sc, w) = work(&["output.dt=1e-6"]);
+        let e = w.check(&sc, &LimitsSettings::default());
+        assert_eq!(e[0].path, "output.dt", "{e:?}");
     }
 
     #[test]

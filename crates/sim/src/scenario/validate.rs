@@ -15,6 +15,9 @@ use crate::clock::{Clock, MAX_CELLS, Work};
 /// Tolerance on `|V(rho*) - v*|` below which a mode counts as an equilibrium [m/s].
 pub const EQUILIBRIUM_TOLERANCE: f64 = 1e-9;
 
+/// Fewest cells of an ARZ grid: `rampguard_model::ArzPlant::new` refuses fewer.
+const ARZ_MIN_CELLS: usize = 4;
+
 /// Largest mainline demand accepted, as a multiple of the mode's capacity.
 pub const MAX_DEMAND_OVER_CAPACITY: f64 = 1.5;
 
@@ -164,7 +167,7 @@ impl Scenario {
         let mut dx_ok = !bad("dx");
         let numerics_ok = p.add(num_errors.clone());
         if dx_ok && length_ok {
-            dx_ok = check_grid(&mut p, "numerics.dx", n.dx, length);
+            dx_ok = check_grid(&mut p, "numerics.dx", n.dx, length, ARZ_MIN_CELLS);
         }
         // --- schedule
         let s = &self.schedule;
@@ -430,7 +433,17 @@ impl Scenario {
             && ddx_ok
             && length_ok
         {
-            check_grid(&mut p, "detector.dx", ddx, length);
+            check_grid(&mut p, "detector.dx", ddx, length, 1);
+        }
+        let nl_dx = d.nonlinear.dx;
+        if length_ok && nl_dx.is_finite() && nl_dx > 0.0 {
+            check_grid(
+                &mut p,
+                "detector.nonlinear.dx",
+                nl_dx,
+                length,
+                ARZ_MIN_CELLS,
+            );
         }
         if d.kind == DetectorKind::Backstepping
             && !self.sensors.is_empty()
@@ -486,12 +499,13 @@ impl Scenario {
 
     fn check_attack(&self, p: &mut Problems, t_end: Option<f64>, n_modes: u32) {
         let a = &self.attack;
-        if a.kind == AttackKind::None {
-            return; // every other key is ignored
-        }
+        // every key given is checked (its own rules), whether the kind uses it or not
         let errors = a.validate("attack", n_modes);
         let onset_ok = !errors.iter().any(|e| e.path == "attack.onset_s");
         p.add(errors);
+        if a.kind == AttackKind::None {
+            return; // the rules against the run's clock and schedule concern an attack only
+        }
         let onset = a.onset_s.filter(|_| onset_ok);
         if let (Some(on), Some(te)) = (onset, t_end)
             && on >= te
@@ -539,8 +553,10 @@ impl Scenario {
     }
 }
 
-/// Cell size `dx` (already finite > 0) against the segment: `dx <= L`, `L/dx <= 1e5`.
-fn check_grid(p: &mut Problems, path: &str, dx: f64, length: f64) -> bool {
+/// Cell size `dx` (already finite > 0) against the segment: `dx <= L`, `L/dx <= 1e5`, and at
+/// least `min_cells` cells of the grid it gives ([`Grid::with_dx`]: `round(L/dx)`; an ARZ
+/// grid, the plant's or the nonlinear bank's, needs 4).
+fn check_grid(p: &mut Problems, path: &str, dx: f64, length: f64, min_cells: usize) -> bool {
     if dx > length {
         p.err(
             path,
@@ -555,6 +571,19 @@ fn check_grid(p: &mut Problems, path: &str, dx: f64, length: f64) -> bool {
             path,
             num(dx),
             format!("gives {cells:.3e} cells (segment.length / dx), more than {MAX_CELLS:e}"),
+        );
+        return false;
+    }
+    let n = Grid::with_dx(length, dx).n;
+    if n < min_cells {
+        p.err(
+            path,
+            num(dx),
+            format!(
+                "gives {n} cells (round(segment.length / dx)), fewer than the {min_cells} the \
+                 model needs: at most {} m",
+                num(length / (min_cells as f64 - 0.5))
+            ),
         );
         return false;
     }

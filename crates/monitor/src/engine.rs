@@ -6,14 +6,16 @@
 //! | input | what the monitor does |
 //! |---|---|
 //! | a line that is not a JSON object, or a field that breaks its rule | **refuse** the line (error line, counted); state unchanged |
-//! | `t` not after the previous record's | **refuse** (`backwards`) |
+//! | a reading, `q_s` or `u_nominal` outside its plausible range ([`crate::Ranges`]: twice the physical bound, widened by the sensor's noise) | **refuse** (`implausible`) |
 //! | `t` less than half a loop period after the previous record's | **refuse** (`early`) |
 //! | a gap of `n >= 2` loop periods, at most `max_gap_s` | **hold**: `n - 1` samples repeat the previous record (zero-order hold), then the record |
-//! | a gap longer than `max_gap_s` | **reset**: the detector and rule restart at the record (warm-up again; an alarm is cleared) |
+//! | `t` off the feed's clock: not after the previous record's, or more than `max_gap_s` after it | **wait**: the record is kept aside; when the next record continues the old clock, it is **refused** (`backwards`, `jump`) and the feed goes on; when [`RESET_CONFIRM`] records in a row keep to its new clock, the detector and rule **reset** at the first of them (warm-up again; an alarm is cleared) |
+//! | `\|t\|` beyond `2^40` loop periods (the period is no longer resolved) | **refuse** (`jump`) |
 //! | a sensor absent or `null` | **hold** its last value (counted per channel); refused if it never had one |
 //! | a header after the first record | **refuse** (`header`) |
-//! | a header whose `dt` or `channels` differ from the scenario's | **refuse and stop** (`header`): the stream was recorded with another configuration |
+//! | a header that cannot be read, or whose `dt` or `channels` differ from the scenario's | **refuse and stop** (`header`): the stream's configuration is not the scenario's, or unknown |
 //! | the detector breaks down on a record | **refuse** (`detector`) and reset |
+//! | the end of the feed with records kept aside | **refuse** them (`backwards`, `jump`): nothing confirmed their clock |
 //!
 //! Time: the generator and the rule see `t - t0`, `t0` the first record's time (or the reset's),
 //! so a feed that starts at 0 (a replay) is fed exactly the batch loop's times and a live feed's
@@ -32,8 +34,18 @@ use rampguard_sim::{Clock, FieldError, Scenario, SimError, build, prepare};
 use crate::lines::{DecisionLine, EndLine, Event, Residuals};
 use crate::record::{Line, Parser, Record, Refusal, RefusalKind};
 
-/// The default longest gap filled by holding the previous record [s].
+/// The default longest gap filled by holding the previous record, in seconds.
 pub const DEFAULT_MAX_GAP_S: f64 = 5.0;
+
+/// Records in a row that must keep to a new clock before the monitor resets to it: a single
+/// record off the feed's clock (`t = 1e9`) is refused when the next one continues the old clock,
+/// so one record cannot reset (and blind) the monitor. A reset costs `RESET_CONFIRM - 1` loop
+/// periods of delay.
+pub const RESET_CONFIRM: usize = 3;
+
+/// Largest `|t|` accepted, in loop periods: beyond `2^40 dt`, `t` is resolved to less than
+/// `2^-12 dt` (its last bit is `2^-52 |t|`), so loop periods could not be told apart.
+pub const MAX_T_PERIODS: f64 = 1_099_511_627_776.0;
 
 /// How the monitor treats its feed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,6 +128,10 @@ pub struct Monitor {
     alarms: Vec<f64>,
     header_seen: bool,
     counts: EndLine,
+    /// records off the feed's clock, waiting for confirmation (record, input line)
+    pending: Vec<(Record, u64)>,
+    /// refusals of kept-aside records decided by a later line (input line, refusal)
+    late: Vec<(u64, Refusal)>,
 }
 
 impl Monitor {
@@ -141,7 +157,8 @@ impl Monitor {
         let mut counts = EndLine::new();
         counts.held_sensors = columns.iter().map(|c| (c.clone(), 0)).collect();
         let mut m = Self {
-            parser: Parser::new(&columns, consts.len() as u32),
+            parser: Parser::new(&columns, consts.len() as u32)
+                .with_ranges(plausible_ranges(&scenario, &layout)),
             readings: vec![0.0; columns.len()],
             has_reading: vec![false; columns.len()],
             scenario,
@@ -161,6 +178,8 @@ impl Monitor {
             alarms: Vec::new(),
             header_seen: false,
             counts,
+            pending: Vec::new(),
+            late: Vec::new(),
         };
         let running = m.build()?;
         m.labels = running.generator.labels();
@@ -233,6 +252,7 @@ impl Monitor {
     /// the line was refused (counted).
     pub fn push_line(&mut self, line: u64, text: &str) -> Result<Vec<DecisionLine>, Refusal> {
         self.counts.lines += 1;
+        self.late.clear();
         if text.trim().is_empty() {
             return Ok(Vec::new());
         }
@@ -240,6 +260,13 @@ impl Monitor {
         let result = match result {
             Ok(Line::Header(h)) => self.header(&h).map(|()| Vec::new()),
             Ok(Line::Record) => self.accept(line),
+            Err(r) if r.kind == RefusalKind::Header && !self.header_seen && self.last.is_none() => {
+                // a first-line header that cannot be read: the feed's dt and sensors cannot be
+                // checked, so the feed is not read without them
+                self.header_seen = true;
+                self.counts.stopped = Some(r.message.clone());
+                Err(r)
+            }
             Err(r) => Err(r),
         };
         self.tally(result)
@@ -249,6 +276,7 @@ impl Monitor {
     /// `line`.
     pub fn push_built(&mut self, line: u64) -> Result<Vec<DecisionLine>, Refusal> {
         self.counts.lines += 1;
+        self.late.clear();
         let result = self
             .check_running()
             .and_then(|()| self.parser.finish().map(|_| ()))
@@ -259,6 +287,7 @@ impl Monitor {
     /// Counts a line that was refused before it could be read (too long, not UTF-8).
     pub fn refuse(&mut self, refusal: Refusal) -> Refusal {
         self.counts.lines += 1;
+        self.late.clear();
         self.counts.refused += 1;
         *self.counts.errors.entry(refusal.kind.name()).or_default() += 1;
         refusal
@@ -354,8 +383,47 @@ impl Monitor {
         Ok(())
     }
 
+    /// The refusals of records kept aside (off the feed's clock) that the last line pushed
+    /// decided (or [`Monitor::finish`]): `(input line, refusal)`, counted already. A stream
+    /// writes them as error lines after each line; the next push clears them.
+    pub fn take_late_refusals(&mut self) -> Vec<(u64, Refusal)> {
+        std::mem::take(&mut self.late)
+    }
+
+    /// The end of the feed: records still kept aside are refused (nothing confirmed their
+    /// clock); their refusals are then in [`Monitor::take_late_refusals`].
+    pub fn finish(&mut self) {
+        self.refuse_pending();
+    }
+
+    /// Refuses every record kept aside: `backwards` if it was not after the last accepted
+    /// record, `jump` if it was too far after it.
+    fn refuse_pending(&mut self) {
+        let last_t = self.last.as_ref().map_or(f64::NEG_INFINITY, |l| l.t);
+        for (rec, line) in std::mem::take(&mut self.pending) {
+            let (kind, how) = if rec.t <= last_t {
+                (RefusalKind::Backwards, "is not after")
+            } else {
+                (RefusalKind::Jump, "jumps more than --max-gap ahead of")
+            };
+            let r = Refusal::field(
+                kind,
+                "t",
+                format!(
+                    "t = {} s {how} the previous record's {last_t} s, and the records after it \
+                     kept to the feed's clock: refused",
+                    rec.t
+                ),
+            );
+            self.counts.refused += 1;
+            *self.counts.errors.entry(kind.name()).or_default() += 1;
+            self.late.push((line, r));
+        }
+    }
+
     /// Accepts the record in the parser: checks (no state changes before they pass), then the
-    /// held samples of a gap, then the record.
+    /// held samples of a gap, then the record; a record off the feed's clock is kept aside
+    /// until the next records decide (see the module doc).
     fn accept(&mut self, line: u64) -> Result<Vec<DecisionLine>, Refusal> {
         let rec: &Record = self.parser.record();
         for (c, v) in rec.readings.iter().enumerate() {
@@ -368,67 +436,96 @@ impl Monitor {
                 ));
             }
         }
-        let t = rec.t;
-        let mut fill = 0u64;
-        let mut gap_reset = None;
-        if let Some(last) = &self.last {
-            let gap = t - last.t;
-            if !(gap > 0.0) {
-                return Err(Refusal::field(
-                    RefusalKind::Backwards,
-                    "t",
-                    format!(
-                        "t = {t} s is not after the previous record's {} s: time went backwards",
-                        last.t
-                    ),
-                ));
-            }
-            if gap > self.settings.max_gap_s {
-                gap_reset = Some(gap);
-            } else {
-                let n = (gap / self.dt).round();
-                if n < 1.0 {
-                    return Err(Refusal::field(
-                        RefusalKind::Early,
-                        "t",
-                        format!(
-                            "t = {t} s comes {gap} s after the previous record, less than half \
-                             the loop period {} s",
-                            self.dt
-                        ),
-                    ));
-                }
-                fill = n as u64 - 1;
-            }
+        let max_t = MAX_T_PERIODS * self.dt;
+        if !(rec.t.abs() <= max_t) {
+            return Err(Refusal::field(
+                RefusalKind::Jump,
+                "t",
+                format!(
+                    "|t| = {} s exceeds 2^40 loop periods ({max_t} s): the loop period {} s \
+                     is not resolved there",
+                    rec.t.abs(),
+                    self.dt
+                ),
+            ));
         }
         let rec = rec.clone();
-        let mut out = Vec::with_capacity(fill as usize + 1);
-        if let Some(gap) = gap_reset {
-            self.restart(Event::Reset);
-            self.counts.resets += 1;
-            self.last = None;
-            let mut line = self.feed_record(&rec, line)?;
-            line.gap_s = Some(gap);
-            out.push(line);
-            return Ok(out);
+        let Some(last_t) = self.last.as_ref().map(|l| l.t) else {
+            // the first record of the feed, or the first after a breakdown: a new clock
+            return self.feed_record(&rec, line).map(|d| vec![d]);
+        };
+        let on_clock = |t0: f64, t: f64| t - t0 > 0.0 && t - t0 <= self.settings.max_gap_s;
+        if on_clock(last_t, rec.t) {
+            // the feed's clock goes on: what was kept aside was off it
+            self.refuse_pending();
+            return self.in_clock(rec, line);
         }
-        if let Some(last) = self.last.clone() {
-            for i in 1..=fill {
-                let ti = last.t + i as f64 * self.dt;
-                let readings = std::mem::take(&mut self.readings);
-                let r = self.feed(
-                    ti,
-                    last.sigma,
-                    last.u_nominal,
-                    last.q_s,
-                    &readings,
-                    line,
-                    true,
-                );
-                self.readings = readings;
-                out.push(r?);
-                self.counts.held_samples += 1;
+        match self.pending.last() {
+            Some((p, _)) if on_clock(p.t, rec.t) && rec.t - p.t >= 0.5 * self.dt => {}
+            Some(_) => self.refuse_pending(),
+            None => {}
+        }
+        self.pending.push((rec, line));
+        if self.pending.len() < RESET_CONFIRM {
+            return Ok(Vec::new());
+        }
+        // confirmed: the detector and rule restart at the first of them
+        let pending = std::mem::take(&mut self.pending);
+        self.restart(Event::Reset);
+        self.counts.resets += 1;
+        self.last = None;
+        let mut out = Vec::with_capacity(pending.len());
+        let mut first = true;
+        for (r, l) in pending {
+            if first {
+                let mut d = self.feed_record(&r, l)?;
+                d.gap_s = Some(r.t - last_t);
+                out.push(d);
+                first = false;
+            } else {
+                out.extend(self.in_clock(r, l)?);
             }
+        }
+        Ok(out)
+    }
+
+    /// A record on the feed's clock (`0 < t - last.t <= max_gap_s`): refused when early, else
+    /// fed after the held samples of its gap.
+    fn in_clock(&mut self, rec: Record, line: u64) -> Result<Vec<DecisionLine>, Refusal> {
+        let Some(last) = self.last.clone() else {
+            return self.feed_record(&rec, line).map(|d| vec![d]);
+        };
+        let t = rec.t;
+        let gap = t - last.t;
+        let n = (gap / self.dt).round();
+        if n < 1.0 {
+            return Err(Refusal::field(
+                RefusalKind::Early,
+                "t",
+                format!(
+                    "t = {t} s comes {gap} s after the previous record, less than half the loop \
+                     period {} s",
+                    self.dt
+                ),
+            ));
+        }
+        let fill = n as u64 - 1;
+        let mut out = Vec::with_capacity(fill as usize + 1);
+        for i in 1..=fill {
+            let ti = last.t + i as f64 * self.dt;
+            let readings = std::mem::take(&mut self.readings);
+            let r = self.feed(
+                ti,
+                last.sigma,
+                last.u_nominal,
+                last.q_s,
+                &readings,
+                line,
+                true,
+            );
+            self.readings = readings;
+            out.push(r?);
+            self.counts.held_samples += 1;
         }
         out.push(self.feed_record(&rec, line)?);
         Ok(out)
@@ -567,4 +664,33 @@ impl Monitor {
             residuals: components.map(|c| Residuals(self.labels.iter().cloned().zip(c).collect())),
         })
     }
+}
+
+/// The plausible ranges of a feed of `scenario` read by `layout` ([`Ranges::new`]): the jam
+/// density, the largest `v_f` with its offset, each channel's stated noise level, the largest
+/// gain and the meter's command bounds.
+fn plausible_ranges(scenario: &Scenario, layout: &SensorLayout) -> crate::Ranges {
+    let u = &scenario.uncertainty;
+    let hw = u.v_f_half_width();
+    let v_max = scenario
+        .modes
+        .iter()
+        .map(|m| m.v_f + hw)
+        .fold(0.0, f64::max);
+    let sensors = scenario.sensor_list();
+    let noise_on = u.enabled && u.noise.enabled;
+    let channels: Vec<(rampguard_sim::Quantity, f64)> = layout
+        .channels()
+        .iter()
+        .map(|c| {
+            let level = sensors
+                .get(c.sensor)
+                .and_then(|s| s.noise_level)
+                .unwrap_or(u.noise.level);
+            (c.quantity, if noise_on { level } else { 0.0 })
+        })
+        .collect();
+    let k_max = scenario.control.gains.iter().copied().fold(0.0, f64::max);
+    let bounds = (scenario.control.u_min, scenario.control.u_max);
+    crate::Ranges::new(scenario.segment.rho_max, v_max, &channels, k_max, bounds)
 }

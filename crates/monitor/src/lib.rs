@@ -21,4 +21,4 @@ pub mod stream;
 
 pub use engine::{DEFAULT_MAX_GAP_S, Monitor, MonitorError, MonitorSettings};
 pub use lines::{DecisionLine, EndLine, ErrorLine, Event, Residuals};
-pub use record::{Line, Parser, Record, Refusal, RefusalKind, Scalar};
+pub use record::{Line, Parser, Ranges, Record, Refusal, RefusalKind, Scalar};

@@ -5,7 +5,8 @@
 //! Rules of a record: `t`, `u_nominal`, `q_s` are finite numbers, `sigma` an admissible mode id
 //! (an integer, `3` or `3.0`, in `1..=m`), each given once; a sensor channel is a finite number,
 //! or absent or `null` (the monitor then holds its last value); other keys are ignored. A line
-//! that breaks a rule is refused with the field at fault.
+//! that breaks a rule is refused with the field at fault. A number outside the plausible range
+//! of its quantity ([`Ranges`]) is refused as `implausible`.
 
 use std::borrow::Cow;
 use std::collections::HashMap;
@@ -35,11 +36,16 @@ pub enum RefusalKind {
     Detector,
     /// The line exceeds the length limit.
     TooLong,
+    /// A value outside the plausible range of its quantity (a flow of 1e300 veh/s).
+    Implausible,
+    /// `t` left the feed's clock (a jump ahead beyond the longest gap, or a time too large for
+    /// the loop period to be resolved), and the records after it did not confirm a new clock.
+    Jump,
 }
 
 impl RefusalKind {
     /// Every kind, in the order of the end line's counts.
-    pub const ALL: [RefusalKind; 7] = [
+    pub const ALL: [RefusalKind; 9] = [
         RefusalKind::Json,
         RefusalKind::Field,
         RefusalKind::Backwards,
@@ -47,6 +53,8 @@ impl RefusalKind {
         RefusalKind::Header,
         RefusalKind::Detector,
         RefusalKind::TooLong,
+        RefusalKind::Implausible,
+        RefusalKind::Jump,
     ];
 
     /// The name in error lines.
@@ -59,6 +67,8 @@ impl RefusalKind {
             RefusalKind::Header => "header",
             RefusalKind::Detector => "detector",
             RefusalKind::TooLong => "too_long",
+            RefusalKind::Implausible => "implausible",
+            RefusalKind::Jump => "jump",
         }
     }
 }
@@ -101,6 +111,61 @@ pub struct Record {
     pub readings: Vec<Option<f64>>,
 }
 
+/// The plausible range `[lo, hi]` of every number a record carries: what a sensor of the road
+/// can read, widened by its noise, and what the supervisor and the demand can send. A value
+/// outside is refused (`implausible`): fed to the detector it would blind it (a flow of 1e300
+/// latches an alarm with a statistic of 1e297).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Ranges {
+    /// Per channel, in channel order.
+    pub channels: Vec<(f64, f64)>,
+    /// The mainline demand `q_s` [veh/s].
+    pub q_s: (f64, f64),
+    /// The intended command `u_nominal` [veh/s].
+    pub u_nominal: (f64, f64),
+}
+
+impl Ranges {
+    /// The ranges of a road of jam density `rho_max` [veh/m] whose speeds stay below `v_max`
+    /// [m/s] (the largest `v_f` and its offset), read by channels of `quantity` with relative
+    /// noise `level` each, under a meter of largest gain `k_max` and command bounds
+    /// `u_bounds`:
+    /// - a reading of `x <= x_max` (flow `rho_max v_max`, speed `v_max`, density `rho_max`)
+    ///   with noise `x (1 + e)`: `[-2 x_max max(0, w - 1), 2 x_max (1 + w)]`, `w = 6 level`
+    ///   (the whole support of uniform noise, six standard deviations of Gaussian noise), and
+    ///   a factor 2 on the physical bound, the margin of the Gymnasium observation space;
+    /// - `q_s` within the flow range, either sign (a demand model's offset may go below 0);
+    /// - `u_nominal` within `u_bounds` when the meter clamps, else
+    ///   `+-(1 + k_max)` times the flow range.
+    pub fn new(
+        rho_max: f64,
+        v_max: f64,
+        channels: &[(rampguard_sim::Quantity, f64)],
+        k_max: f64,
+        u_bounds: (Option<f64>, Option<f64>),
+    ) -> Ranges {
+        use rampguard_sim::Quantity;
+        let flow = 2.0 * rho_max * v_max;
+        let range = |x_max: f64, level: f64| {
+            let w = 6.0 * level;
+            (-2.0 * x_max * (w - 1.0).max(0.0), 2.0 * x_max * (1.0 + w))
+        };
+        let u = (1.0 + k_max) * flow;
+        Ranges {
+            channels: channels
+                .iter()
+                .map(|&(q, level)| match q {
+                    Quantity::Flow => range(rho_max * v_max, level),
+                    Quantity::Speed => range(v_max, level),
+                    Quantity::Density => range(rho_max, level),
+                })
+                .collect(),
+            q_s: (-flow, flow),
+            u_nominal: (u_bounds.0.unwrap_or(-u), u_bounds.1.unwrap_or(u)),
+        }
+    }
+}
+
 /// What a line is.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Line {
@@ -131,6 +196,8 @@ pub struct Parser {
     /// `t`, `sigma`, `u_nominal`, `q_s` seen in the record being built
     seen: [bool; 4],
     seen_channel: Vec<bool>,
+    /// plausible ranges (none: every finite number is taken)
+    ranges: Option<Ranges>,
 }
 
 const REQUIRED: [&str; 4] = [key::T, key::SIGMA, key::U_NOMINAL, key::Q_S];
@@ -151,6 +218,28 @@ impl Parser {
             },
             seen: [false; 4],
             seen_channel: vec![false; channels.len()],
+            ranges: None,
+        }
+    }
+
+    /// The parser with the plausible ranges of `ranges` (one per channel) enforced.
+    pub fn with_ranges(mut self, ranges: Ranges) -> Self {
+        self.ranges = (ranges.channels.len() == self.seen_channel.len()).then_some(ranges);
+        self
+    }
+
+    /// `v` of `key` within `range`, else an `implausible` refusal.
+    fn plausible(key: &str, v: f64, range: Option<(f64, f64)>) -> Result<f64, Refusal> {
+        match range {
+            Some((lo, hi)) if !(lo <= v && v <= hi) => Err(Refusal::field(
+                RefusalKind::Implausible,
+                key,
+                format!(
+                    "{key} = {v} is outside its plausible range [{lo}, {hi}] (what the road's \
+                     sensors, demand and meter can give): refused"
+                ),
+            )),
+            _ => Ok(v),
         }
     }
 
@@ -180,6 +269,12 @@ impl Parser {
                 Scalar::Null => return Err(bad("must be a number, is null".into())),
                 Scalar::Other(what) => return Err(bad(format!("must be a number, is {what}"))),
             };
+            let range = self.ranges.as_ref().and_then(|r| match i {
+                2 => Some(r.u_nominal),
+                3 => Some(r.q_s),
+                _ => None,
+            });
+            let v = Self::plausible(key, v, range)?;
             match i {
                 0 => self.record.t = v,
                 1 => {
@@ -200,8 +295,9 @@ impl Parser {
                 return Err(bad("is given twice".into()));
             }
             self.seen_channel[c] = true;
+            let range = self.ranges.as_ref().map(|r| r.channels[c]);
             self.record.readings[c] = match value {
-                Scalar::Number(v) if v.is_finite() => Some(v),
+                Scalar::Number(v) if v.is_finite() => Some(Self::plausible(key, v, range)?),
                 Scalar::Number(v) => return Err(bad(format!("must be finite, is {v}"))),
                 Scalar::Null => None,
                 Scalar::Other(what) => {

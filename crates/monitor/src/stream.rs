@@ -4,7 +4,8 @@
 //! - a [`crate::DecisionLine`] per decision change (alarm raised or cleared, most likely
 //!   hypothesis, start, reset), or per sample with `every`;
 //! - an [`crate::ErrorLine`] per refused line (its number, the field at fault), after which the
-//!   monitor goes on;
+//!   monitor goes on; a record kept aside off the feed's clock gets its error line when a later
+//!   line decides it (with its own line number);
 //! - at the end of the input (or when a header stops it), one [`crate::EndLine`] of counts.
 //!
 //! A line longer than [`MAX_LINE_BYTES`] or not UTF-8 is refused without being parsed.
@@ -119,6 +120,9 @@ pub fn run(
                 })),
             },
         };
+        for (l, r) in monitor.take_late_refusals() {
+            write_json(out, &ErrorLine::of(&r, l)).map_err(w)?;
+        }
         match result {
             Ok(decisions) => {
                 for d in decisions.iter().filter(|d| every || d.event.is_change()) {
@@ -131,6 +135,10 @@ pub fn run(
         if monitor.stopped() {
             break;
         }
+    }
+    monitor.finish();
+    for (l, r) in monitor.take_late_refusals() {
+        write_json(out, &ErrorLine::of(&r, l)).map_err(w)?;
     }
     write_json(out, monitor.counts()).map_err(w)?;
     Ok(!monitor.stopped())

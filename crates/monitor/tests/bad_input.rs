@@ -149,8 +149,9 @@ fn time_that_goes_backwards_or_too_little_is_refused_and_changes_nothing() {
 
 #[test]
 fn a_short_gap_is_held_and_a_long_gap_resets() {
-    // 0, 0.25, then 1.0 (two held samples at 0.5, 0.75), then 100 (a reset)
-    let lines: Vec<String> = [0.0, DT, 4.0 * DT, 100.0, 100.0 + DT]
+    // 0, 0.25, then 1.0 (two held samples at 0.5, 0.75), then 100 and two more records on its
+    // clock (a reset, confirmed by the third)
+    let lines: Vec<String> = [0.0, DT, 4.0 * DT, 100.0, 100.0 + DT, 100.0 + 2.0 * DT]
         .iter()
         .map(|&t| record(t).to_string())
         .collect();
@@ -158,7 +159,7 @@ fn a_short_gap_is_held_and_a_long_gap_resets() {
     assert!(errors(&out).is_empty(), "{out:?}");
     let d = decisions(&out);
     let ts: Vec<f64> = d.iter().map(|l| l["t"].as_f64().unwrap()).collect();
-    assert_eq!(ts, [0.0, 0.25, 0.5, 0.75, 1.0, 100.0, 100.25]);
+    assert_eq!(ts, [0.0, 0.25, 0.5, 0.75, 1.0, 100.0, 100.25, 100.5]);
     assert_eq!(d[2]["held"], true);
     assert_eq!(d[3]["held"], true);
     assert!(d[4].get("held").is_none());
@@ -169,8 +170,152 @@ fn a_short_gap_is_held_and_a_long_gap_resets() {
     let end = out.last().unwrap();
     assert_eq!(end["held_samples"], 2);
     assert_eq!(end["resets"], 1);
-    assert_eq!(end["samples"], 7);
-    assert_eq!(end["records"], 5);
+    assert_eq!(end["samples"], 8);
+    assert_eq!(end["records"], 6);
+}
+
+/// The decision lines of `out` (every sample), without the line numbers.
+fn samples(out: &[Value]) -> Vec<Value> {
+    decisions(out)
+        .into_iter()
+        .map(|l| {
+            let mut l = l.clone();
+            l.as_object_mut().unwrap().remove("line");
+            l
+        })
+        .collect()
+}
+
+/// 300 records every loop period, with a reading that moves (a wave on the outlet flow).
+fn genuine(n: usize) -> Vec<Value> {
+    (0..n)
+        .map(|k| {
+            let t = k as f64 * DT;
+            let y = 0.95 + 0.05 * (t / 7.0).sin();
+            json!({"t": t, "sigma": 3, "u_nominal": -1.24 * (y - 0.96), "q_s": 0.96, "flow_1000m": y})
+        })
+        .collect()
+}
+
+#[test]
+fn one_record_cannot_blind_the_monitor() {
+    let clean: Vec<String> = genuine(300).iter().map(ToString::to_string).collect();
+    let base = feed(&clean);
+    assert!(errors(&base).is_empty());
+    // single records off the clock, or with impossible readings, among the genuine ones
+    let hostile = [
+        json!({"t": 1e9, "sigma": 3, "u_nominal": 0.0, "q_s": 0.96, "flow_1000m": 0.95}),
+        json!({"t": -5.0, "sigma": 3, "u_nominal": 0.0, "q_s": 0.96, "flow_1000m": 0.95}),
+        json!({"t": 1e300, "sigma": 3, "u_nominal": 0.0, "q_s": 0.96, "flow_1000m": 0.95}),
+        json!({"t": 40.05, "sigma": 3, "u_nominal": 0.0, "q_s": 0.96, "flow_1000m": 1e300}),
+        json!({"t": 40.05, "sigma": 3, "u_nominal": 0.0, "q_s": -1e9, "flow_1000m": 0.95}),
+        json!({"t": 40.05, "sigma": 3, "u_nominal": 1e12, "q_s": 0.96, "flow_1000m": 0.95}),
+        json!({"t": 40.05, "sigma": 3, "u_nominal": 0.0, "q_s": 0.96, "flow_1000m": -3.0}),
+    ];
+    let kinds = [
+        "jump",
+        "backwards",
+        "jump",
+        "implausible",
+        "implausible",
+        "implausible",
+        "implausible",
+    ];
+    for (h, kind) in hostile.iter().zip(kinds) {
+        let mut lines = clean.clone();
+        lines.insert(160, h.to_string());
+        let out = feed(&lines);
+        let e = errors(&out);
+        assert_eq!(e.len(), 1, "{h}: {e:?}");
+        assert_eq!(
+            (e[0]["kind"].as_str(), e[0]["line"].as_u64()),
+            (Some(kind), Some(161)),
+            "{h}"
+        );
+        assert_eq!(
+            samples(&out),
+            samples(&base),
+            "{h}: the genuine records decide as before"
+        );
+        let end = out.last().unwrap();
+        assert_eq!(
+            (end["records"].clone(), end["resets"].clone()),
+            (json!(300), json!(0)),
+            "{h}"
+        );
+    }
+    // two such records in a row cannot either
+    let mut lines = clean.clone();
+    lines.insert(160, hostile[0].to_string());
+    let mut next = hostile[0].clone();
+    next["t"] = json!(1e9 + DT);
+    lines.insert(161, next.to_string());
+    let out = feed(&lines);
+    assert_eq!(errors(&out).len(), 2);
+    assert_eq!(samples(&out), samples(&base));
+}
+
+#[test]
+fn a_new_clock_is_taken_only_when_records_confirm_it() {
+    // an outage of 10 s, then the feed goes on: three records confirm it (a reset at the first)
+    let ts: Vec<f64> = (0..20)
+        .map(|k| k as f64 * DT)
+        .chain((0..5).map(|k| 15.0 + k as f64 * DT))
+        .collect();
+    let lines: Vec<String> = ts.iter().map(|&t| record(t).to_string()).collect();
+    let out = feed(&lines);
+    assert!(errors(&out).is_empty(), "{out:?}");
+    let d = decisions(&out);
+    assert_eq!(d.len(), 25);
+    assert_eq!(
+        (d[20]["event"].as_str(), d[20]["t"].as_f64()),
+        (Some("reset"), Some(15.0))
+    );
+    // a feed that restarts at 0 (its source restarted): the same
+    let ts: Vec<f64> = (0..20)
+        .map(|k| 100.0 + k as f64 * DT)
+        .chain((0..4).map(|k| k as f64 * DT))
+        .collect();
+    let lines: Vec<String> = ts.iter().map(|&t| record(t).to_string()).collect();
+    let out = feed(&lines);
+    assert!(errors(&out).is_empty(), "{out:?}");
+    let d = decisions(&out);
+    assert_eq!(
+        (d[20]["event"].as_str(), d[20]["gap_s"].as_f64()),
+        (Some("reset"), Some(-104.75))
+    );
+    // two records after the outage and the end: nothing confirmed them, both refused
+    let ts = [0.0, DT, 2.0 * DT, 15.0, 15.0 + DT];
+    let lines: Vec<String> = ts.iter().map(|&t| record(t).to_string()).collect();
+    let out = feed(&lines);
+    let e = errors(&out);
+    let lines_refused: Vec<u64> = e.iter().map(|l| l["line"].as_u64().unwrap()).collect();
+    assert_eq!(lines_refused, [4, 5]);
+    assert!(e.iter().all(|l| l["kind"] == "jump"));
+    let end = out.last().unwrap();
+    assert_eq!(
+        (end["records"].clone(), end["resets"].clone()),
+        (json!(3), json!(0))
+    );
+}
+
+#[test]
+fn a_header_that_cannot_be_read_stops_the_monitor() {
+    let header = json!({"rampguard": "inputs", "version": 1, "seed": 1, "dt": null,
+                        "channels": ["flow_1000m"]});
+    let mut m = Monitor::new(&scenario(), MonitorSettings::default()).unwrap();
+    let input = format!("{header}\n{}\n", record(0.0));
+    let mut out = Vec::new();
+    assert!(!stream::run(&mut m, input.as_bytes(), &mut out, true).unwrap());
+    let text = String::from_utf8(out).unwrap();
+    let lines: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2, "{text}");
+    assert_eq!(lines[0]["kind"], "header");
+    assert!(lines[1]["stopped"].is_string());
+    assert_eq!(lines[1]["records"], 0);
 }
 
 #[test]
@@ -230,11 +375,12 @@ fn headers_apply_once_and_a_header_that_does_not_fit_stops_the_monitor() {
             "version",
             true,
         ),
-        // a header that cannot be read is refused; the records are still checked one by one
+        // a header that cannot be read: the feed's dt and sensors cannot be checked, so the
+        // monitor stops too (it read the feed without a dt check before)
         (
             json!({"rampguard": "inputs", "dt": DT}).to_string(),
             "rampguard",
-            false,
+            true,
         ),
     ] {
         let out = feed(&[bad.clone(), record(0.0).to_string()]);

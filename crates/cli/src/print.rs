@@ -271,55 +271,86 @@ pub fn campaign(o: &mut Out, rep: &CampaignReport, out: &Path) {
                 .collect::<Vec<_>>()
                 .join(" ")
         };
-        let d = &g.detection;
+        let rate = |r: &rampguard_detect::Rate| {
+            format!(
+                "{:.3} [{:.3}, {:.3}] ({} of {})",
+                r.value, r.lo, r.hi, r.count, r.trials
+            )
+        };
+        let dist = |d: &rampguard_sim::campaign::Distribution| {
+            format!(
+                "p10 {:.1} / median {:.1} / p90 {:.1} s (min {:.1}, max {:.1})",
+                d.p10, d.p50, d.p90, d.min, d.max
+            )
+        };
         say!(
             o,
             "group         {name} (at the scenario's own decision rule and threshold)"
         );
-        say!(
-            o,
-            "  detection   {:.3} [{:.3}, {:.3}] ({} of {}, {} missed)",
-            d.value,
-            d.lo,
-            d.hi,
-            d.count,
-            d.trials,
-            g.misses
-        );
-        if let Some(dl) = &g.delay_s {
+        match &g.causal_detection {
+            Some(c) => say!(
+                o,
+                "  detection   {} causal: the first alarm at or after the measured causal \
+                 bound, none after the warm-up before it",
+                rate(c)
+            ),
+            None => say!(
+                o,
+                "  detection   causal figures not recorded (an older campaign)"
+            ),
+        }
+        if let Some(dl) = &g.causal_delay_s {
+            say!(o, "  delay       {} after the effective time", dist(dl));
+        }
+        if let Some(b) = &g.causal_bound_s {
             say!(
                 o,
-                "  delay       p10 {:.1} / median {:.1} / p90 {:.1} s (min {:.1}, max {:.1})",
-                dl.p10,
-                dl.p50,
-                dl.p90,
-                dl.min,
-                dl.max
+                "  bound       median {:.1} s after the effective time (p10 {:.1}, p90 {:.1})",
+                b.p50,
+                b.p10,
+                b.p90
+            );
+        }
+        if let Some(i) = &g.isolation {
+            say!(
+                o,
+                "  isolation   {} named the law the meter applied",
+                rate(i)
             );
         }
         let f = &g.false_alarm_per_run;
-        say!(
-            o,
-            "  FAR run     {:.3} [{:.3}, {:.3}] ({} of {} twins)",
-            f.value,
-            f.lo,
-            f.hi,
-            f.count,
-            f.trials
-        );
+        say!(o, "  FAR run     {} twins", rate(f));
         let s = &g.false_alarm_per_sample;
         say!(o, "  FAR sample  {:.4} [{:.4}, {:.4}]", s.value, s.lo, s.hi);
-        if let Some(a) = g.auc {
-            say!(o, "  AUC         {a:.3}");
+        if let Some(a) = g.auc_causal {
+            say!(o, "  causal AUC  {a:.3}");
         }
         if let Some(op) = &g.operating_point {
             operating_point(o, op);
+        }
+        let d = &g.detection;
+        say!(
+            o,
+            "  paper's view detection {} ({} missed) counting the first alarm at or after the \
+             effective time, earlier ones ignored{}",
+            rate(d),
+            g.misses,
+            g.delay_s
+                .as_ref()
+                .map_or_else(String::new, |dl| format!("; delay median {:.1} s", dl.p50))
+        );
+        if let Some(a) = g.auc {
+            say!(
+                o,
+                "  paper's AUC {a:.3} (any alarm after the effective time)"
+            );
         }
     }
     if let (Some(a), Some(c), Some(w)) = (rep.auc, rep.auc_causal, rep.auc_window) {
         say!(
             o,
-            "ROC           AUC {a:.3}, causal AUC {c:.3}, window-matched AUC {w:.3} (threshold rule on r)"
+            "ROC           causal AUC {c:.3}, window-matched AUC {w:.3}; paper's AUC {a:.3} \
+             (threshold rule on r)"
         );
     }
     for (i, e) in rep.failures.iter().take(5) {

@@ -178,3 +178,33 @@ fn merge_refusals_name_the_shard_and_exit_2() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+/// The paper's threshold on the paper's FDI detects "every" run when alarms before the causal
+/// bound count; the printout and campaign.json lead with the causal figures, and keep the
+/// paper's view labelled as such.
+#[test]
+fn the_causal_figures_lead_and_the_papers_view_is_labelled() {
+    let d = tmp_dir("honest");
+    let o = campaign(&d, &["--set", "decision.threshold=0.02"]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let at = |needle: &str| {
+        out.find(needle)
+            .unwrap_or_else(|| panic!("{out} lacks {needle}"))
+    };
+    assert!(
+        at("causal: the first alarm at or after the measured causal bound")
+            < at("paper's view detection")
+    );
+    assert!(at("  detection   ") < at("paper's view"));
+    assert!(at("causal AUC") < at("paper's AUC"));
+    let cj = std::fs::read_to_string(d.join("campaign.json")).unwrap();
+    let key = |k: &str| {
+        cj.find(&format!("\"{k}\":"))
+            .unwrap_or_else(|| panic!("campaign.json lacks {k}"))
+    };
+    assert!(key("causal_detection") < key("detection"));
+    assert!(key("causal_delay_s") < key("delay_s"));
+    assert!(key("auc_causal") < key("auc"));
+    let _ = std::fs::remove_dir_all(&d);
+}

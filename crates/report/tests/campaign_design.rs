@@ -228,7 +228,7 @@ fn campaign_bad_input_errors_name_the_file_and_field() {
     std::fs::write(dir.join("campaign.json"), bad).unwrap();
     let err = render_campaign(&dir).unwrap_err().to_string();
     assert!(
-        err.contains("campaign.json") && err.contains("`groups[0].detection.lo`"),
+        err.contains("campaign.json") && err.contains("`groups[0].causal_detection.lo`"),
         "{err}"
     );
 

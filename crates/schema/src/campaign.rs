@@ -212,7 +212,10 @@ impl Distribution {
     }
 }
 
-/// Statistics of one group of cases.
+/// Statistics of one group of cases: the causal figures first (an alarm before the causal bound
+/// is a false alarm, the run then not detected), then the false alarms and the operating point,
+/// then the paper's view, kept for comparison (the first alarm at or after the effective time,
+/// earlier alarms ignored), then the traffic impact.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroupStats {
     /// The group's name: `axis=value` pairs joined by ", " (`all` without `group_by`); the same
@@ -226,27 +229,19 @@ pub struct GroupStats {
     pub failed: usize,
     /// Cases whose attack never changed the command (excluded from detection).
     pub not_effective: usize,
-    /// Detected attacks (scenario's rule) among the effective ones, Wilson 95 %.
-    pub detection: Rate,
-    /// Missed attacks.
-    pub misses: u64,
-    /// Detection delays [s].
-    pub delay_s: Option<Distribution>,
-    /// Delays of the first causal alarm [s].
+    /// Causal detections (scenario's rule) among the effective attacks: a first alarm at or
+    /// after the causal bound and none after the warm-up before it.
+    #[serde(default)]
+    pub causal_detection: Option<Rate>,
+    /// Delays of the first causal alarm after the effective time [s].
     pub causal_delay_s: Option<Distribution>,
-    /// Per run: distinct twins with any alarm after warm-up.
-    pub false_alarm_per_run: Rate,
-    /// Per output sample after warm-up in the twins (samples autocorrelated: the interval is
-    /// optimistic).
-    pub false_alarm_per_sample: Rate,
-    /// Attacked runs with an alarm before the effective time.
-    pub attacked_early_alarm: Rate,
-    /// Extra vehicle-hours of the attack over the twin.
-    pub extra_vehicle_hours: Option<Distribution>,
-    /// Largest ramp queue of the attacked runs [veh].
-    pub max_queue_veh: Option<Distribution>,
-    /// AUC of this group's ROC (threshold rule on r).
-    pub auc: Option<f64>,
+    /// The measured causal bound after the effective time, `earliest_visible_s - effective_s`
+    /// [s].
+    #[serde(default)]
+    pub causal_bound_s: Option<Distribution>,
+    /// Causally detected runs whose hypothesis names the applied law.
+    #[serde(default)]
+    pub isolation: Option<Rate>,
     /// AUC of this group's causal ROC (an alarm before the bound is a false alarm).
     #[serde(default)]
     pub auc_causal: Option<f64>,
@@ -254,19 +249,31 @@ pub struct GroupStats {
     /// sensing).
     #[serde(default)]
     pub transport_time_s: Vec<f64>,
-    /// The measured causal bound after the effective time, `earliest_visible_s - effective_s`
-    /// [s].
-    #[serde(default)]
-    pub causal_bound_s: Option<Distribution>,
-    /// Causal detections (scenario's rule) among the effective attacks.
-    #[serde(default)]
-    pub causal_detection: Option<Rate>,
-    /// Causally detected runs whose hypothesis names the applied law.
-    #[serde(default)]
-    pub isolation: Option<Rate>,
+    /// Per run: distinct twins with any alarm after warm-up.
+    pub false_alarm_per_run: Rate,
+    /// Per output sample after warm-up in the twins (samples autocorrelated: the interval is
+    /// optimistic).
+    pub false_alarm_per_sample: Rate,
     /// The group at the campaign's calibrated operating point.
     #[serde(default)]
     pub operating_point: Option<OperatingPoint>,
+    /// The paper's view: detected attacks (scenario's rule) among the effective ones, Wilson
+    /// 95 %, counting the first alarm at or after the effective time (an alarm before the causal
+    /// bound counts as a detection here).
+    pub detection: Rate,
+    /// The paper's view: missed attacks.
+    pub misses: u64,
+    /// The paper's view: detection delays after the effective time [s].
+    pub delay_s: Option<Distribution>,
+    /// Attacked runs with an alarm before the effective time.
+    pub attacked_early_alarm: Rate,
+    /// The paper's view: AUC of this group's ROC (threshold rule on r, any alarm after the
+    /// effective time a detection).
+    pub auc: Option<f64>,
+    /// Extra vehicle-hours of the attack over the twin.
+    pub extra_vehicle_hours: Option<Distribution>,
+    /// Largest ramp queue of the attacked runs [veh].
+    pub max_queue_veh: Option<Distribution>,
 }
 
 /// Detection at a threshold calibrated on held-out nominal twins for a per-run false-alarm
@@ -349,15 +356,15 @@ pub struct CampaignReport {
     pub groups: Vec<GroupStats>,
     /// What the ROC means.
     pub roc_rule: String,
-    /// ROC points over the whole campaign.
-    pub roc: Vec<RocPoint>,
-    /// Its area.
-    pub auc: Option<f64>,
-    /// Area of the causal ROC.
+    /// Area of the causal ROC (an alarm before the causal bound is a false alarm).
     pub auc_causal: Option<f64>,
     /// Area of the window-matched ROC (each twin over its attacked run's window: equal-length
     /// windows, so a detector that does not react scores 0.5).
     pub auc_window: Option<f64>,
+    /// The paper's view: the area of the ROC that counts any alarm after the effective time.
+    pub auc: Option<f64>,
+    /// ROC points over the whole campaign.
+    pub roc: Vec<RocPoint>,
     /// The held-out calibration of the operating point, per twin shape.
     #[serde(default)]
     pub calibration: Vec<CampaignCalibration>,

@@ -1,15 +1,7 @@
-//! The exit-code table (README.md, "Exit codes") and the one function that applies it,
-//! [`exit`]:
-//!
-//! | code | meaning |
-//! |---|---|
-//! | 0 | ran (whatever the traffic or the detector did; a monitor read its feed to the end) |
-//! | 1 | numerical breakdown |
-//! | 2 | bad input: a value, an option, a scenario, a data file's content, a directory that holds something else, a lock held by another writer |
-//! | 3 | a file or directory that cannot be read or written (missing, a directory where a file is expected, permissions, a full disk), standard output included |
-//! | 141 | standard output closed by its reader (`rampguard presets fdi \| head -1`): ends quietly, as a process killed by SIGPIPE |
-//!
-//! Every failure is a [`Failure`] of one [`Code`]; the commands never choose a number.
+//! The exit-code table of README.md ("Exit codes": 0 ran, 1 numerical breakdown, 2 bad input,
+//! 3 a file or directory that cannot be read or written, 141 standard output closed by its
+//! reader) and the one function that applies it, [`exit`]. Every failure is a [`Failure`] of
+//! one [`Code`]; the commands never choose a number.
 
 use std::io;
 use std::process::ExitCode;

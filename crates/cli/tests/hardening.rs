@@ -84,6 +84,23 @@ fn a_closed_pipe_is_quiet_and_a_full_stdout_is_exit_3() {
             stderr(&o)
         );
     }
+    // the monitor and the replay: the same
+    assert_eq!(run_into(&dir, &["--force"]).status.code(), Some(0));
+    let feed = dir.join("inputs.jsonl").display().to_string();
+    let mut monitor = vec!["monitor", "fdi", "--every", "--input", &feed];
+    monitor.extend(FAST);
+    for args in [monitor, vec!["replay", &out]] {
+        let o = bin().args(&args).stdout(closed()).output().unwrap();
+        assert_eq!(o.status.code(), Some(141), "{args:?}: {}", stderr(&o));
+        assert!(
+            !stderr(&o).contains("error") && !stderr(&o).contains("panicked"),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+        let full = std::fs::File::create("/dev/full").unwrap();
+        let o = bin().args(&args).stdout(full).output().unwrap();
+        assert_eq!(o.status.code(), Some(3), "{args:?}: {}", stderr(&o));
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

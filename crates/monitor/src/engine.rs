@@ -50,8 +50,9 @@ pub const MAX_T_PERIODS: f64 = 1_099_511_627_776.0;
 /// How the monitor treats its feed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MonitorSettings {
-    /// Longest gap between records filled by holding the previous one [s]; a longer gap resets
-    /// the detector. At least two loop periods. Default [`DEFAULT_MAX_GAP_S`].
+    /// Longest gap between records filled by holding the previous one, in seconds; a record
+    /// further off the feed's clock waits for the next records (refused, or a reset when
+    /// [`RESET_CONFIRM`] confirm it). At least two loop periods. Default [`DEFAULT_MAX_GAP_S`].
     pub max_gap_s: f64,
     /// The seed of a seeded detector (`--seed`); `None`: the header's, else the scenario's.
     pub seed: Option<u64>,

@@ -28,8 +28,9 @@ pub struct MonitorArgs {
     /// changes.
     #[arg(long)]
     pub every: bool,
-    /// Longest gap between records filled by holding the previous record (seconds); a longer gap
-    /// restarts the detector.
+    /// Longest gap between records filled by holding the previous record (seconds); a record
+    /// further off the feed's clock is refused, unless the records after it confirm a new clock
+    /// (then the detector restarts).
     #[arg(long, default_value_t = rampguard_monitor::DEFAULT_MAX_GAP_S, value_name = "SECONDS")]
     pub max_gap: f64,
 }

@@ -252,20 +252,7 @@ fn two_runs_on_one_new_directory_never_mix() {
 fn a_failed_write_leaves_no_half_written_run() {
     let dir = tmp_dir("full");
     assert_eq!(run_into(&dir, &[]).status.code(), Some(0));
-    let before: Vec<(String, Vec<u8>)> = {
-        let mut v: Vec<_> = std::fs::read_dir(&dir)
-            .unwrap()
-            .map(|e| e.unwrap())
-            .map(|e| {
-                (
-                    e.file_name().to_string_lossy().into_owned(),
-                    std::fs::read(e.path()).unwrap_or_default(),
-                )
-            })
-            .collect();
-        v.sort();
-        v
-    };
+    let before = listing(&dir);
     // fields.csv is the largest file: a 64 KiB limit fails it after the small ones
     let script = format!(
         "trap '' XFSZ; ulimit -f 64; exec {} run fdi --no-plots --seed 9 --out {} {}",
@@ -276,25 +263,28 @@ fn a_failed_write_leaves_no_half_written_run() {
     let o = Command::new("sh").args(["-c", &script]).output().unwrap();
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     assert!(stderr(&o).contains("left as it was"), "{}", stderr(&o));
-    let after: Vec<(String, Vec<u8>)> = {
-        let mut v: Vec<_> = std::fs::read_dir(&dir)
-            .unwrap()
-            .map(|e| e.unwrap())
-            .map(|e| {
-                (
-                    e.file_name().to_string_lossy().into_owned(),
-                    std::fs::read(e.path()).unwrap_or_default(),
-                )
-            })
-            .collect();
-        v.sort();
-        v
-    };
     assert_eq!(
-        after, before,
+        listing(&dir),
+        before,
         "the earlier run, byte for byte, and nothing else"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every entry of `dir` with its bytes (a directory's: none), sorted.
+fn listing(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .map(|e| {
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap_or_default(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
 }
 
 /// A scenario name decides where a run without `--out` writes: it must be a plain file name.

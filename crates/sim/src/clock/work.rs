@@ -239,67 +239,59 @@ pub struct Driver {
     reset: fn(&mut Scenario),
 }
 
-fn opt(v: Option<f64>) -> String {
-    v.map_or_else(|| "(absent)".to_string(), num)
+/// A value as error text: a float as its shortest round-trip text (`1e-300`), an integer as
+/// it is, an absent option as `(absent)`.
+trait Text {
+    fn text(&self) -> String;
 }
 
-const T_END: Driver = Driver {
-    path: "numerics.t_end",
-    value: |s| num(s.numerics.t_end),
-    reset: |s| s.numerics.t_end = crate::NumericsSettings::default().t_end,
-};
-const NUMERICS_DX: Driver = Driver {
-    path: "numerics.dx",
-    value: |s| num(s.numerics.dx),
-    reset: |s| s.numerics.dx = crate::NumericsSettings::default().dx,
-};
-const NUMERICS_CFL: Driver = Driver {
-    path: "numerics.cfl",
-    value: |s| num(s.numerics.cfl),
-    reset: |s| s.numerics.cfl = crate::NumericsSettings::default().cfl,
-};
-const NUMERICS_DT: Driver = Driver {
-    path: "numerics.dt",
-    value: |s| opt(s.numerics.dt),
-    reset: |s| s.numerics.dt = None,
-};
-const SAMPLE_DT: Driver = Driver {
-    path: "numerics.sample_dt",
-    value: |s| opt(s.numerics.sample_dt),
-    reset: |s| s.numerics.sample_dt = None,
-};
-const OUTPUT_DT: Driver = Driver {
-    path: "output.dt",
-    value: |s| num(s.output.dt),
-    reset: |s| s.output.dt = crate::OutputSettings::default().dt,
-};
-const FIELDS_DT: Driver = Driver {
-    path: "output.fields_dt",
-    value: |s| num(s.output.fields_dt),
-    reset: |s| s.output.fields_dt = crate::OutputSettings::default().fields_dt,
-};
-const FIELDS_DX: Driver = Driver {
-    path: "output.fields_dx",
-    value: |s| num(s.output.fields_dx),
-    reset: |s| s.output.fields_dx = crate::OutputSettings::default().fields_dx,
-};
-const WINDOW_S: Driver = Driver {
-    path: "decision.window_s",
-    value: |s| num(s.decision.window_s),
-    reset: |s| s.decision.window_s = rampguard_detect::DecisionSettings::default().window_s,
-};
+impl Text for f64 {
+    fn text(&self) -> String {
+        num(*self)
+    }
+}
+
+impl Text for u32 {
+    fn text(&self) -> String {
+        self.to_string()
+    }
+}
+
+impl Text for Option<f64> {
+    fn text(&self) -> String {
+        self.map_or_else(|| "(absent)".to_string(), num)
+    }
+}
+
+/// The [`Driver`] of the scenario field at `path` (`$($f).+` its Rust path), reset to the
+/// default scenario's value.
+macro_rules! driver {
+    ($path:expr, $($f:ident).+) => {
+        Driver {
+            path: $path,
+            value: |s| Text::text(&s.$($f).+),
+            reset: |s| s.$($f).+ = Scenario::default().$($f).+,
+        }
+    };
+}
+
+const T_END: Driver = driver!("numerics.t_end", numerics.t_end);
+const NUMERICS_DX: Driver = driver!("numerics.dx", numerics.dx);
+const NUMERICS_CFL: Driver = driver!("numerics.cfl", numerics.cfl);
+const NUMERICS_DT: Driver = driver!("numerics.dt", numerics.dt);
+const SAMPLE_DT: Driver = driver!("numerics.sample_dt", numerics.sample_dt);
+const OUTPUT_DT: Driver = driver!("output.dt", output.dt);
+const FIELDS_DT: Driver = driver!("output.fields_dt", output.fields_dt);
+const FIELDS_DX: Driver = driver!("output.fields_dx", output.fields_dx);
+const WINDOW_S: Driver = driver!("decision.window_s", decision.window_s);
 
 /// A `[detector.nonlinear]` field that the bank's work depends on.
 macro_rules! nonlinear {
     ($field:ident) => {
-        Driver {
-            path: concat!("detector.nonlinear.", stringify!($field)),
-            // Debug: shortest round-trip text of a float (`1e-300`), an integer as it is
-            value: |s| format!("{:?}", s.detector.nonlinear.$field),
-            reset: |s| {
-                s.detector.nonlinear.$field = rampguard_detect::NonlinearSettings::default().$field
-            },
-        }
+        driver!(
+            concat!("detector.nonlinear.", stringify!($field)),
+            detector.nonlinear.$field
+        )
     };
 }
 
@@ -308,11 +300,7 @@ macro_rules! nonlinear {
 fn cell_update_fields(scenario: &Scenario) -> Vec<Driver> {
     let mut v = vec![NUMERICS_DX, T_END, NUMERICS_CFL, NUMERICS_DT, SAMPLE_DT];
     match scenario.detector.kind {
-        DetectorKind::Backstepping => v.push(Driver {
-            path: "detector.dx",
-            value: |s| num(s.detector.resolved_dx(s.numerics.dx)),
-            reset: |s| s.detector.dx = None,
-        }),
+        DetectorKind::Backstepping => v.push(driver!("detector.dx", detector.dx)),
         DetectorKind::Nonlinear => v.extend([
             nonlinear!(dx),
             nonlinear!(cfl),

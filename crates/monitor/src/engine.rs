@@ -416,10 +416,15 @@ impl Monitor {
                     rec.t
                 ),
             );
-            self.counts.refused += 1;
-            *self.counts.errors.entry(kind.name()).or_default() += 1;
-            self.late.push((line, r));
+            self.refuse_late(line, r);
         }
+    }
+
+    /// Counts `refusal` of input line `line`, decided by a later line.
+    fn refuse_late(&mut self, line: u64, refusal: Refusal) {
+        self.counts.refused += 1;
+        *self.counts.errors.entry(refusal.kind.name()).or_default() += 1;
+        self.late.push((line, refusal));
     }
 
     /// Accepts the record in the parser: checks (no state changes before they pass), then the
@@ -476,15 +481,21 @@ impl Monitor {
         self.counts.resets += 1;
         self.last = None;
         let mut out = Vec::with_capacity(pending.len());
-        let mut first = true;
-        for (r, l) in pending {
-            if first {
-                let mut d = self.feed_record(&r, l)?;
-                d.gap_s = Some(r.t - last_t);
-                out.push(d);
-                first = false;
+        for (i, (r, l)) in pending.into_iter().enumerate() {
+            let fed = if i == 0 {
+                let gap = r.t - last_t;
+                self.feed_record(&r, l).map(|mut d| {
+                    d.gap_s = Some(gap);
+                    vec![d]
+                })
             } else {
-                out.extend(self.in_clock(r, l)?);
+                self.in_clock(r, l)
+            };
+            // a record the detector broke down on is refused under its own line; the next one
+            // starts the detector again
+            match fed {
+                Ok(d) => out.extend(d),
+                Err(refusal) => self.refuse_late(l, refusal),
             }
         }
         Ok(out)

@@ -130,6 +130,18 @@ fn exit_codes_follow_the_table() {
         (vec!["monitor", "fdi", "--input", &missing], 3, "--input"),
         (vec!["monitor", "fdi", "--input", &d], 3, "directory"),
         (vec!["replay", &missing], 3, "inputs.jsonl"),
+        (
+            vec!["run", "no/such/scenario.toml"],
+            3,
+            "no/such/scenario.toml",
+        ),
+        (vec!["check", &d], 3, "cannot read"),
+        (
+            vec!["campaign", "no/such/campaign.toml", "--out", &d],
+            3,
+            "no/such",
+        ),
+        (vec!["run", "no-such-preset"], 2, "neither a preset"),
     ] {
         let o = bin().args(&args).output().unwrap();
         assert_eq!(o.status.code(), Some(code), "{args:?}: {}", stderr(&o));

@@ -212,6 +212,11 @@ fn load_accepts_a_file_path_and_lists_presets_otherwise() {
         assert!(msg.contains(name), "{msg}");
     }
     assert!(matches!(e, ScenarioError::UnknownSpec { .. }));
+    // a path that cannot be read is an I/O failure, not a bad name
+    for path in ["no/such/file.toml", "missing.toml", "/"] {
+        let e = Scenario::load(path).unwrap_err();
+        assert!(matches!(e, ScenarioError::Io { .. }), "{path}: {e:?}");
+    }
 }
 
 #[test]

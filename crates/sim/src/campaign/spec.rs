@@ -131,13 +131,18 @@ fn resolve_text(spec: &str, dir: Option<&Path>) -> Result<(String, String), Camp
     std::fs::read_to_string(&p)
         .map(|t| (p.display().to_string(), t))
         .map_err(|e| {
-            bad(
-                "base",
-                format!(
-                    "`{spec}` is neither a preset ({}) nor a readable file: {e}",
-                    crate::presets::names().join(", ")
-                ),
-            )
+            if looks_like_file {
+                // a path that cannot be read (missing, a directory): an I/O failure
+                io_err("read", &p, e)
+            } else {
+                bad(
+                    "base",
+                    format!(
+                        "`{spec}` is neither a preset ({}) nor a readable file: {e}",
+                        crate::presets::names().join(", ")
+                    ),
+                )
+            }
         })
 }
 

@@ -42,9 +42,9 @@ impl Scenario {
 
     /// Loads a preset by name or a scenario file by path.
     ///
-    /// A spec ending in `.toml` or containing a path separator is a file; otherwise a preset of
-    /// that name wins over a file of that name. Neither: [`ScenarioError::UnknownSpec`] lists
-    /// the presets.
+    /// A spec ending in `.toml` or containing a path separator is a file (one that cannot be
+    /// read is [`ScenarioError::Io`]); otherwise a preset of that name wins over a file of that
+    /// name. Neither: [`ScenarioError::UnknownSpec`] lists the presets.
     pub fn load(spec: &str) -> Result<Scenario, ScenarioError> {
         let (origin, text) = resolve(spec)?;
         parse_from(&text, &origin)
@@ -240,7 +240,8 @@ pub fn resolve(spec: &str) -> Result<(String, Cow<'static, str>), ScenarioError>
         return Ok((format!("preset `{spec}`"), text.into()));
     }
     let path = std::path::Path::new(spec);
-    if path.is_file() {
+    if path.is_file() || looks_like_file {
+        // a path that cannot be read (missing, a directory) is an I/O failure, not a bad name
         return std::fs::read_to_string(path)
             .map(|t| (spec.to_string(), t.into()))
             .map_err(|e| ScenarioError::Io {

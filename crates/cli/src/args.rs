@@ -23,6 +23,9 @@ pub enum Command {
     Run(RunArgs),
     /// The closed loop without detectors (preset name or TOML file); writes the outputs.
     Simulate(SimulateArgs),
+    /// Validate a scenario (preset or file, with `--set`) and print it resolved, every key with
+    /// its value and the defaults in place, without running it; exit 2 when it is invalid.
+    Check(CheckArgs),
     /// List the presets, or print one as TOML that runs unchanged.
     Presets {
         /// Preset to print.
@@ -136,6 +139,15 @@ pub struct RunArgs {
     /// Replace the outputs of another scenario in --out (what a run writes is cleared first).
     #[arg(long)]
     pub force: bool,
+}
+
+#[derive(Args)]
+pub struct CheckArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Apply the decision rule, threshold and parameters of a calibration.json first.
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
 }
 
 #[derive(Args)]

@@ -12,7 +12,9 @@
 //! - [`uncertainty`]: the uncertainty settings, the random draws (one `ChaCha8Rng` stream per
 //!   source) and the processes they drive; [`sensors`]: the sensors and their noise;
 //!   [`schedule`]: the true mode over time.
-//! - [`output`]: `summary.json`, `timeseries.csv`, `fields.csv`, `scenario.toml`.
+//! - [`output`]: `summary.json`, `timeseries.csv`, `fields.csv`, `scenario.toml`, and the run
+//!   directory ([`RunDir`]); [`fsio`]: output directories shared by processes (a lock per
+//!   directory, atomic writes, staging).
 //! - [`overrides`] (in [`scenario`]): `--set path=value` on the TOML tree; [`presets`]: the
 //!   embedded presets.
 //! - [`validate`]: every rule of a scenario, one module per section.
@@ -26,6 +28,7 @@ pub mod calibrate;
 pub mod campaign;
 pub mod causal;
 pub mod clock;
+pub mod fsio;
 pub mod knowledge;
 pub mod output;
 pub mod presets;
@@ -40,8 +43,9 @@ pub mod uncertainty;
 pub mod validate;
 
 pub use clock::Clock;
+pub use fsio::{DirLock, LockError};
 pub use knowledge::{Knowledge, Operator, knowledge};
-pub use output::{RunDirError, prepare_run_dir, write_outputs};
+pub use output::{RunDir, RunDirError, write_outputs};
 pub use presets::DEFAULT_PRESET;
 pub use rampguard_attack::{AttackKind, AttackSettings};
 pub use rampguard_control::{ControlSettings, SupervisorSettings};

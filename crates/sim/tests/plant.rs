@@ -219,9 +219,7 @@ fn sensor_faults_act_on_the_measured_readings_only() {
         sim.recorder().0.clone()
     };
     let healthy = run_with("{ kind = \"bias\", start_s = 1000.0, value = 0.5 }");
-    let at = |rows: &[Row], t: f64| {
-        rows.iter().position(|r| r.0 >= t - 1e-9).unwrap()
-    };
+    let at = |rows: &[Row], t: f64| rows.iter().position(|r| r.0 >= t - 1e-9).unwrap();
     let k20 = at(&healthy, 20.0);
     // stuck: from 20 s, the readings of the last sample before it
     let stuck = run_with("{ kind = \"stuck\", start_s = 20.0 }");

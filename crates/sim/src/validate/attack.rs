@@ -10,12 +10,13 @@ use crate::scenario::Scenario;
 pub(super) fn check(s: &Scenario, p: &mut Problems, f: &Facts) {
     let (t_end, n_modes) = (f.t_end, f.constants.len() as u32);
     let a = &s.attack;
-    if a.kind == AttackKind::None {
-        return; // every other key is ignored
-    }
+    // every key given is checked (its own rules), whether the kind uses it or not
     let errors = a.validate("attack", n_modes);
     let onset_ok = !errors.iter().any(|e| e.path == "attack.onset_s");
     p.add(errors);
+    if a.kind == AttackKind::None {
+        return; // the rules against the run's clock and schedule concern an attack only
+    }
     let onset = a.onset_s.filter(|_| onset_ok);
     if let (Some(on), Some(te)) = (onset, t_end)
         && on >= te

@@ -4,7 +4,7 @@
 use rampguard_detect::DetectorKind;
 use rampguard_model::Quantity;
 
-use super::{Facts, Problems, check_grid};
+use super::{ARZ_MIN_CELLS, Facts, Problems, check_grid};
 use crate::scenario::Scenario;
 
 pub(super) fn check(s: &Scenario, p: &mut Problems, f: &Facts) {
@@ -17,7 +17,11 @@ pub(super) fn check(s: &Scenario, p: &mut Problems, f: &Facts) {
         && ddx_ok
         && length_ok
     {
-        check_grid(p, "detector.dx", ddx, length);
+        check_grid(p, "detector.dx", ddx, length, 1);
+    }
+    let nl_dx = d.nonlinear.dx;
+    if length_ok && nl_dx.is_finite() && nl_dx > 0.0 {
+        check_grid(p, "detector.nonlinear.dx", nl_dx, length, ARZ_MIN_CELLS);
     }
     if d.kind == DetectorKind::Backstepping
         && !s.sensors.is_empty()

@@ -18,14 +18,17 @@ mod schedule;
 mod sensors;
 mod uncertainty;
 
-use rampguard_model::ModeConstants;
 use rampguard_model::field::{FieldError, num};
+use rampguard_model::{Grid, ModeConstants};
 
 use crate::clock::{Clock, MAX_CELLS, Work};
 use crate::scenario::{Scenario, Warning};
 
 /// Tolerance on `|V(rho*) - v*|` below which a mode counts as an equilibrium [m/s].
 pub const EQUILIBRIUM_TOLERANCE: f64 = 1e-9;
+
+/// Fewest cells of an ARZ grid: `rampguard_model::ArzPlant::new` refuses fewer.
+pub(crate) const ARZ_MIN_CELLS: usize = 4;
 
 /// Largest mainline demand accepted, as a multiple of the mode's capacity.
 pub const MAX_DEMAND_OVER_CAPACITY: f64 = 1.5;
@@ -155,8 +158,10 @@ impl Scenario {
     }
 }
 
-/// Cell size `dx` (already finite > 0) against the segment: `dx <= L`, `L/dx <= 1e5`.
-fn check_grid(p: &mut Problems, path: &str, dx: f64, length: f64) -> bool {
+/// Cell size `dx` (already finite > 0) against the segment: `dx <= L`, `L/dx <= 1e5`, and at
+/// least `min_cells` cells of the grid it gives ([`Grid::with_dx`]: `round(L/dx)`; an ARZ
+/// grid, the plant's or the nonlinear bank's, needs 4).
+fn check_grid(p: &mut Problems, path: &str, dx: f64, length: f64, min_cells: usize) -> bool {
     if dx > length {
         p.err(
             path,
@@ -171,6 +176,19 @@ fn check_grid(p: &mut Problems, path: &str, dx: f64, length: f64) -> bool {
             path,
             num(dx),
             format!("gives {cells:.3e} cells (segment.length / dx), more than {MAX_CELLS:e}"),
+        );
+        return false;
+    }
+    let n = Grid::with_dx(length, dx).n;
+    if n < min_cells {
+        p.err(
+            path,
+            num(dx),
+            format!(
+                "gives {n} cells (round(segment.length / dx)), fewer than the {min_cells} the \
+                 model needs: at most {} m",
+                num(length / (min_cells as f64 - 0.5))
+            ),
         );
         return false;
     }

@@ -11,6 +11,8 @@ use crate::scenario::Scenario;
 /// Fills `f.length_ok`, `f.rho_max_ok`, `f.seg_ok` and `f.constants` (each mode's constants at
 /// its nominal `v_f`, `None` where the mode is invalid).
 pub(super) fn check(s: &Scenario, p: &mut Problems, f: &mut Facts) {
+    p.errors
+        .extend(crate::scenario::plain_name_error("name", &s.name));
     let seg_errors = s.segment.validate("segment");
     f.length_ok = !seg_errors.iter().any(|e| e.path == "segment.length");
     f.rho_max_ok = !seg_errors.iter().any(|e| e.path == "segment.rho_max");

@@ -1,6 +1,6 @@
 //! `[numerics]`: its own rules, then the cell size against the segment.
 
-use super::{Facts, Problems, check_grid};
+use super::{ARZ_MIN_CELLS, Facts, Problems, check_grid};
 use crate::scenario::Scenario;
 use rampguard_model::field::join;
 
@@ -16,6 +16,6 @@ pub(super) fn check(s: &Scenario, p: &mut Problems, f: &mut Facts) {
     f.dx_ok = !bad("dx");
     f.numerics_ok = p.add(num_errors.clone());
     if f.dx_ok && f.length_ok {
-        f.dx_ok = check_grid(p, "numerics.dx", n.dx, length);
+        f.dx_ok = check_grid(p, "numerics.dx", n.dx, length, ARZ_MIN_CELLS);
     }
 }

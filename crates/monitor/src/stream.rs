@@ -28,7 +28,7 @@ pub enum StreamError {
     Write(io::Error),
 }
 
-/// Longest line read [bytes]; a longer one is refused (`too_long`) and skipped.
+/// Longest line read \[bytes\]; a longer one is refused (`too_long`) and skipped.
 pub const MAX_LINE_BYTES: usize = 1 << 20;
 
 /// What one read gave.

@@ -21,17 +21,17 @@ pub struct CaseRecord {
     pub error: Option<String>,
     /// Attack kind of the attacked run.
     pub attack: String,
-    /// First time the delivered command differed [s].
+    /// First time the delivered command differed \[s\].
     pub effective_s: Option<f64>,
     /// The scenario's rule detected the attack.
     pub detected: bool,
-    /// First alarm at or after the effective time [s].
+    /// First alarm at or after the effective time \[s\].
     pub first_alarm_s: Option<f64>,
-    /// Its delay [s].
+    /// Its delay \[s\].
     pub delay_s: Option<f64>,
-    /// First alarm after `earliest_visible_s` [s].
+    /// First alarm after `earliest_visible_s` \[s\].
     pub first_causal_alarm_s: Option<f64>,
-    /// `first_causal_alarm_s - effective_s` [s].
+    /// `first_causal_alarm_s - effective_s` \[s\].
     pub causal_delay_s: Option<f64>,
     /// Alarms of the attacked run after warm-up and before the effective time.
     pub false_alarms: usize,
@@ -52,17 +52,17 @@ pub struct CaseRecord {
     pub attacked_max_r_causal: Option<f64>,
     /// Attacked minus twin total vehicle-hours.
     pub extra_vehicle_hours: Option<f64>,
-    /// Largest ramp queue of the attacked run [veh].
+    /// Largest ramp queue of the attacked run \[veh\].
     pub max_queue_veh: Option<f64>,
-    /// Largest ramp queue of the twin [veh].
+    /// Largest ramp queue of the twin \[veh\].
     pub twin_max_queue_veh: Option<f64>,
     /// Larger relative conservation error of the two runs.
     pub conservation_error: Option<f64>,
     /// The causal bound: the first time a sensor's noise-free reading departed from the twin's by
-    /// more than 0.1 % [s].
+    /// more than 0.1 % \[s\].
     #[serde(default)]
     pub earliest_visible_s: Option<f64>,
-    /// `x_s/v*` of the scheduled mode at the effective time (a reference) [s].
+    /// `x_s/v*` of the scheduled mode at the effective time (a reference) \[s\].
     #[serde(default)]
     pub nominal_transport_s: Option<f64>,
     /// Max of `r` over `[warm-up, earliest_visible_s)` in the attacked run: at a threshold below
@@ -88,10 +88,10 @@ pub struct CaseRecord {
     /// At the campaign's calibrated operating point: detected causally.
     #[serde(default)]
     pub op_detected: Option<bool>,
-    /// At the operating point: the first alarm minus the effective time [s].
+    /// At the operating point: the first alarm minus the effective time \[s\].
     #[serde(default)]
     pub op_delay_s: Option<f64>,
-    /// At the operating point: the first alarm minus the causal bound [s].
+    /// At the operating point: the first alarm minus the causal bound \[s\].
     #[serde(default)]
     pub op_delay_after_bound_s: Option<f64>,
     /// At the operating point, whether the hypothesis named at the first causal alarm is the
@@ -101,7 +101,7 @@ pub struct CaseRecord {
     /// At the operating point: the twin alarmed after warm-up.
     #[serde(default)]
     pub op_twin_alarm: Option<bool>,
-    /// Wall time of the case (not deterministic) [s].
+    /// Wall time of the case (not deterministic) \[s\].
     pub wall_s: f64,
     /// The spec hash of the campaign that wrote the line (see [`SpecFile::spec_hash`]; absent
     /// in lines of older versions).
@@ -119,7 +119,7 @@ pub struct Timings {
     pub cases: usize,
     /// Simulations built (twins + attacked runs; a fork counts as one).
     pub simulations: usize,
-    /// Wall time of running the cases [s].
+    /// Wall time of running the cases \[s\].
     pub wall_s: f64,
     /// `cases / wall_s`.
     pub cases_per_second: f64,
@@ -233,10 +233,10 @@ pub struct GroupStats {
     /// after the causal bound and none after the warm-up before it.
     #[serde(default)]
     pub causal_detection: Option<Rate>,
-    /// Delays of the first causal alarm after the effective time [s].
+    /// Delays of the first causal alarm after the effective time \[s\].
     pub causal_delay_s: Option<Distribution>,
     /// The measured causal bound after the effective time, `earliest_visible_s - effective_s`
-    /// [s].
+    /// \[s\].
     #[serde(default)]
     pub causal_bound_s: Option<Distribution>,
     /// Causally detected runs whose hypothesis names the applied law.
@@ -245,7 +245,7 @@ pub struct GroupStats {
     /// AUC of this group's causal ROC (an alarm before the bound is a false alarm).
     #[serde(default)]
     pub auc_causal: Option<f64>,
-    /// Distinct `x_s/v*` references of the group's cases [s] (the L/v* column for outlet-only
+    /// Distinct `x_s/v*` references of the group's cases \[s\] (the L/v* column for outlet-only
     /// sensing).
     #[serde(default)]
     pub transport_time_s: Vec<f64>,
@@ -263,7 +263,7 @@ pub struct GroupStats {
     pub detection: Rate,
     /// The paper's view: missed attacks.
     pub misses: u64,
-    /// The paper's view: detection delays after the effective time [s].
+    /// The paper's view: detection delays after the effective time \[s\].
     pub delay_s: Option<Distribution>,
     /// Attacked runs with an alarm before the effective time.
     pub attacked_early_alarm: Rate,
@@ -272,7 +272,7 @@ pub struct GroupStats {
     pub auc: Option<f64>,
     /// Extra vehicle-hours of the attack over the twin.
     pub extra_vehicle_hours: Option<Distribution>,
-    /// Largest ramp queue of the attacked runs [veh].
+    /// Largest ramp queue of the attacked runs \[veh\].
     pub max_queue_veh: Option<Distribution>,
 }
 
@@ -293,9 +293,9 @@ pub struct OperatingPoint {
     /// law the meter applied (Wilson 95 %).
     #[serde(default)]
     pub isolation: Option<Rate>,
-    /// First alarm minus the effective time [s].
+    /// First alarm minus the effective time \[s\].
     pub delay_s: Option<Distribution>,
-    /// First alarm minus the causal bound [s].
+    /// First alarm minus the causal bound \[s\].
     pub delay_after_bound_s: Option<Distribution>,
 }
 

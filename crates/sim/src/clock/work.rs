@@ -106,7 +106,7 @@ impl Work {
         self.plant_cell_updates + self.detector_cell_updates
     }
 
-    /// The counts above `limits`, each naming the field that drives it ([`blame()`]) and the
+    /// The counts above `limits`, each naming the field that drives it (`blame`) and the
     /// limit to raise.
     pub fn check(&self, scenario: &Scenario, limits: &LimitsSettings) -> Vec<FieldError> {
         let mut errors = Vec::new();

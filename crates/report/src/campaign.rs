@@ -173,6 +173,7 @@ fn roc(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
         markers: Vec::new(),
         integer_y: false,
         x_categories: Vec::new(),
+        ..Default::default()
     };
     let title = "ROC of the campaign";
     out.write("roc", title, PlotFormat::Svg, (1000, 1000), |tg| {
@@ -319,6 +320,7 @@ fn delay_histogram(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
             markers: Vec::new(),
             integer_y: true,
             x_categories: Vec::new(),
+            ..Default::default()
         });
     }
     let ph = 400;
@@ -423,6 +425,7 @@ fn rates(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
             markers: Vec::new(),
             integer_y: false,
             x_categories: cats.clone(),
+            ..Default::default()
         });
     }
     let ph = 420;

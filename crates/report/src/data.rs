@@ -103,18 +103,16 @@ impl Table {
         })
     }
 
-    /// The `zeta_1..zeta_m` columns in order of j.
-    pub fn zetas(&self) -> Vec<(usize, &[f64])> {
-        let mut z: Vec<(usize, &[f64])> = self
-            .headers
+    /// The columns whose header starts with `prefix`, in file order, each with the rest of its
+    /// header (`zeta_` gives `("1", zeta_1)`, ...; `llr_` gives `("mode1", llr_mode1)`, ...).
+    pub fn prefixed(&self, prefix: &str) -> Vec<(&str, &[f64])> {
+        self.headers
             .iter()
             .filter_map(|h| {
-                let j = h.strip_prefix("zeta_")?.parse::<usize>().ok()?;
-                Some((j, self.columns[h].as_slice()))
+                let rest = h.strip_prefix(prefix)?;
+                Some((rest, self.columns[h].as_slice()))
             })
-            .collect();
-        z.sort_by_key(|(j, _)| *j);
-        z
+            .collect()
     }
 }
 

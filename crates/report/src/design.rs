@@ -220,6 +220,7 @@ fn root_locus(d: &DesignReport, out: &mut Output) -> Result<(), ReportError> {
             markers: Vec::new(),
             integer_y: false,
             x_categories: Vec::new(),
+            ..Default::default()
         });
     }
     let ph = 420;

@@ -8,6 +8,7 @@ use rampguard_schema::{DetectionSummary, Summary};
 
 use crate::format::{DASH, fmt_num, opt, with_unit, yes_no};
 use crate::output::Plot;
+use crate::statistic::Statistic;
 
 /// Escapes text for HTML element content and double-quoted attributes.
 pub fn esc(s: &str) -> String {
@@ -211,13 +212,13 @@ fn causal_section(o: &mut String, s: &Summary, d: &DetectionSummary) {
         },
     );
     row(o, "detection rule", &d.rule);
-    unit_row(
-        o,
-        u,
-        "detection.threshold",
-        "threshold J",
-        &fmt_num(d.threshold),
-    );
+    // The threshold is in the unit of the detector's statistic (the units map can only say
+    // "as the residual", for every kind at once).
+    let threshold = match Statistic::of(&d.detector) {
+        Statistic(Some(_)) => format!("threshold J [{}]", Statistic::of(&d.detector).unit()),
+        Statistic(None) => with_unit(u, "detection.threshold", "threshold J"),
+    };
+    row(o, &threshold, &fmt_num(d.threshold));
     unit_row(o, u, "detection.warmup_s", "warm-up", &fmt_num(d.warmup_s));
     o.push_str("</table>\n");
 
@@ -476,7 +477,7 @@ pub fn run_page(
         o.push_str("</ul>\n");
     }
 
-    o.push_str("<h2>Plots</h2>\n<p>Units: time [s], position [m], density [veh/km], flow [veh/h], speed [m/s], spacing [m], queue [veh]. Vertical lines: traffic mode change (\u{3b1}), supervisor switch (\u{3c3}), attack effective time, and (residual plot) the causal bound <code>detection.earliest_visible_s</code> the simulation recorded: before it no sensor could see the attack, so an alarm there is a false alarm.</p>\n");
+    o.push_str("<h2>Plots</h2>\n<p>Units: time [s], position [m], density [veh/km], flow [veh/h], speed [m/s], spacing [m], queue [veh]. Vertical lines: traffic mode change (\u{3b1}), supervisor switch (\u{3c3}), attack effective time, and (residual plot) the causal bound <code>detection.earliest_visible_s</code> the simulation recorded: before it no sensor could see the attack, so an alarm there is a false alarm; the grey triangle on the top edge is the reference <code>effective + x_s/v*</code>. The residual plot shows the detector's own statistic (the backstepping bank's <code>min_j |zeta_j|</code> in veh/s, the nonlinear bank's GLR log-likelihood ratio), on a log axis when it grows past ten thresholds; shaded: the warm-up and the intervals in which the alarm was raised.</p>\n");
     figures(&mut o, plots, skipped);
 
     o.push_str(

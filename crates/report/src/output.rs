@@ -26,6 +26,8 @@ pub struct PanelInfo {
     pub x_range: (f64, f64),
     /// Data range on y (min, max); y max is at the top pixel.
     pub y_range: (f64, f64),
+    /// The y axis is logarithmic (base 10) between `y_range.0 > 0` and `y_range.1`.
+    pub y_log: bool,
     /// Pixel columns of the plotting area [start, end).
     pub pixel_x: (i32, i32),
     /// Pixel rows of the plotting area [start, end), top to bottom.
@@ -33,11 +35,16 @@ pub struct PanelInfo {
 }
 
 impl PanelInfo {
-    /// Data y value at pixel row `py` (linear axes).
+    /// Data y value at pixel row `py` (linear, or logarithmic when [`PanelInfo::y_log`]).
     pub fn y_at_pixel(&self, py: f64) -> f64 {
         let (top, bottom) = (self.pixel_y.0 as f64, self.pixel_y.1 as f64);
-        let (lo, hi) = self.y_range;
-        hi - (py - top) / (bottom - top) * (hi - lo)
+        let (lo, hi) = if self.y_log {
+            (self.y_range.0.log10(), self.y_range.1.log10())
+        } else {
+            self.y_range
+        };
+        let a = hi - (py - top) / (bottom - top) * (hi - lo);
+        if self.y_log { 10f64.powf(a) } else { a }
     }
     /// Data x value at pixel column `px` (linear axes).
     pub fn x_at_pixel(&self, px: f64) -> f64 {

@@ -38,7 +38,8 @@ pub enum MarkerKind {
     /// at a sensor (measured against the nominal twin, or the transport estimate).
     CausalBound,
     /// `effective + detection.nominal_transport_s` (`x_s/v*` of the scheduled mode), drawn
-    /// beside a measured bound as a reference.
+    /// beside a measured bound as a reference: a downward triangle on the top edge of the plot
+    /// area, never a full-height line, so a bound at (nearly) the same time stays visible.
     NominalTransport,
 }
 
@@ -92,6 +93,124 @@ impl MarkerKind {
             Self::ModeChange | Self::CausalBound | Self::NominalTransport
         )
     }
+    /// Drawn as a tick (a triangle on the top edge) rather than a vertical line.
+    fn tick_only(self) -> bool {
+        self == Self::NominalTransport
+    }
+    /// Its legend glyph.
+    fn glyph(self) -> Glyph {
+        if self.tick_only() {
+            Glyph::Triangle
+        } else if self.dashed() {
+            Glyph::Dashed
+        } else {
+            Glyph::Line
+        }
+    }
+}
+
+/// Half-width and height [px] of the triangle that marks a tick-only marker.
+const TICK_TRIANGLE: (i32, i32) = (7, 13);
+
+/// How a panel maps data values to its y axis.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum YScale {
+    /// Linear.
+    #[default]
+    Linear,
+    /// Base-10 logarithmic: a value `y` sits at `log10(max(y, floor))`, so zeros and values
+    /// below the floor are drawn on the floor.
+    Log {
+        /// The axis floor (> 0).
+        floor: f64,
+    },
+}
+
+impl YScale {
+    /// The axis coordinate of a data value: `y` (linear) or `log10(max(y, floor))` (log).
+    /// Non-finite values stay non-finite (they break lines).
+    pub fn to_axis(self, y: f64) -> f64 {
+        match self {
+            Self::Linear => y,
+            Self::Log { .. } if !y.is_finite() => f64::NAN,
+            Self::Log { floor } => y.max(floor).log10(),
+        }
+    }
+    /// The data value at axis coordinate `a` (the inverse of [`YScale::to_axis`] at or above
+    /// the floor).
+    pub fn from_axis(self, a: f64) -> f64 {
+        match self {
+            Self::Linear => a,
+            Self::Log { .. } => 10f64.powf(a),
+        }
+    }
+    /// Whether it is logarithmic.
+    pub fn is_log(self) -> bool {
+        matches!(self, Self::Log { .. })
+    }
+}
+
+/// The y axis of a detection statistic against its threshold `j`, over the plotted values:
+/// linear from 0 while the largest value is at most 10 `j` (the threshold then sits at least
+/// a tenth up the axis), else logarithmic from a floor at the power of ten at or below the
+/// larger of `j/1000` and the smallest positive value, up to the largest value: the threshold
+/// and three decades of the statistic below it (what it did before an alarm) show beside a
+/// statistic that grows by orders of magnitude after it. Returns the scale and the data range.
+pub fn statistic_axis(values: &[&[(f64, f64)]], j: Option<f64>) -> (YScale, (f64, f64)) {
+    let hi = y_range_of(values).map_or(0.0, |(_, hi)| hi).max(0.0);
+    let top = hi.max(j.unwrap_or(0.0));
+    let linear = || {
+        (
+            YScale::Linear,
+            (0.0, if top > 0.0 { top * 1.08 } else { 1.0 }),
+        )
+    };
+    let Some(j) = j.filter(|j| *j > 0.0 && j.is_finite()) else {
+        return linear();
+    };
+    if hi <= 10.0 * j {
+        return linear();
+    }
+    let min_pos = values
+        .iter()
+        .flat_map(|s| s.iter().map(|p| p.1))
+        .filter(|y| y.is_finite() && *y > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let floor = 10f64.powf((j / 1000.0).max(min_pos).log10().floor());
+    let scale = YScale::Log { floor };
+    (scale, (floor, 10f64.powf(hi.log10() + 0.08)))
+}
+
+/// Shaded time intervals behind a panel's data (e.g. while the decision says "attack").
+#[derive(Debug, Clone)]
+pub struct Band {
+    /// Legend label.
+    pub label: String,
+    /// The intervals `(start, end)` [x units].
+    pub spans: Vec<(f64, f64)>,
+    /// Colour (drawn light).
+    pub color: RGBColor,
+}
+
+/// The intervals over which `on` is set (> 0.5), at the sample times `t`: each starts at the
+/// first sample that is on and ends at the next sample that is off (or the last sample).
+pub fn on_spans(t: &[f64], on: &[f64]) -> Vec<(f64, f64)> {
+    let mut spans = Vec::new();
+    let mut start: Option<f64> = None;
+    for (&ti, &a) in t.iter().zip(on) {
+        match (a > 0.5, start) {
+            (true, None) => start = Some(ti),
+            (false, Some(s)) => {
+                spans.push((s, ti));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let (Some(s), Some(&last)) = (start, t.last()) {
+        spans.push((s, last));
+    }
+    spans
 }
 
 /// A vertical marker at time `t`.
@@ -190,7 +309,7 @@ impl Series {
 }
 
 /// A panel of a line chart.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Panel {
     /// Name recorded in [`PanelInfo`].
     pub name: String,
@@ -202,8 +321,10 @@ pub struct Panel {
     pub y_desc: String,
     /// Data x range.
     pub x_range: (f64, f64),
-    /// Data y range.
+    /// Data y range (data units, also on a log axis).
     pub y_range: (f64, f64),
+    /// The y axis mapping.
+    pub y_scale: YScale,
     /// Lines.
     pub series: Vec<Series>,
     /// Vertical markers.
@@ -212,6 +333,8 @@ pub struct Panel {
     pub integer_y: bool,
     /// Categorical x axis: label `x_categories[i]` at x = i (empty: numeric axis).
     pub x_categories: Vec<String>,
+    /// Shaded intervals, drawn under everything else.
+    pub bands: Vec<Band>,
 }
 
 fn de<E: std::fmt::Display>(e: E) -> String {
@@ -279,6 +402,8 @@ enum Glyph {
     Circle,
     Bar,
     Interval,
+    Triangle,
+    Band,
 }
 
 /// Legend items: (label, colour, glyph).
@@ -316,10 +441,29 @@ fn draw_legend<DB: DrawingBackend>(
                 area.draw(&PathElement::new(vec![(x, y), (x + 32, y)], st))
                     .map_err(de)?;
             }
+            Glyph::Triangle => {
+                let (hw, h) = TICK_TRIANGLE;
+                area.draw(&Polygon::new(
+                    vec![
+                        (x + 16 - hw, y - h / 2),
+                        (x + 16 + hw, y - h / 2),
+                        (x + 16, y + h / 2),
+                    ],
+                    color.filled(),
+                ))
+                .map_err(de)?;
+            }
             Glyph::Bar => {
                 area.draw(&Rectangle::new(
                     [(x + 6, y - 8), (x + 26, y + 8)],
                     color.mix(0.55).filled(),
+                ))
+                .map_err(de)?;
+            }
+            Glyph::Band => {
+                area.draw(&Rectangle::new(
+                    [(x, y - 9), (x + 32, y + 9)],
+                    band_fill(*color).filled(),
                 ))
                 .map_err(de)?;
             }
@@ -362,23 +506,25 @@ fn legend_rows(items: &[LegendItem], width: u32) -> u32 {
     rows
 }
 
-fn marker_legend(markers: &[Marker], heat: bool) -> Vec<LegendItem> {
-    let mut items: Vec<LegendItem> = Vec::new();
-    for kind in MarkerKind::ALL {
-        if markers.iter().any(|m| m.kind == kind) {
-            let _ = heat;
-            let g = if kind.dashed() {
-                Glyph::Dashed
-            } else {
-                Glyph::Line
-            };
-            items.push((kind.label().to_string(), kind.line_color(), g));
-        }
-    }
-    items
+fn marker_legend(markers: &[Marker]) -> Vec<LegendItem> {
+    MarkerKind::ALL
+        .into_iter()
+        .filter(|kind| markers.iter().any(|m| m.kind == *kind))
+        .map(|kind| (kind.label().to_string(), kind.line_color(), kind.glyph()))
+        .collect()
+}
+
+/// The light colour a band is filled with.
+fn band_fill(c: RGBColor) -> RGBAColor {
+    c.mix(0.18)
 }
 
 fn panel_legend(p: &Panel, with_markers: bool) -> Vec<LegendItem> {
+    let bands = p
+        .bands
+        .iter()
+        .filter(|b| !b.label.is_empty() && !b.spans.is_empty())
+        .map(|b| (b.label.clone(), b.color, Glyph::Band));
     let mut items: Vec<LegendItem> = p
         .series
         .iter()
@@ -397,9 +543,10 @@ fn panel_legend(p: &Panel, with_markers: bool) -> Vec<LegendItem> {
             };
             (s.label.clone(), s.color, g)
         })
+        .chain(bands)
         .collect();
     if with_markers {
-        items.extend(marker_legend(&p.markers, false));
+        items.extend(marker_legend(&p.markers));
     }
     items
 }
@@ -409,6 +556,7 @@ fn pixel_info(name: &str, x: (f64, f64), y: (f64, f64), px: (Range<i32>, Range<i
         name: name.to_string(),
         x_range: x,
         y_range: y,
+        y_log: false,
         pixel_x: (px.0.start, px.0.end),
         pixel_y: (px.1.start, px.1.end),
     }
@@ -472,7 +620,11 @@ pub fn draw_line_chart<DB: DrawingBackend>(
         let ah = area.dim_in_pixel().1;
         let (chart_area, legend_area) = area.split_vertically(ah.saturating_sub(lh));
         let (x0, x1) = p.x_range;
-        let (y0, y1) = p.y_range;
+        let sc = p.y_scale;
+        let (y0, y1) = (sc.to_axis(p.y_range.0), sc.to_axis(p.y_range.1));
+        let ax = |pts: &[(f64, f64)]| -> Vec<(f64, f64)> {
+            pts.iter().map(|&(x, y)| (x, sc.to_axis(y))).collect()
+        };
         let mut chart = ChartBuilder::on(&chart_area)
             .caption(&p.caption, font(CAPTION_PX))
             .margin_left(10)
@@ -506,9 +658,20 @@ pub fn draw_line_chart<DB: DrawingBackend>(
             .bold_line_style(RGBColor(210, 210, 210))
             .x_label_formatter(&tick)
             .y_label_formatter(&tick);
+        // A log axis is labelled at the powers of ten only.
+        let decade_fmt = |v: &f64| {
+            if (v - v.round()).abs() < 1e-6 {
+                tick(&10f64.powi(v.round() as i32))
+            } else {
+                String::new()
+            }
+        };
         if p.integer_y {
             let n = ((y1 - y0).ceil() as usize).clamp(2, 12);
             mesh.y_labels(n * 2 + 1).y_label_formatter(&int_fmt);
+        } else if sc.is_log() {
+            let n = ((y1 - y0).ceil() as usize).clamp(2, 14);
+            mesh.y_labels(n + 1).y_label_formatter(&decade_fmt);
         }
         if !p.x_categories.is_empty() {
             mesh.x_labels(2 * p.x_categories.len() + 1)
@@ -516,8 +679,28 @@ pub fn draw_line_chart<DB: DrawingBackend>(
                 .disable_x_mesh();
         }
         mesh.draw().map_err(de)?;
+        for b in &p.bands {
+            let fill = band_fill(b.color).filled();
+            chart
+                .draw_series(b.spans.iter().filter_map(|&(s0, s1)| {
+                    let (s0, s1) = (s0.max(x0), s1.min(x1));
+                    (s1 > s0).then(|| Rectangle::new([(s0, y0), (s1, y1)], fill))
+                }))
+                .map_err(de)?;
+        }
         for m in ordered(&p.markers) {
-            if m.t >= x0 && m.t <= x1 {
+            if m.t >= x0 && m.t <= x1 && m.kind.tick_only() {
+                let (hw, h) = TICK_TRIANGLE;
+                chart
+                    .draw_series(std::iter::once(
+                        EmptyElement::at((m.t, y1))
+                            + Polygon::new(
+                                vec![(-hw, 0), (hw, 0), (0, h)],
+                                m.kind.line_color().filled(),
+                            ),
+                    ))
+                    .map_err(de)?;
+            } else if m.t >= x0 && m.t <= x1 {
                 let c = m.kind.line_color();
                 let c = if m.kind == MarkerKind::AttackEffective {
                     // Light band: lines drawn over it stay visible.
@@ -542,11 +725,10 @@ pub fn draw_line_chart<DB: DrawingBackend>(
         for s in &p.series {
             let st = ShapeStyle::from(&s.color.mix(s.opacity)).stroke_width(s.width);
             if let Some(w) = s.bar_width {
-                let base = 0f64.clamp(y0, y1);
+                let base = sc.to_axis(0.0).clamp(y0, y1);
                 let fill = s.color.mix(0.55 * s.opacity).filled();
                 let edge = ShapeStyle::from(&s.color).stroke_width(1);
-                for &(x, y) in s
-                    .points
+                for &(x, y) in ax(&s.points)
                     .iter()
                     .filter(|(x, y)| x.is_finite() && y.is_finite())
                 {
@@ -569,6 +751,7 @@ pub fn draw_line_chart<DB: DrawingBackend>(
                 };
                 let thin = ShapeStyle::from(&s.color).stroke_width(2);
                 for (&(x, _), &(lo, hi)) in s.points.iter().zip(&s.intervals) {
+                    let (lo, hi) = (sc.to_axis(lo), sc.to_axis(hi));
                     if !(x.is_finite() && lo.is_finite() && hi.is_finite()) {
                         continue;
                     }
@@ -584,7 +767,7 @@ pub fn draw_line_chart<DB: DrawingBackend>(
             if s.points_only {
                 chart
                     .draw_series(
-                        s.points
+                        ax(&s.points)
                             .iter()
                             .filter(|(x, y)| x.is_finite() && y.is_finite())
                             .map(|&pt| Circle::new(pt, 4, st.filled())),
@@ -592,7 +775,7 @@ pub fn draw_line_chart<DB: DrawingBackend>(
                     .map_err(de)?;
                 continue;
             }
-            for seg in segments(&s.points) {
+            for seg in segments(&ax(&s.points)) {
                 if s.dashed {
                     chart
                         .draw_series(DashedLineSeries::new(seg, 8, 5, st))
@@ -602,12 +785,15 @@ pub fn draw_line_chart<DB: DrawingBackend>(
                 }
             }
         }
-        infos.push(pixel_info(
-            &p.name,
-            p.x_range,
-            p.y_range,
-            chart.plotting_area().get_pixel_range(),
-        ));
+        infos.push(PanelInfo {
+            y_log: sc.is_log(),
+            ..pixel_info(
+                &p.name,
+                p.x_range,
+                p.y_range,
+                chart.plotting_area().get_pixel_range(),
+            )
+        });
         draw_legend(&legend_area, &panel_legend(p, i == 0))?;
     }
     root_present(&rest)?;
@@ -640,7 +826,7 @@ pub fn draw_heatmap<DB: DrawingBackend>(
     root.fill(&WHITE).map_err(de)?;
     let root = root.titled(&h.title, font(TITLE_PX)).map_err(de)?;
     let (w, hh) = root.dim_in_pixel();
-    let items = marker_legend(&h.markers, true);
+    let items = marker_legend(&h.markers);
     let lh = if items.is_empty() {
         8
     } else {
@@ -790,4 +976,51 @@ pub fn draw_heatmap<DB: DrawingBackend>(
 /// (min, max) over several series' y values.
 pub fn y_range_of(series: &[&[(f64, f64)]]) -> Option<(f64, f64)> {
     finite_range(series.iter().flat_map(|s| s.iter().map(|p| p.1)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_statistic_up_to_ten_thresholds_stays_linear_from_zero() {
+        let pts = [(0.0, 0.0), (1.0, 0.3), (2.0, 1.39)];
+        let (sc, (lo, hi)) = statistic_axis(&[&pts], Some(0.14));
+        assert_eq!(sc, YScale::Linear);
+        assert!(lo.abs() < f64::EPSILON && (hi - 1.39 * 1.08).abs() < 1e-12);
+        // The threshold is on the axis even when the statistic stays below it.
+        let (_, (_, hi)) = statistic_axis(&[&pts[..2]], Some(0.5));
+        assert!((hi - 0.54).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_statistic_past_ten_thresholds_goes_on_a_log_axis_three_decades_below_the_threshold() {
+        // The nonlinear bank: zeros, a pre-alarm statistic near 1, 2e4 after the alarm.
+        let pts = [(0.0, 0.0), (1.0, 1e-7), (2.0, 1.3), (3.0, 2.2e4)];
+        let (sc, (lo, hi)) = statistic_axis(&[&pts], Some(276.0));
+        assert_eq!(sc, YScale::Log { floor: 0.1 });
+        assert!((lo - 0.1).abs() < 1e-15);
+        assert!(hi > 2.2e4 && hi < 3.0e4);
+        assert!(
+            (sc.to_axis(0.0) - (-1.0)).abs() < 1e-12,
+            "zero sits on the floor"
+        );
+        assert!((sc.to_axis(1000.0) - 3.0).abs() < 1e-12);
+        assert!((sc.from_axis(sc.to_axis(276.0)) - 276.0).abs() < 1e-9);
+        assert!(sc.to_axis(f64::NAN).is_nan());
+        // Values that never come near the floor raise it to their own decade.
+        let pts = [(0.0, 5.0), (1.0, 3.0e4)];
+        let (sc, _) = statistic_axis(&[&pts], Some(276.0));
+        assert_eq!(sc, YScale::Log { floor: 1.0 });
+    }
+
+    #[test]
+    fn on_spans_run_from_the_first_sample_on_to_the_next_one_off() {
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0];
+        assert_eq!(
+            on_spans(&t, &[0.0, 1.0, 1.0, 0.0, 1.0, 1.0]),
+            [(1.0, 3.0), (4.0, 5.0)]
+        );
+        assert!(on_spans(&t, &[0.0; 6]).is_empty());
+    }
 }

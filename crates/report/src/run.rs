@@ -8,11 +8,13 @@ use plotters::prelude::*;
 use rampguard_schema::Summary;
 
 use crate::data::{self, Field, Table, change_times};
-use crate::format::{fmt_num, subscript};
+use crate::format::fmt_num;
 use crate::output::{Output, PlotFormat, RenderedReport};
 use crate::plots::{
-    self, Heatmap, Marker, MarkerKind, Panel, Series, THRESHOLD_COLOR, padded, y_range_of,
+    self, Band, Heatmap, Marker, MarkerKind, Panel, Series, THRESHOLD_COLOR, YScale, padded,
+    y_range_of,
 };
+use crate::statistic::{self, Statistic};
 use crate::{ReportError, html, read_json};
 
 /// Everything read from a run directory.
@@ -257,36 +259,33 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
             markers: markers.to_vec(),
             integer_y: false,
             x_categories: Vec::new(),
+            ..Default::default()
         });
     }
+    // Nested widths, widest first: where the three agree the true mode shows as a grey band
+    // around the applied mode's orange, around the commanded mode's blue core.
     let mut bottom = Vec::new();
     if let Some(a) = ts.col("alpha") {
-        bottom.push(
-            Series::line(
-                "true mode \u{3b1}",
-                step_pts(t, a),
-                RGBColor(120, 120, 120),
-                2,
-            )
-            .dashed(),
-        );
+        bottom.push(Series::line(
+            "true mode \u{3b1}",
+            step_pts(t, a),
+            RGBColor(175, 175, 175),
+            16,
+        ));
     }
     if let Some(s) = ts.col("sigma_applied") {
-        bottom.push(
-            Series::line(
-                "applied mode \u{3c3}\u{303}",
-                step_pts(t, s),
-                RGBColor(220, 60, 20),
-                6,
-            )
-            .opacity(0.5),
-        );
+        bottom.push(Series::line(
+            "applied mode \u{3c3}\u{303}",
+            step_pts(t, s),
+            RGBColor(240, 120, 40),
+            8,
+        ));
     }
     if let Some(s) = ts.col("sigma") {
         bottom.push(Series::line(
             "commanded mode \u{3c3}",
             step_pts(t, s),
-            RGBColor(30, 100, 230),
+            RGBColor(30, 80, 200),
             2,
         ));
     }
@@ -295,7 +294,7 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
         let (lo, hi) = y_range_of(&ys).unwrap_or((1.0, 2.0));
         panels.push(Panel {
             name: "modes".into(),
-            caption: "Supervisor command \u{3c3} vs mode applied at the ramp \u{3c3}\u{303}".into(),
+            caption: "True mode \u{3b1}, supervisor command \u{3c3} and mode applied at the ramp \u{3c3}\u{303}".into(),
             x_desc: "time t [s]".into(),
             y_desc: "mode id".into(),
             x_range: xr,
@@ -304,6 +303,7 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
             markers: markers.to_vec(),
             integer_y: true,
             x_categories: Vec::new(),
+            ..Default::default()
         });
     }
     let ph = 380;
@@ -315,6 +315,12 @@ fn control(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Report
     })
 }
 
+/// The residual plot, labelled by the detector kind that made it ([`Statistic`]): the
+/// statistic `r` (and the rule's statistic `r_stat` where it differs) against the threshold,
+/// the alarm intervals shaded behind them, the causal bound and the transport reference; then
+/// the components (`|zeta_j|`, or `S_a` per alternative). The y axis is
+/// [`plots::statistic_axis`]: logarithmic when the statistic grows past ten thresholds, so the
+/// threshold and the statistic before the alarm stay readable.
 fn residual(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportError> {
     let ts = &run.ts;
     let Some(r) = ts.col("r") else {
@@ -327,69 +333,98 @@ fn residual(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Repor
     let t = ts.col("t").unwrap_or(&[]);
     let xr = time_range(run);
     let detection = run.summary.detection.as_ref();
+    let stat = Statistic::of(detection.map_or("", |d| d.detector.as_str()));
     let j = detection.map(|d| d.threshold);
-    let mut series = vec![Series::line(
-        "residual r = min\u{2c7c} |\u{3b6}\u{2c7c}|",
-        pts(t, r, 1.0),
-        RGBColor(20, 20, 20),
-        2,
-    )];
-    if let Some(rs) = ts.col("r_stat") {
-        series.push(Series::line(
-            "decision statistic r_stat",
-            pts(t, rs, 1.0),
+    let rule = detection.map_or("", |d| d.rule.as_str());
+    let r_stat = ts
+        .col("r_stat")
+        .filter(|rs| rs.iter().zip(r).any(|(a, b)| a.to_bits() != b.to_bits()));
+    let mut series = Vec::new();
+    match r_stat {
+        // The rule thresholds its own statistic (a moving average, a CUSUM of r): both lines.
+        Some(rs) => {
+            series.push(Series::line(
+                stat.label(),
+                pts(t, r, 1.0),
+                RGBColor(120, 120, 120),
+                1,
+            ));
+            series.push(Series::line(
+                format!("decision statistic r_stat ({rule} rule)"),
+                pts(t, rs, 1.0),
+                RGBColor(0, 110, 200),
+                2,
+            ));
+        }
+        // The threshold rule: r is the statistic it thresholds.
+        None => series.push(Series::line(
+            stat.label(),
+            pts(t, r, 1.0),
             RGBColor(0, 110, 200),
             2,
-        ));
+        )),
     }
-    if let Some(j) = j {
-        series.push(Series::line(
+    let threshold = j.map(|j| {
+        Series::line(
             format!("threshold J = {}", fmt_num(j)),
             vec![(xr.0, j), (xr.1, j)],
             THRESHOLD_COLOR,
             2,
-        ));
-    }
-    if let Some(a) = ts.col("alarm") {
-        let al: Vec<(f64, f64)> = t
-            .iter()
-            .zip(a)
-            .zip(r)
-            .filter(|((_, a), _)| **a > 0.5)
-            .map(|((&t, _), &r)| (t, r))
-            .collect();
-        if !al.is_empty() {
-            series.push(Series::line("alarm", al, RGBColor(255, 120, 0), 1).points_only());
-        }
-    }
+        )
+    });
+    let mut bands: Vec<Band> = detection
+        .filter(|d| d.warmup_s > xr.0)
+        .map(|d| Band {
+            label: "warm-up (no decision)".into(),
+            spans: vec![(xr.0, d.warmup_s)],
+            color: RGBColor(170, 170, 170),
+        })
+        .into_iter()
+        .collect();
+    bands.extend(ts.col("alarm").map(|a| Band {
+        label: "alarm raised (the rule decides \"attack\")".into(),
+        spans: plots::on_spans(t, a),
+        color: RGBColor(255, 120, 0),
+    }));
     let mut m = markers.to_vec();
     m.extend(causal_markers(&run.summary));
-    let caption = match detection.map(|d| d.causal_bound.as_str()) {
-        Some("measured") => {
-            "Residual and decision (causal bound measured against the nominal twin)"
-        }
-        Some("transport") => {
-            "Residual and decision (causal bound: transport estimate effective + x_s/v*)"
-        }
-        _ => "Residual and decision",
+    let bound = match detection.map(|d| d.causal_bound.as_str()) {
+        Some("measured") => " (causal bound measured against the nominal twin)",
+        Some("transport") => " (causal bound: transport estimate effective + x_s/v*)",
+        _ => "",
     };
     let ys: Vec<&[(f64, f64)]> = series.iter().map(|s| s.points.as_slice()).collect();
-    let (_, hi) = y_range_of(&ys).unwrap_or((0.0, 1.0));
+    let (y_scale, y_range) = plots::statistic_axis(&ys, j);
+    let scale_note = |scale: YScale| match scale {
+        YScale::Log { floor } => {
+            format!(
+                "; log scale, values below {} on the floor",
+                plots::tick(&floor)
+            )
+        }
+        YScale::Linear => String::new(),
+    };
+    series.extend(threshold.clone());
     let p1 = Panel {
         name: "residual".into(),
-        caption: caption.into(),
+        caption: format!(
+            "Detection statistic and decision{bound}{}",
+            scale_note(y_scale)
+        ),
         x_desc: "time t [s]".into(),
-        y_desc: "residual [veh/s]".into(),
+        y_desc: stat.axis(),
         x_range: xr,
-        y_range: (0.0, if hi > 0.0 { hi * 1.08 } else { 1.0 }),
+        y_range,
+        y_scale,
         series,
         markers: m.clone(),
-        integer_y: false,
-        x_categories: Vec::new(),
+        bands: bands.clone(),
+        ..Default::default()
     };
     let mut panels = vec![p1];
-    let zetas = ts.zetas();
-    if !zetas.is_empty() {
+    let comps = stat.components();
+    let columns = comps.map(|c| ts.prefixed(c.prefix)).unwrap_or_default();
+    if let (Some(c), false) = (comps, columns.is_empty()) {
         let palette = [
             RGBColor(31, 119, 180),
             RGBColor(255, 127, 14),
@@ -398,34 +433,50 @@ fn residual(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), Repor
             RGBColor(140, 86, 75),
             RGBColor(227, 119, 194),
         ];
-        let mut zs: Vec<Series> = zetas
+        let mut zs: Vec<Series> = columns
             .iter()
             .enumerate()
-            .map(|(k, (jj, z))| {
-                let abs: Vec<f64> = z.iter().map(|v| v.abs()).collect();
+            .map(|(k, (name, z))| {
+                let v: Vec<f64> = if c.absolute {
+                    z.iter().map(|v| v.abs()).collect()
+                } else {
+                    z.to_vec()
+                };
                 Series::line(
-                    format!("|\u{3b6}{}| (detector {jj})", subscript(*jj)),
-                    pts(t, &abs, 1.0),
+                    statistic::component_label(&c, name),
+                    pts(t, &v, 1.0),
                     palette[k % palette.len()],
                     2,
                 )
-                .opacity(0.45)
+                .opacity(0.6)
             })
             .collect();
-        zs.push(Series::line("r", pts(t, r, 1.0), RGBColor(20, 20, 20), 1));
+        if c.absolute {
+            // r = min_j |zeta_j|: which observer is closest changes, so r is drawn too (the
+            // nonlinear r = max_a S_a is the top curve already).
+            zs.push(Series::line("r", pts(t, r, 1.0), RGBColor(20, 20, 20), 1));
+        }
         let ys: Vec<&[(f64, f64)]> = zs.iter().map(|s| s.points.as_slice()).collect();
-        let (_, hi) = y_range_of(&ys).unwrap_or((0.0, 1.0));
+        // The components' own axis, with the threshold where the rule compares r itself (the
+        // backstepping bank alarms when every |zeta_j| is above it, the nonlinear bank when
+        // any S_a is).
+        let j2 = j.filter(|_| r_stat.is_none());
+        let (y_scale, y_range) = plots::statistic_axis(&ys, j2);
+        if r_stat.is_none() {
+            zs.extend(threshold);
+        }
         panels.push(Panel {
-            name: "zeta".into(),
-            caption: "Observer output errors |\u{3b6}\u{2c7c}| of the detector bank".into(),
+            name: "components".into(),
+            caption: format!("{}{}", c.caption, scale_note(y_scale)),
             x_desc: "time t [s]".into(),
-            y_desc: "|\u{3b6}\u{2c7c}| [veh/s]".into(),
+            y_desc: c.axis.into(),
             x_range: xr,
-            y_range: (0.0, if hi > 0.0 { hi * 1.08 } else { 1.0 }),
+            y_range,
+            y_scale,
             series: zs,
             markers: m,
-            integer_y: false,
-            x_categories: Vec::new(),
+            bands,
+            ..Default::default()
         });
     }
     let size = if panels.len() == 2 {
@@ -475,6 +526,7 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
             markers: markers.to_vec(),
             integer_y: false,
             x_categories: Vec::new(),
+            ..Default::default()
         });
     }
     if let Some(ft) = &run.fields
@@ -505,6 +557,7 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
             markers: markers.to_vec(),
             integer_y: false,
             x_categories: Vec::new(),
+            ..Default::default()
         });
     }
     if let Some(qu) = ts.col("queue") {
@@ -527,6 +580,7 @@ fn outlet(run: &Run, markers: &[Marker], out: &mut Output) -> Result<(), ReportE
             markers: markers.to_vec(),
             integer_y: false,
             x_categories: Vec::new(),
+            ..Default::default()
         });
     }
     if panels.is_empty() {

@@ -372,7 +372,7 @@ fn residual_plot_draws_the_recorded_causal_bound() {
     let px = (panel.x_range.1 - panel.x_range.0) / (panel.pixel_x.1 - panel.pixel_x.0) as f64;
     let (top, bottom) = (panel.pixel_y.0 as f64, panel.pixel_y.1 as f64);
     let lines = polylines(&svg);
-    for (colour, t) in [("#823CD2", T_BOUND), ("#969696", T_EFF + T_TRANSPORT)] {
+    for (colour, t) in [("#823CD2", T_BOUND)] {
         let mut length = 0.0;
         for (_, pts) in lines.iter().filter(|(stroke, pts)| {
             stroke.eq_ignore_ascii_case(colour)
@@ -393,6 +393,202 @@ fn residual_plot_draws_the_recorded_causal_bound() {
             bottom - top
         );
     }
+    // The transport reference is a downward triangle hanging from the top edge at effective +
+    // x_s/v* (never a full-height line, which would hide a bound at the same time), in every
+    // panel of the plot.
+    let ticks: Vec<(f64, f64)> = polygons(&svg)
+        .into_iter()
+        .filter(|(fill, pts)| fill.eq_ignore_ascii_case("#969696") && pts.len() == 3)
+        .map(|(_, pts)| (pts[2].0, pts[0].1))
+        .filter(|&(_, y)| (y - top).abs() <= 1.5)
+        .collect();
+    assert_eq!(ticks.len(), 1, "one reference tick on the residual panel");
+    let x = panel.x_at_pixel(ticks[0].0);
+    assert!((x - (T_EFF + T_TRANSPORT)).abs() <= 1.5 * px, "tick at {x}");
+    assert!(
+        !lines
+            .iter()
+            .any(|(stroke, pts)| stroke.eq_ignore_ascii_case("#969696")
+                && pts.len() >= 2
+                && pts.iter().all(|q| (q.0 - ticks[0].0).abs() < 0.5)
+                && (pts[pts.len() - 1].1 - pts[0].1).abs() > 20.0),
+        "no vertical line at the transport reference"
+    );
+}
+
+#[test]
+fn residual_of_the_backstepping_bank_is_labelled_as_a_flow_on_a_linear_axis() {
+    let dir = fresh_dir("bs-label");
+    write_run(&dir, true, true);
+    let rep = render_run(&dir).unwrap();
+    let plot = rep.plot("residual").unwrap();
+    let svg = std::fs::read_to_string(&plot.path).unwrap();
+    assert!(
+        svg.contains("residual r = min\u{2c7c} |\u{3b6}\u{2c7c}|"),
+        "legend"
+    );
+    assert!(svg.contains("residual r [veh/s]"), "axis");
+    assert!(!svg.contains("GLR") && !svg.contains("log scale"));
+    let panel = plot.panels.iter().find(|p| p.name == "residual").unwrap();
+    assert!(!panel.y_log, "the synthetic residual stays below 10 J");
+    // persistence(3) thresholds its own statistic: both r and r_stat are drawn.
+    assert!(svg.contains("decision statistic r_stat (persistence(3) rule)"));
+    let comps = plot.panels.iter().find(|p| p.name == "components").unwrap();
+    assert!(!comps.y_log);
+    assert!(svg.contains("(detector 2)"));
+}
+
+#[test]
+fn residual_of_the_nonlinear_bank_is_a_glr_statistic_on_a_log_axis_showing_the_threshold_and_the_pre_alarm_statistic()
+ {
+    let dir = fresh_dir("glr");
+    write_nonlinear_run(&dir);
+    let rep = render_run(&dir).unwrap();
+    let plot = rep.plot("residual").unwrap();
+    let svg = std::fs::read_to_string(&plot.path).unwrap();
+    // Labelled by its kind: a log-likelihood ratio, not the observers' min |zeta_j| in veh/s.
+    assert!(svg.contains("GLR statistic r = max"), "legend");
+    assert!(
+        svg.contains("GLR statistic r [log-likelihood ratio]"),
+        "axis"
+    );
+    assert!(svg.contains("S(mode 1)") && svg.contains("S(previous)"));
+    assert!(
+        !svg.contains('\u{3b6}') && !svg.contains("veh/s"),
+        "no observer labels"
+    );
+    assert!(
+        !svg.contains("r_stat"),
+        "r_stat equals r under the threshold rule"
+    );
+    let panel = plot.panels.iter().find(|p| p.name == "residual").unwrap();
+    assert!(
+        panel.y_log,
+        "a statistic 70x its threshold goes on a log axis"
+    );
+    assert!(svg.contains("log scale, values below 0.1 on the floor"));
+    let (top, bottom) = (panel.pixel_y.0 as f64, panel.pixel_y.1 as f64);
+    let height = bottom - top;
+    // The threshold line maps back to J within a pixel.
+    let thr: Vec<_> = polylines(&svg)
+        .into_iter()
+        .filter(|(stroke, pts)| {
+            stroke.eq_ignore_ascii_case("#D50000")
+                && pts.len() == 2
+                && (pts[0].0 - panel.pixel_x.0 as f64).abs() <= 1.5
+                && pts[0].1 >= top
+                && pts[0].1 <= bottom
+        })
+        .collect();
+    assert_eq!(thr.len(), 1);
+    let y_thr = thr[0].1[0].1;
+    let decades_per_px = (panel.y_range.1 / panel.y_range.0).log10() / height;
+    let j_back = panel.y_at_pixel(y_thr);
+    assert!(
+        (j_back / J_GLR).log10().abs() <= 1.5 * decades_per_px,
+        "J drawn at {j_back}"
+    );
+    assert!(
+        y_thr - top > 0.15 * height && bottom - y_thr > 0.3 * height,
+        "J mid-axis"
+    );
+    // The statistic before the causal bound (at most 1.8) is drawn at its value, well clear of
+    // both the floor and the threshold: on a linear axis to 2e4 it would lie on the axis.
+    let stat = polylines(&svg)
+        .into_iter()
+        .filter(|(stroke, _)| stroke.eq_ignore_ascii_case("#006EC8"))
+        .flat_map(|(_, pts)| pts)
+        .filter(|&(x, y)| {
+            let t = panel.x_at_pixel(x);
+            t > 60.0 && t < T_BOUND - 5.0 && y >= top && y <= bottom
+        })
+        .fold(f64::INFINITY, |m, (_, y)| m.min(y));
+    let pre_max = (0..T_BOUND as usize - 5)
+        .map(|i| common::glr_at(i as f64).0)
+        .fold(0.0, f64::max);
+    let shown = panel.y_at_pixel(stat);
+    assert!(
+        (shown / pre_max).log10().abs() <= 2.0 * decades_per_px,
+        "pre-alarm peak drawn at {shown}, is {pre_max}"
+    );
+    assert!(
+        bottom - stat > 0.2 * height && stat - y_thr > 0.15 * height,
+        "pre-alarm peak {stat} px: floor {bottom}, threshold {y_thr}"
+    );
+    // The components panel is on its own log axis, with the threshold (any S_a above it is the
+    // alarm).
+    let comps = plot.panels.iter().find(|p| p.name == "components").unwrap();
+    assert!(comps.y_log);
+}
+
+#[test]
+fn alarms_are_shaded_intervals_that_never_cover_the_curve() {
+    let dir = fresh_dir("alarm-bands");
+    write_nonlinear_run(&dir);
+    let rep = render_run(&dir).unwrap();
+    let plot = rep.plot("residual").unwrap();
+    let panel = plot.panels.iter().find(|p| p.name == "residual").unwrap();
+    let svg = std::fs::read_to_string(&plot.path).unwrap();
+    assert!(!svg.contains("<circle"), "no dots on the curve");
+    // One light band per alarm interval, across the plot area, where the alarm column is 1.
+    let (top, bottom) = (panel.pixel_y.0 as f64, panel.pixel_y.1 as f64);
+    let bands: Vec<[f64; 4]> = rects(&svg)
+        .into_iter()
+        .filter(|(fill, r)| {
+            fill.eq_ignore_ascii_case("#FF7800") && (r[1] - top).abs() <= 1.5 && r[3] > 20.0
+        })
+        .map(|(_, r)| r)
+        .collect();
+    assert_eq!(bands.len(), 1, "{bands:?}");
+    let b = bands[0];
+    assert!((b[1] + b[3] - bottom).abs() <= 1.5, "full height");
+    let first = (0..=T_END)
+        .find(|&i| common::glr_at(i as f64).0 > J_GLR)
+        .unwrap() as f64;
+    let px = (panel.x_range.1 - panel.x_range.0) / (panel.pixel_x.1 - panel.pixel_x.0) as f64;
+    assert!((panel.x_at_pixel(b[0]) - first).abs() <= 1.5 * px);
+    assert!((panel.x_at_pixel(b[0] + b[2]) - T_END as f64).abs() <= 1.5 * px);
+    assert!(
+        svg.find("fill=\"#FF7800\"").unwrap() < svg.find("stroke=\"#006EC8\"").unwrap(),
+        "the band is drawn before (under) the statistic"
+    );
+}
+
+#[test]
+fn mode_plot_draws_the_true_mode_widest_and_first_so_it_shows_under_the_others() {
+    let dir = fresh_dir("modes");
+    write_run(&dir, true, true);
+    let rep = render_run(&dir).unwrap();
+    let plot = rep.plot("control").unwrap();
+    let svg = std::fs::read_to_string(&plot.path).unwrap();
+    let modes = plot.panels.iter().find(|p| p.name == "modes").unwrap();
+    let (top, bottom) = (modes.pixel_y.0 as f64, modes.pixel_y.1 as f64);
+    // (position in the file, stroke width) of each mode line across the panel.
+    let line = |colour: &str| {
+        let els = elements(&svg, "polyline", &["stroke", "stroke-width", "points"]);
+        let (i, a) = els
+            .iter()
+            .enumerate()
+            .find(|(_, a)| {
+                a[0].eq_ignore_ascii_case(colour)
+                    && a[2].split_whitespace().count() > 100
+                    && a[2].split_whitespace().all(|p| {
+                        let y: f64 = p.split_once(',').unwrap().1.parse().unwrap();
+                        y >= top && y <= bottom
+                    })
+            })
+            .unwrap_or_else(|| panic!("no mode line in {colour}"));
+        (i, a[1].parse::<u32>().unwrap())
+    };
+    let (alpha, sigma_applied, sigma) = (line("#AFAFAF"), line("#F07828"), line("#1E50C8"));
+    assert!(
+        alpha.0 < sigma_applied.0 && sigma_applied.0 < sigma.0,
+        "drawing order"
+    );
+    assert!(
+        alpha.1 >= sigma_applied.1 + 6 && sigma_applied.1 >= sigma.1 + 4,
+        "nested widths"
+    );
 }
 
 #[test]

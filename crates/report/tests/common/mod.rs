@@ -238,6 +238,54 @@ pub fn timeseries(detection: bool) -> String {
     s
 }
 
+/// The nonlinear bank's threshold in the synthetic nonlinear run (a log-likelihood ratio).
+pub const J_GLR: f64 = 276.0;
+
+/// The synthetic run's GLR statistic at `t`: below 2 before the causal bound (a CUSUM that keeps
+/// restarting at 0), then growing by orders of magnitude (2e4 at the end), as the nonlinear bank's
+/// does under an FDI it sees; `(r, S_mode1, S_mode2)`.
+pub fn glr_at(t: f64) -> (f64, f64, f64) {
+    let pre = (1.8 * (t / 9.0).sin()).max(0.0);
+    if t < T_BOUND {
+        (pre, pre, 0.5 * pre)
+    } else {
+        let grow = 10f64.powf(4.3 * ((t - T_BOUND) / (T_END as f64 - T_BOUND)).sqrt());
+        (grow, 0.1 * grow, grow)
+    }
+}
+
+/// A run of the nonlinear detector with the threshold rule: the summary names the detector
+/// `nonlinear`, the threshold is `J_GLR`, the components are `llr_mode1`, `llr_mode2`,
+/// `llr_previous`, and `r_stat` equals `r`.
+pub fn write_nonlinear_run(dir: &Path) {
+    let mut s = summary_value(true);
+    let d = s.detection.as_mut().unwrap();
+    d.detector = "nonlinear".into();
+    d.rule = "threshold".into();
+    d.threshold = J_GLR;
+    std::fs::write(
+        dir.join("summary.json"),
+        serde_json::to_string_pretty(&s).unwrap(),
+    )
+    .unwrap();
+    let base = timeseries(false);
+    let mut lines = base.lines();
+    let mut ts = String::new();
+    writeln!(
+        ts,
+        "{},r,r_stat,llr_mode1,llr_mode2,llr_previous,best_detector,alarm",
+        lines.next().unwrap()
+    )
+    .unwrap();
+    for (i, line) in lines.enumerate() {
+        let (r, s1, s2) = glr_at(i as f64);
+        let best = if s1 >= s2 { 0 } else { 1 };
+        let alarm = i32::from(r > J_GLR);
+        writeln!(ts, "{line},{r},{r},{s1},{s2},0,{best},{alarm}").unwrap();
+    }
+    std::fs::write(dir.join("timeseries.csv"), ts).unwrap();
+}
+
 pub fn fields() -> String {
     let mut s = String::from("t,x,rho,q,v\n");
     for it in 0..=(T_END / 2) {
@@ -305,6 +353,52 @@ pub fn polylines(svg: &str) -> Vec<(String, Vec<(f64, f64)>)> {
                 })
                 .collect();
             Some((stroke, pts))
+        })
+        .collect()
+}
+
+/// Every `<tag ...>` element's attributes `names` (in order), for elements that have them all.
+pub fn elements(svg: &str, tag: &str, names: &[&str]) -> Vec<Vec<String>> {
+    let open = format!("<{tag} ");
+    svg.match_indices(&open)
+        .filter_map(|(i, _)| {
+            let el = &svg[i..i + svg[i..].find('>')?];
+            names
+                .iter()
+                .map(|name| {
+                    let key = format!(" {name}=\"");
+                    let j = el.find(&key)? + key.len();
+                    Some(el[j..j + el[j..].find('"')?].to_string())
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Every `<polygon>` with its fill colour and parsed points.
+pub fn polygons(svg: &str) -> Vec<(String, Vec<(f64, f64)>)> {
+    elements(svg, "polygon", &["fill", "points"])
+        .into_iter()
+        .map(|a| {
+            let pts = a[1]
+                .split_whitespace()
+                .filter_map(|p| {
+                    let (x, y) = p.split_once(',')?;
+                    Some((x.parse().ok()?, y.parse().ok()?))
+                })
+                .collect();
+            (a[0].clone(), pts)
+        })
+        .collect()
+}
+
+/// Every `<rect>` with its fill colour and `(x, y, width, height)`.
+pub fn rects(svg: &str) -> Vec<(String, [f64; 4])> {
+    elements(svg, "rect", &["fill", "x", "y", "width", "height"])
+        .into_iter()
+        .filter_map(|a| {
+            let n = |i: usize| a[i].parse::<f64>().ok();
+            Some((a[0].clone(), [n(1)?, n(2)?, n(3)?, n(4)?]))
         })
         .collect()
 }

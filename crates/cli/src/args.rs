@@ -164,7 +164,7 @@ pub struct CalibrateArgs {
     /// What --far means.
     #[arg(long, value_enum, default_value_t = Basis::Sample)]
     pub basis: Basis,
-    /// Decision rule (its parameters come from the scenario's [decision]).
+    /// Decision rule (its parameters come from the scenario's `[decision]`).
     #[arg(long, value_enum)]
     pub rule: Option<Rule>,
     /// Output directory (default `out/<scenario>-calibration`).

@@ -1,6 +1,6 @@
 //! `rampguard`: run ramp-metering scenarios under switching attacks.
 //!
-//! The binary parses ([`args`]), wires ([`commands`]) and prints ([`print`]); the libraries do
+//! The binary parses ([`args`]), wires ([`commands`]) and prints ([`print`](mod@print)); the libraries do
 //! the work. Exit codes ([`failure`]): 0 ran, 1 numerical breakdown, 2 bad input.
 
 mod args;

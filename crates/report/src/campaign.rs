@@ -26,7 +26,7 @@ use crate::{ReportError, read_json};
 pub struct Campaign {
     /// `campaign.json`.
     pub report: CampaignReport,
-    /// Detection delays [s] per group name from `cases.csv` (only cases with a delay), in the
+    /// Detection delays \[s\] per group name from `cases.csv` (only cases with a delay), in the
     /// order of `report.groups` (then any group `campaign.json` does not list).
     pub delays: Vec<(String, Vec<f64>)>,
     /// Things the reader should know (missing files or columns).

@@ -119,9 +119,9 @@ impl Table {
 /// A space-time field sampled on a regular (t, x) grid.
 #[derive(Debug, Clone)]
 pub struct Field {
-    /// Sorted distinct sample times [s].
+    /// Sorted distinct sample times \[s\].
     pub t: Vec<f64>,
-    /// Sorted distinct positions [m].
+    /// Sorted distinct positions \[m\].
     pub x: Vec<f64>,
     /// Values, `values[i_t * x.len() + i_x]`; NaN where the file had no sample.
     pub values: Vec<f64>,

@@ -1,4 +1,4 @@
-//! What a report writes: the plot files (through [`Output`]), `report.html`, and the record of
+//! What a report writes: the plot files (through `Output`), `report.html`, and the record of
 //! both that the renderers return ([`RenderedReport`]).
 
 use std::path::{Path, PathBuf};

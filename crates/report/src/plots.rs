@@ -216,7 +216,7 @@ pub fn on_spans(t: &[f64], on: &[f64]) -> Vec<(f64, f64)> {
 /// A vertical marker at time `t`.
 #[derive(Debug, Clone, Copy)]
 pub struct Marker {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
     /// Meaning.
     pub kind: MarkerKind,
@@ -247,7 +247,7 @@ pub struct Series {
     pub color: RGBColor,
     /// Opacity 0..1.
     pub opacity: f64,
-    /// Stroke width [px].
+    /// Stroke width \[px\].
     pub width: u32,
     /// Dashed line.
     pub dashed: bool,

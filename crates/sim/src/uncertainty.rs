@@ -83,7 +83,7 @@ pub struct MainlineUncertainty {
     pub enabled: bool,
     /// Relative amplitude (default 0.10), in `[0, 1]`.
     pub amplitude: f64,
-    /// Period [s] (default 300), in `[1, 86400]`.
+    /// Period \[s\] (default 300), in `[1, 86400]`.
     pub period_s: f64,
     /// Relative constant offset (default 0), in `[-1, 1]`; `offset - amplitude >= -1` (the demand
     /// never goes negative), and the largest demand stays within 150 % of capacity.
@@ -167,7 +167,7 @@ pub struct ForcingUncertainty {
     /// Relative amplitude `A` (default 0.0012), in `[0, 0.2]`: the forcing moves the flux by
     /// about `A q*` (eta_q = A q* omega ...), so 0.2 is already a 20 % disturbance.
     pub amplitude: f64,
-    /// Period [s] (default 60), in `[1, 86400]`.
+    /// Period \[s\] (default 60), in `[1, 86400]`.
     pub period_s: f64,
 }
 

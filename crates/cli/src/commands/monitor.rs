@@ -28,7 +28,7 @@ pub struct MonitorArgs {
     /// changes.
     #[arg(long)]
     pub every: bool,
-    /// Longest gap between records filled by holding the previous record [s]; a longer gap
+    /// Longest gap between records filled by holding the previous record \[s\]; a longer gap
     /// restarts the detector.
     #[arg(long, default_value_t = rampguard_monitor::DEFAULT_MAX_GAP_S, value_name = "SECONDS")]
     pub max_gap: f64,

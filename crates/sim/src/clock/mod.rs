@@ -37,9 +37,9 @@ pub const MAX_STEPS: f64 = 1e7;
 /// A run's clock.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Clock {
-    /// The plant's CFL step `dt` [s] (what the plant is built with).
+    /// The plant's CFL step `dt` \[s\] (what the plant is built with).
     pub plant_dt: f64,
-    /// The loop's sample period [s] (`sample_dt`, else `plant_dt`).
+    /// The loop's sample period \[s\] (`sample_dt`, else `plant_dt`).
     pub loop_dt: f64,
     /// Loop steps of the run: samples at `k loop_dt`, `k = 0..=steps`.
     pub steps: usize,
@@ -160,7 +160,7 @@ impl Clock {
         })
     }
 
-    /// The time of loop step `k` [s].
+    /// The time of loop step `k` \[s\].
     pub fn time(&self, k: usize) -> f64 {
         k as f64 * self.loop_dt
     }

@@ -87,7 +87,7 @@ pub struct Work {
     pub field_values: f64,
     /// Samples of the decision window.
     pub window_samples: f64,
-    /// The loop's sample period [s].
+    /// The loop's sample period \[s\].
     pub loop_dt: f64,
 }
 

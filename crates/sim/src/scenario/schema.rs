@@ -43,7 +43,7 @@ impl ScheduleSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModeChange {
-    /// Time of the change [s].
+    /// Time of the change \[s\].
     pub t: f64,
     /// 1-based id of the new mode.
     pub mode: u32,
@@ -86,7 +86,7 @@ pub enum PlantKind {
     Arz,
 }
 
-/// Longest run accepted [s] (a day).
+/// Longest run accepted \[s\] (a day).
 pub const MAX_T_END: f64 = 86_400.0;
 
 /// `[numerics]`: grid, time step and scheme of the run. This is not a twin of the plant's
@@ -95,9 +95,9 @@ pub const MAX_T_END: f64 = 86_400.0;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NumericsSettings {
-    /// Final time [s] (default 600), at most a day.
+    /// Final time \[s\] (default 600), at most a day.
     pub t_end: f64,
-    /// Cell size [m] (default 2.5).
+    /// Cell size \[m\] (default 2.5).
     pub dx: f64,
     /// Spatial order, 1 or 2 (default 2: MUSCL, advanced in time by `scheme`).
     pub order: u32,
@@ -106,10 +106,10 @@ pub struct NumericsSettings {
     pub scheme: rampguard_model::SecondOrderScheme,
     /// CFL number in `(0, 1]` (default 0.9).
     pub cfl: f64,
-    /// Fixed time step [s]; absent = from `cfl` (default: absent).
+    /// Fixed time step \[s\]; absent = from `cfl` (default: absent).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dt: Option<f64>,
-    /// Sample period of the loop [s]: the sensor, the supervisor, the meter (zero-order hold) and
+    /// Sample period of the loop \[s\]: the sensor, the supervisor, the meter (zero-order hold) and
     /// the detectors act every `sample_dt`, whatever the grid; the plant takes as many CFL steps
     /// as its current wave speeds need in between (`max_substeps`). Absent (default): the loop
     /// runs at the plant's CFL step, which depends on `dx`.
@@ -221,11 +221,11 @@ impl NumericsSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OutputSettings {
-    /// Time-series sampling interval [s] (default 1).
+    /// Time-series sampling interval \[s\] (default 1).
     pub dt: f64,
-    /// Space-time field sampling interval [s] (default 5).
+    /// Space-time field sampling interval \[s\] (default 5).
     pub fields_dt: f64,
-    /// Space-time field spacing [m] (default 10).
+    /// Space-time field spacing \[m\] (default 10).
     pub fields_dx: f64,
 }
 

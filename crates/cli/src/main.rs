@@ -1,7 +1,7 @@
 //! `rampguard`: run ramp-metering scenarios under switching attacks.
 //!
-//! The binary parses ([`args`]), wires ([`commands`]) and prints ([`print`](mod@print)); the libraries do
-//! the work. Exit codes ([`failure`]): 0 ran, 1 numerical breakdown, 2 bad input.
+//! The binary parses ([`args`]), wires ([`commands`]) and prints ([`print`](mod@print)); the
+//! libraries do the work. Exit codes ([`failure`]): 0 ran, 1 numerical breakdown, 2 bad input.
 
 mod args;
 mod commands;

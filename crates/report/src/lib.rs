@@ -9,8 +9,9 @@
 //! `rampguard report DIR` can redraw any saved run.
 //!
 //! Layout: [`run`] (a run and its figures), [`campaign`], [`design`], [`output`] (the plot
-//! writer and what was written), [`format`](mod@format) (numbers and units as text), [`statistic`] (what a detector kind's statistic is called and measured in), [`data`] (the CSV
-//! tables), [`plots`] (drawing), `html` (page pieces).
+//! writer and what was written), [`format`](mod@format) (numbers and units as text),
+//! [`statistic`] (what a detector kind's statistic is called and measured in), [`data`] (the
+//! CSV tables), [`plots`] (drawing), `html` (page pieces).
 //!
 //! Units: the files are SI (m, s, veh, veh/m, veh/s, m/s); `summary.json` carries a `units`
 //! map that the run page shows in its tables. Plots show density in veh/km, flows in veh/h,

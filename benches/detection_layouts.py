@@ -104,7 +104,7 @@ def main() -> int:
                 t = c["timings"]
                 rows.append({
                     "attack": base, "layout": layout, "kind": kind,
-                    "auc": c["auc"], "auc_causal": c["auc_causal"],
+                    "auc": c["auc"],
                     "detected": pct(op.get("detection")),
                     "twin_far": pct(op.get("false_alarm_per_run")),
                     "delay_p50": q(op.get("delay_s"), "p50"),
@@ -115,16 +115,16 @@ def main() -> int:
                     "cmd": " ".join(cmd[1:]),
                 })
                 r = rows[-1]
-                print(f"{base:4} {layout:24} {kind:13} AUC {r['auc']:.3f} causal {r['auc_causal']:.3f} "
+                print(f"{base:4} {layout:24} {kind:13} AUC {r['auc']:.3f} "
                       f"detected {r['detected']:28} twins {r['twin_far']:24} p50 {r['delay_p50']:>6} s "
                       f"(after bound {r['after_bound_p50']:>6}) isolation {r['isolation']} "
                       f"[{r['cases_per_s']:.1f} cases/s, {wall:.0f} s]", flush=True)
-    md = ["| attack | sensors | detector | AUC | causal AUC | detected at 5 % per-run FAR (95 % CI) "
+    md = ["| attack | sensors | detector | AUC | detected at 5 % per-run FAR (95 % CI) "
           "| held-out twins alarmed | median delay after t_eff [s] | after the causal bound [s] "
           "| isolation | cases/s |",
-          "|---|---|---|---|---|---|---|---|---|---|---|"]
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        md.append(f"| {r['attack']} | {r['layout']} | {r['kind']} | {r['auc']:.3f} | {r['auc_causal']:.3f} "
+        md.append(f"| {r['attack']} | {r['layout']} | {r['kind']} | {r['auc']:.3f} "
                   f"| {r['detected']} | {r['twin_far']} | {r['delay_p50']} | {r['after_bound_p50']} "
                   f"| {r['isolation']} | {r['cases_per_s']:.1f} |")
     text = "\n".join(md) + "\n"

@@ -186,9 +186,23 @@ pub fn campaign(rep: &CampaignReport, out: &Path) {
             operating_point(op);
         }
     }
-    if let (Some(a), Some(c), Some(w)) = (rep.auc, rep.auc_causal, rep.auc_window) {
+    if let (Some(a), Some(w)) = (rep.auc, rep.auc_window) {
+        println!("ROC           AUC {a:.3}, window-matched AUC {w:.3} (threshold rule on r)");
+    }
+    // The causal operating characteristic has no area: its best point says what it can.
+    // (the highest threshold among equal rates: the fewest twin alarms)
+    if let Some(p) = rep
+        .roc
+        .iter()
+        .rev()
+        .max_by(|a, b| a.causal_detection.total_cmp(&b.causal_detection))
+    {
         println!(
-            "ROC           AUC {a:.3}, causal AUC {c:.3}, window-matched AUC {w:.3} (threshold rule on r)"
+            "causal OC     at most {:.3} of the attacks detected after the causal bound with no alarm before it (threshold {}, twins alarmed {:.3}, attacked runs alarmed early {:.3}; early alarms count as misses, roc.csv)",
+            p.causal_detection,
+            rampguard_report::fmt_num(p.threshold),
+            p.fpr,
+            p.early_alarm
         );
     }
     for (i, e) in rep.failures.iter().take(5) {

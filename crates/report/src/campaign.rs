@@ -3,7 +3,7 @@
 //! detection rates per group, and `report.html` ([`render_campaign`]).
 //!
 //! The page headlines the causal figures the campaign recorded per group (`causal_detection`,
-//! `isolation`, `causal_bound_s`, `auc_causal`, `operating_point`; a dash where a field is
+//! `isolation`, `causal_bound_s`, `operating_point`; a dash where a field is
 //! absent) and keeps the paper's reading (detection at or after the effective time) as a
 //! labelled comparison.
 
@@ -128,6 +128,11 @@ fn auc_label(name: &str, auc: Option<f64>) -> String {
     }
 }
 
+/// `roc.svg`: the ROC (with the window-matched ROC and the chance diagonal, each with its AUC),
+/// then the causal operating characteristic in a panel of its own: over the twins' false-alarm
+/// rate, the share of attacked runs detected after the causal bound with no alarm before it,
+/// and the share that alarmed before the bound (counted as missed). It is not a ROC (it falls as
+/// the threshold falls and early alarms grow) and carries no area.
 fn roc(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
     let r = &c.report;
     if r.roc.is_empty() {
@@ -145,39 +150,73 @@ fn roc(c: &Campaign, out: &mut Output) -> Result<(), ReportError> {
         v
     };
     let main = sorted(|p| (p.fpr, p.tpr));
-    let causal = sorted(|p| (p.fpr, p.tpr_causal));
     let window = sorted(|p| (p.fpr_window, p.tpr));
-    let series = vec![
-        Series::line("chance (diagonal)", vec![(0.0, 0.0), (1.0, 1.0)], GREY, 1).dashed(),
-        Series::line(auc_label("ROC", r.auc), main.clone(), BLUE, 3),
-        Series::line("", main, BLUE, 1).points_only(),
-        Series::line(auc_label("causal ROC", r.auc_causal), causal, ORANGE, 3).dashed(),
-        Series::line(
-            auc_label("window-matched ROC", r.auc_window),
-            window,
-            GREEN,
-            2,
-        ),
-    ];
-    let panel = Panel {
+    // In threshold order (decreasing J, so increasing false alarms): the characteristic is a
+    // path in J, and sorting it by (x, y) would zigzag where it falls.
+    let path = |f: fn(&rampguard_schema::RocPoint) -> (f64, f64)| -> Vec<(f64, f64)> {
+        let mut v: Vec<&rampguard_schema::RocPoint> = r.roc.iter().collect();
+        v.sort_by(|a, b| b.threshold.total_cmp(&a.threshold));
+        v.into_iter()
+            .map(f)
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .collect()
+    };
+    let causal = path(|p| (p.fpr, p.causal_detection));
+    let early = path(|p| (p.fpr, p.early_alarm));
+    let detected = path(|p| (p.fpr, p.tpr));
+    let roc_panel = Panel {
         name: "roc".into(),
-        caption: format!(
-            "Receiver operating characteristic over the detection threshold J ({})",
-            r.roc_rule
-        ),
+        caption: "ROC over the detection threshold J (threshold rule on r)".into(),
         x_desc: "false-positive rate (runs without attack that alarm)".into(),
         y_desc: "true-positive rate (attacks detected)".into(),
         x_range: (-0.02, 1.02),
         y_range: (-0.02, 1.02),
-        series,
-        markers: Vec::new(),
-        integer_y: false,
-        x_categories: Vec::new(),
+        series: vec![
+            Series::line("chance (diagonal)", vec![(0.0, 0.0), (1.0, 1.0)], GREY, 1).dashed(),
+            Series::line(auc_label("ROC", r.auc), main.clone(), BLUE, 3),
+            Series::line("", main, BLUE, 1).points_only(),
+            Series::line(
+                auc_label("window-matched ROC", r.auc_window),
+                window,
+                GREEN,
+                2,
+            ),
+        ],
         ..Default::default()
     };
-    let title = "ROC of the campaign";
-    out.write("roc", title, PlotFormat::Svg, (1000, 1000), |tg| {
-        tg.line_chart(title, &[panel], &[1000])
+    let oc_panel = Panel {
+        name: "causal_oc".into(),
+        caption: "Causal operating characteristic: early alarms counted as misses (no area)".into(),
+        x_desc: "false-positive rate at J (runs without attack that alarm)".into(),
+        y_desc: "share of the attacked runs at J".into(),
+        x_range: (-0.02, 1.02),
+        y_range: (-0.02, 1.02),
+        series: vec![
+            Series::line(
+                "detected (any alarm after the effective time)",
+                detected,
+                BLUE,
+                1,
+            )
+            .dashed(),
+            Series::line(
+                "detected causally (after the causal bound, no alarm before it)",
+                causal,
+                ORANGE,
+                3,
+            ),
+            Series::line(
+                "alarmed before the causal bound (counted as missed)",
+                early,
+                BOUND,
+                2,
+            ),
+        ],
+        ..Default::default()
+    };
+    let title = "ROC and causal operating characteristic of the campaign";
+    out.write("roc", title, PlotFormat::Svg, (1000, 1700), |tg| {
+        tg.line_chart(title, &[roc_panel, oc_panel], &[900])
     })
 }
 
@@ -476,7 +515,6 @@ fn causal_table(o: &mut String, groups: &[GroupStats]) {
             "causal bound after effective [s]: median [p10, p90]",
             "causal delay [s]: median [p10, p90]",
             "L/v* [s]",
-            "AUC (causal)",
         ],
     );
     for g in groups {
@@ -493,7 +531,6 @@ fn causal_table(o: &mut String, groups: &[GroupStats]) {
         td(o, &opt_dist(g.causal_bound_s.as_ref()));
         td(o, &opt_dist(g.causal_delay_s.as_ref()));
         td(o, &transport_text(g));
-        td(o, &opt(g.auc_causal));
         o.push_str("</tr>\n");
     }
     o.push_str("</table>\n<p>Causal detection: a first alarm at or after the causal bound (the first time a sensor could see the attack) and no alarm after the warm-up before it; an alarm before the bound is a false alarm. Isolation: of those, the runs whose hypothesis names the law the meter applied. The causal bound is each case's <code>earliest_visible_s</code> after its effective time, as the simulation recorded it (measured against the nominal twin, or the transport estimate where it was not measured); L/v* (x<sub>s</sub>/v*) is the transport reference. Rates with their Wilson 95 % interval and counts; \u{2014}: not in campaign.json.</p>\n");
@@ -637,9 +674,8 @@ fn page(c: &Campaign, out: &Output) -> String {
         operating_table(&mut o, r);
         paper_table(&mut o, &r.groups);
     }
-    o.push_str("<h2>ROC</h2>\n<table>\n");
+    o.push_str("<h2>ROC and causal operating characteristic</h2>\n<p>The causal operating characteristic is not a ROC: at each threshold it counts an attacked run as detected only when the alarm comes after the causal bound with none before it, so an early alarm is a miss. As the threshold falls, more attacked runs alarm early and the causal detection falls while the false-positive rate rises; it has no AUC.</p>\n<table>\n");
     html::row(&mut o, "rule", &r.roc_rule);
-    html::row(&mut o, "AUC (causal)", &opt(r.auc_causal));
     html::row(&mut o, "AUC", &opt(r.auc));
     html::row(&mut o, "AUC (window-matched)", &opt(r.auc_window));
     html::row(&mut o, "ROC points", &r.roc.len().to_string());

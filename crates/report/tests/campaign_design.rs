@@ -44,7 +44,35 @@ fn campaign_writes_roc_histograms_and_rates() {
     let roc = rep.plot("roc").unwrap();
     let rsvg = std::fs::read_to_string(&roc.path).unwrap();
     assert!(rsvg.contains("AUC = 0.800"), "AUC in the legend");
-    assert!(rsvg.contains("causal ROC (AUC = 0.714)"));
+    // The causal operating characteristic is a panel of its own, never called a ROC, with no
+    // area.
+    assert!(!rsvg.contains("causal ROC"));
+    assert_eq!(
+        rsvg.matches("AUC").count(),
+        2,
+        "the ROC's and the window-matched ROC's"
+    );
+    assert!(rsvg.contains("Causal operating characteristic: early alarms counted as misses"));
+    assert!(rsvg.contains("alarmed before the causal bound (counted as missed)"));
+    let names: Vec<&str> = roc.panels.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["roc", "causal_oc"]);
+    // Every title and caption fits the image (DejaVu Sans averages under 0.6 em per
+    // character): the rule is on the page, not in a caption wider than the plot.
+    for (i, _) in rsvg.match_indices("<text ") {
+        let el = &rsvg[i..];
+        let size: f64 = el[el.find("font-size=\"").unwrap() + 11..]
+            .split('"')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        let text = &el[el.find('>').unwrap() + 1..el.find("</text>").unwrap()];
+        assert!(
+            text.chars().count() as f64 * 0.6 * size <= roc.size.0 as f64,
+            "{text:?} at {size} px is wider than {} px",
+            roc.size.0
+        );
+    }
     let rates = rep.plot("rates").unwrap();
     let rsvg = std::fs::read_to_string(&rates.path).unwrap();
     for (g, ..) in GROUPS {
@@ -147,7 +175,6 @@ fn campaign_page_shows_the_causal_figures_per_group_and_dashes_for_absent_ones()
         rate(g.isolation.as_ref().unwrap()),
         "176.6667 [151.6667, 206.6667]".to_string(), // causal_bound_s: median [p10, p90]
         "166.7".to_string(),                         // L/v*
-        "0.81".to_string(),                          // auc_causal
     ] {
         assert!(
             causal.contains(&format!("<td class=\"num\">{cell}</td>")),
@@ -156,7 +183,7 @@ fn campaign_page_shows_the_causal_figures_per_group_and_dashes_for_absent_ones()
     }
     // The no-attack group has no causal figures: dashes.
     let none = row_of("no-attack", "Causal detection per group");
-    assert_eq!(none.matches(&format!(">{DASH}<")).count(), 6, "{none}");
+    assert_eq!(none.matches(&format!(">{DASH}<")).count(), 5, "{none}");
     // The operating point: dos-rain has one, the others a dash in every cell.
     let op = row_of("dos-rain", "Operating point");
     let p = g.operating_point.as_ref().unwrap();

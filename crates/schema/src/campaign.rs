@@ -48,7 +48,8 @@ pub struct CaseRecord {
     pub twin_max_r_window: Option<f64>,
     /// Max of `r` over `[max(effective, warm-up), t_end]` in the attacked run (ROC).
     pub attacked_max_r: Option<f64>,
-    /// Max of `r` over `[max(earliest_visible, warm-up), t_end]` (causal ROC).
+    /// Max of `r` over `[max(earliest_visible, warm-up), t_end]` (the causal operating
+    /// characteristic).
     pub attacked_max_r_causal: Option<f64>,
     /// Attacked minus twin total vehicle-hours.
     pub extra_vehicle_hours: Option<f64>,
@@ -247,9 +248,6 @@ pub struct GroupStats {
     pub max_queue_veh: Option<Distribution>,
     /// AUC of this group's ROC (threshold rule on r).
     pub auc: Option<f64>,
-    /// AUC of this group's causal ROC (an alarm before the bound is a false alarm).
-    #[serde(default)]
-    pub auc_causal: Option<f64>,
     /// Distinct `x_s/v*` references of the group's cases [s] (the L/v* column for outlet-only
     /// sensing).
     #[serde(default)]
@@ -311,17 +309,32 @@ pub struct CampaignCalibration {
     pub false_alarm_per_run: Rate,
 }
 
-/// One ROC point.
+/// The rates at one threshold `J` of the threshold rule on `r`: a point of the ROC
+/// (`fpr`, `tpr`), of the window-matched ROC (`fpr_window`, `tpr`) and of the causal operating
+/// characteristic (`fpr`, `causal_detection`).
+///
+/// The causal operating characteristic is not a ROC: an attacked run counts as detected only
+/// when `r` crosses `J` after the causal bound and never before it, so an alarm before the bound
+/// (`early_alarm`) is counted as a miss. As `J` falls, more attacked runs alarm early and
+/// `causal_detection` falls while `fpr` rises; the curve need not be monotone and its area is
+/// no AUC (none is computed).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RocPoint {
     /// Threshold `J` on `r` (alarm: `r > J`).
     pub threshold: f64,
     /// Per-run false-alarm rate of the twins.
     pub fpr: f64,
-    /// Detection rate of the attacked runs.
+    /// Detection rate of the attacked runs (an alarm after the effective time).
     pub tpr: f64,
-    /// Detection rate counting only alarms after `earliest_visible_s`.
-    pub tpr_causal: f64,
+    /// Share of the attacked runs detected causally: `r > J` after `earliest_visible_s`, never
+    /// before it (`tpr_causal` in files written before the rename; read as this).
+    #[serde(alias = "tpr_causal")]
+    pub causal_detection: f64,
+    /// Share of the attacked runs with `r > J` after the warm-up and before
+    /// `earliest_visible_s`: alarms no sensor could have caused, counted as misses by
+    /// `causal_detection`.
+    #[serde(default)]
+    pub early_alarm: f64,
     /// False-alarm rate of the twins over their attacked runs' windows (window-matched ROC).
     pub fpr_window: f64,
 }
@@ -347,14 +360,12 @@ pub struct CampaignReport {
     pub group_by: Vec<String>,
     /// Statistics per group.
     pub groups: Vec<GroupStats>,
-    /// What the ROC means.
+    /// What the ROC and the causal operating characteristic mean.
     pub roc_rule: String,
-    /// ROC points over the whole campaign.
+    /// ROC and causal operating-characteristic points over the whole campaign ([`RocPoint`]).
     pub roc: Vec<RocPoint>,
     /// Its area.
     pub auc: Option<f64>,
-    /// Area of the causal ROC.
-    pub auc_causal: Option<f64>,
     /// Area of the window-matched ROC (each twin over its attacked run's window: equal-length
     /// windows, so a detector that does not react scores 0.5).
     pub auc_window: Option<f64>,

@@ -287,7 +287,7 @@ fn roc_perfect_separator_and_identical_distributions() {
         })
         .collect();
     let refs: Vec<&CaseRecord> = r.iter().collect();
-    let (pts, a) = roc_of(&refs, false);
+    let (pts, a) = roc_of(&refs);
     assert!((a.unwrap() - 1.0).abs() < 1e-12);
     assert!(pts.iter().all(|p| p.fpr <= 1.0 && p.tpr <= 1.0));
 
@@ -309,7 +309,7 @@ fn roc_perfect_separator_and_identical_distributions() {
         })
         .collect();
     let refs: Vec<&CaseRecord> = r.iter().collect();
-    let a = roc_of(&refs, false).1.unwrap();
+    let a = roc_of(&refs).1.unwrap();
     assert!((a - 0.5).abs() < 0.03, "AUC {a}");
     // trapezoid on a known curve
     assert!((auc(&[(0.5, 0.5)]) - 0.5).abs() < 1e-12);
@@ -317,6 +317,48 @@ fn roc_perfect_separator_and_identical_distributions() {
     let w = roc_kind(&refs, RocKind::Window).1.unwrap();
     assert!((w - 0.5).abs() < 0.05, "window AUC {w}");
     assert!((auc(&[(0.0, 1.0)]) - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn causal_operating_characteristic_counts_early_alarms_as_misses() {
+    // 4 attacked runs: r peaks at 0.05 after the causal bound in all; before the bound runs 0
+    // and 1 reach 0.03, run 2 reaches 0.02, run 3 stays at 0.001. Twins peak at 0.01.
+    let r: Vec<CaseRecord> = (0..4)
+        .map(|i| {
+            let mut c = rec(i, &format!("t{i}"));
+            c.attacked_max_r_pre_bound = Some([0.03, 0.03, 0.02, 0.001][i]);
+            c
+        })
+        .collect();
+    let refs: Vec<&CaseRecord> = r.iter().collect();
+    let (pts, _) = roc_of(&refs);
+    let at = |j: f64| {
+        *pts.iter()
+            .filter(|p| p.threshold <= j)
+            .max_by(|a, b| a.threshold.total_cmp(&b.threshold))
+            .unwrap()
+    };
+    // Above every pre-bound maximum: all four detected causally, none early.
+    let p = at(0.04);
+    assert!((p.causal_detection - 1.0).abs() < 1e-12 && p.early_alarm.abs() < 1e-12);
+    // Between 0.02 and 0.03: runs 0 and 1 alarm before the bound and count as missed.
+    let p = at(0.025);
+    assert!((p.early_alarm - 0.5).abs() < 1e-12, "{p:?}");
+    assert!((p.causal_detection - 0.5).abs() < 1e-12, "{p:?}");
+    // At the twins' maximum every twin alarms and three runs alarmed early: the
+    // characteristic falls as the false-positive rate rises (it is not a ROC).
+    let p = at(0.01);
+    assert!((p.early_alarm - 0.75).abs() < 1e-12 && (p.causal_detection - 0.25).abs() < 1e-12);
+    assert!(
+        (p.tpr - 1.0).abs() < 1e-12,
+        "every run detected in the plain reading"
+    );
+    for p in &pts {
+        assert!(
+            (p.causal_detection + p.early_alarm - p.tpr).abs() < 1e-12,
+            "each attacked run above J is either early or causal here: {p:?}"
+        );
+    }
 }
 
 /// `seeds` seeds x two gain vectors on the fast grid: the preset's gains run, the second (5.0 in
@@ -473,10 +515,10 @@ const GOLDEN_CASES: &str = r#"case,group,attack.kind,control.gains,seed_index,se
 0,"attack.kind=""fdi""","""fdi""","[1.8, 1.64, 1.24]",0,18446744073709551615,fdi,,300,true,312.5,12.5,,,0,0,100,0,0.30000000000000004,0.01,0.05,0.05,1,0,0,0,,,,0,false,,,,,,,,0.123457
 1,"attack.kind=""dos""","""dos""","[1e4, 1e4, 1e4]",1,1,dos,"numerical breakdown at t = 3 s, ""rho"" < 0",,false,,,,,0,0,0,0,,,,,,0,0,0,,,,0,false,,,,,,,,2.000000
 "#;
-const GOLDEN_ROC: &str = r#"threshold,fpr,tpr,tpr_causal,fpr_window
-0.30000000000000004,0,0,0,0
-0.05,1,0,0,0
-0.01,1,1,1,0
+const GOLDEN_ROC: &str = r#"threshold,fpr,tpr,causal_detection,early_alarm,fpr_window
+0.30000000000000004,0,0,0,0,0
+0.05,1,0,0,0,0
+0.01,1,1,1,0,0
 "#;
 
 #[test]

@@ -448,7 +448,6 @@ pub fn group_stats() -> Vec<GroupStats> {
                 extra_vehicle_hours: None,
                 max_queue_veh: None,
                 auc: Some([0.9, 0.85, 0.5][i]),
-                auc_causal: tt.map(|_| [0.81, 0.74, 0.5][i]),
                 transport_time_s: tt.into_iter().collect(),
                 causal_bound_s: tt.map(|t| spread(eff, t + 10.0)),
                 causal_detection: tt.map(|_| Rate::wilson(causal as u64, eff as u64)),
@@ -477,7 +476,8 @@ pub fn campaign_value(with_roc: bool) -> CampaignReport {
                     threshold: 0.2 - 0.015 * i as f64,
                     fpr,
                     tpr: 1.0 - (1.0 - fpr).powf(4.0),
-                    tpr_causal: 1.0 - (1.0 - fpr).powf(2.5),
+                    causal_detection: (1.0 - (1.0 - fpr).powf(2.5)) * (1.0 - 0.6 * fpr),
+                    early_alarm: 0.6 * fpr,
                     fpr_window: fpr.sqrt(),
                 }
             })
@@ -498,7 +498,6 @@ pub fn campaign_value(with_roc: bool) -> CampaignReport {
         roc_rule: "threshold on r".into(),
         roc,
         auc: with_roc.then_some(0.8),
-        auc_causal: with_roc.then_some(0.714),
         auc_window: with_roc.then_some(0.65),
         calibration: vec![CampaignCalibration {
             shape: String::new(),

@@ -15,7 +15,9 @@
 //!
 //! The ROC always uses the threshold rule on `r` (whatever the scenario's rule): a twin raises a
 //! false alarm at threshold `J` when `max r > J` after the warm-up; an attacked run detects when
-//! `max r > J` over `[max(effective, warm-up), t_end]` (causal ROC: from `earliest_visible_s`).
+//! `max r > J` over `[max(effective, warm-up), t_end]`. The causal operating characteristic
+//! (not a ROC, no area) counts an attacked run as detected at `J` only when `max r > J` from
+//! `earliest_visible_s` and never before it: an early alarm is a miss.
 
 pub mod engine;
 pub mod integrity;

@@ -97,7 +97,8 @@ pub fn cases_csv(sf: &SpecFile, records: &[CaseRecord]) -> String {
     cases_table(sf, records).to_csv()
 }
 
-/// The `roc.csv` table (and `roc.parquet`): `threshold,fpr,tpr,tpr_causal,fpr_window`.
+/// The `roc.csv` table (and `roc.parquet`):
+/// `threshold,fpr,tpr,causal_detection,early_alarm,fpr_window` ([`RocPoint`]).
 pub fn roc_table(points: &[RocPoint]) -> Table {
     let col =
         |name: &str, get: fn(&RocPoint) -> f64| Column::float(name, points.iter().map(get), None);
@@ -106,7 +107,8 @@ pub fn roc_table(points: &[RocPoint]) -> Table {
             col("threshold", |p| p.threshold),
             col("fpr", |p| p.fpr),
             col("tpr", |p| p.tpr),
-            col("tpr_causal", |p| p.tpr_causal),
+            col("causal_detection", |p| p.causal_detection),
+            col("early_alarm", |p| p.early_alarm),
             col("fpr_window", |p| p.fpr_window),
         ],
     }

@@ -48,8 +48,7 @@ pub fn group_stats(group: Vec<(String, String)>, records: &[&CaseRecord]) -> Gro
     let early = ok.iter().filter(|r| r.false_alarms > 0).count() as u64;
     let extra: Vec<f64> = ok.iter().filter_map(|r| r.extra_vehicle_hours).collect();
     let queue: Vec<f64> = ok.iter().filter_map(|r| r.max_queue_veh).collect();
-    let (_, auc) = roc_of(records, false);
-    let (_, auc_causal) = roc_of(records, true);
+    let (_, auc) = roc_of(records);
     let mut transport: Vec<f64> = eff.iter().filter_map(|r| r.nominal_transport_s).collect();
     transport.sort_by(f64::total_cmp);
     transport.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs().max(1.0));
@@ -63,7 +62,6 @@ pub fn group_stats(group: Vec<(String, String)>, records: &[&CaseRecord]) -> Gro
         .filter(|r| r.hypothesis_correct == Some(true))
         .count() as u64;
     GroupStats {
-        auc_causal,
         transport_time_s: transport,
         causal_bound_s: Distribution::of(&bounds),
         causal_detection: Some(Rate::wilson(causal.len() as u64, eff.len() as u64)),
@@ -132,25 +130,17 @@ pub fn auc(points: &[(f64, f64)]) -> f64 {
 }
 
 /// The ROC of the threshold rule on `r` as `J` moves over every twin maximum and attacked
-/// maximum. Returns the points (decreasing `J`) and the AUC (`causal`: AUC of the causal ROC).
-pub fn roc_of(records: &[&CaseRecord], causal: bool) -> (Vec<RocPoint>, Option<f64>) {
-    roc_kind(
-        records,
-        if causal {
-            RocKind::Causal
-        } else {
-            RocKind::Plain
-        },
-    )
+/// maximum. Returns the points (decreasing `J`; each also carries the causal operating
+/// characteristic's rates, [`RocPoint`]) and the AUC.
+pub fn roc_of(records: &[&CaseRecord]) -> (Vec<RocPoint>, Option<f64>) {
+    roc_kind(records, RocKind::Plain)
 }
 
-/// Which ROC.
+/// Which ROC (the causal operating characteristic is not one, and has no area).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RocKind {
     /// Twins after warm-up vs attacked runs after the effective time.
     Plain,
-    /// Attacked runs after `earliest_visible_s`.
-    Causal,
     /// Twins over the same window as their attacked runs (equal-length windows).
     Window,
 }
@@ -177,10 +167,13 @@ pub fn roc_kind(records: &[&CaseRecord], kind: RocKind) -> (Vec<RocPoint>, Optio
     if tw.is_empty() || att.is_empty() {
         return (Vec::new(), None);
     }
+    // every value at which a rate steps (the pre-bound maxima too: the causal detection and the
+    // early alarms step there)
     let mut js: Vec<f64> = tw
         .iter()
         .chain(&att)
         .chain(&attc)
+        .chain(&pre)
         .chain(&tww)
         .copied()
         .filter(|x| x.is_finite())
@@ -190,6 +183,7 @@ pub fn roc_kind(records: &[&CaseRecord], kind: RocKind) -> (Vec<RocPoint>, Optio
     let above = |v: &[f64], j: f64| v.iter().filter(|&&x| x > j).count() as f64 / v.len() as f64;
     // a causal detection at J: above J after the bound and never above it before (an alarm
     // before the bound is a false alarm, and the run then counts as not detected)
+    let early = |j: f64| pre.iter().filter(|&&pre| pre > j).count() as f64 / pre.len() as f64;
     let causal = |j: f64| {
         attc.iter()
             .zip(&pre)
@@ -203,7 +197,8 @@ pub fn roc_kind(records: &[&CaseRecord], kind: RocKind) -> (Vec<RocPoint>, Optio
             threshold: j,
             fpr: above(&tw, j),
             tpr: above(&att, j),
-            tpr_causal: causal(j),
+            causal_detection: causal(j),
+            early_alarm: early(j),
             fpr_window: above(&tww, j),
         })
         .collect();
@@ -211,7 +206,6 @@ pub fn roc_kind(records: &[&CaseRecord], kind: RocKind) -> (Vec<RocPoint>, Optio
         .iter()
         .map(|p| match kind {
             RocKind::Plain => (p.fpr, p.tpr),
-            RocKind::Causal => (p.fpr, p.tpr_causal),
             RocKind::Window => (p.fpr_window, p.tpr),
         })
         .collect();
@@ -236,8 +230,7 @@ pub fn statistics(
             .collect();
         groups.entry(key).or_default().push(r);
     }
-    let (roc, auc_v) = roc_of(&all, false);
-    let (_, auc_c) = roc_of(&all, true);
+    let (roc, auc_v) = roc_of(&all);
     let (_, auc_w) = roc_kind(&all, RocKind::Window);
     CampaignReport {
         groups: groups
@@ -265,11 +258,12 @@ pub fn statistics(
         group_by: sf.group_by.clone(),
         roc_rule: "threshold rule on r for every campaign: a twin alarms at J when max r > J \
                    after the warm-up; an attacked run detects when max r > J over \
-                   [max(effective, warm-up), t_end] (causal: from earliest_visible_s)"
+                   [max(effective, warm-up), t_end]; causal operating characteristic (not a \
+                   ROC): detected when max r > J from earliest_visible_s and never before it \
+                   (an early alarm counts as a miss)"
             .into(),
         roc,
         auc: auc_v,
-        auc_causal: auc_c,
         auc_window: auc_w,
         timings,
         spec_hash: sf.spec_hash.clone(),

@@ -19,7 +19,7 @@ pub struct Cli {
 #[derive(Subcommand)]
 pub enum Command {
     /// The main job: the closed loop with its attack and the detectors; writes the outputs,
-    /// plots and report.html, and prints a summary (default preset `fdi`).
+    /// plots and report.html, and prints a summary.
     Run(RunArgs),
     /// The closed loop without detectors (preset name or TOML file); writes the outputs.
     Simulate(SimulateArgs),

@@ -126,6 +126,28 @@ fn presets_lists_and_prints_a_runnable_preset() {
     for p in PRESETS {
         assert!(list.contains(p), "{list}");
     }
+    // One default: marked once, on the default preset's line, the one `run --help` names.
+    let marked: Vec<&str> = list.lines().filter(|l| l.contains("default")).collect();
+    assert_eq!(marked.len(), 1, "{list}");
+    assert!(marked[0].starts_with(&format!("{} ", rampguard_sim::DEFAULT_PRESET)));
+    assert!(marked[0].ends_with("(default)"));
+    for args in [&["--help"][..], &["run", "--help"]] {
+        let help = String::from_utf8(
+            run_ok(&args.iter().map(|a| a.to_string()).collect::<Vec<_>>()).stdout,
+        )
+        .unwrap();
+        for line in help.lines().filter(|l| l.contains("default")) {
+            assert!(
+                !line.contains("preset") || line.contains(rampguard_sim::DEFAULT_PRESET),
+                "{args:?} names another default: {line}"
+            );
+        }
+    }
+    let help = String::from_utf8(run_ok(&["run".into(), "--help".into()]).stdout).unwrap();
+    assert!(
+        help.contains(&format!("[default: {}]", rampguard_sim::DEFAULT_PRESET)),
+        "{help}"
+    );
     let out = run_ok(&["presets".into(), "mode2".into()]);
     let text = String::from_utf8(out.stdout).unwrap();
     let parsed: toml::Table = toml::from_str(&text).expect("printed preset parses");

@@ -5,7 +5,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
-use rampguard_sim::overrides::{PathSegment, parse_path};
+use rampguard_sim::overrides::{get_path, parse_path};
 use rampguard_sim::presets as preset_list;
 use rampguard_sim::{Scenario, prepare};
 
@@ -81,16 +81,7 @@ impl PyScenario {
     #[staticmethod]
     fn preset(py: Python<'_>, name: &str) -> PyResult<Self> {
         let text = preset_list::get(name).ok_or_else(|| {
-            errors::scenario(
-                py,
-                rampguard_sim::ScenarioError::UnknownSpec {
-                    spec: name.to_string(),
-                    presets: preset_list::names()
-                        .iter()
-                        .map(ToString::to_string)
-                        .collect(),
-                },
-            )
+            errors::scenario(py, rampguard_sim::ScenarioError::unknown_preset(name))
         })?;
         Scenario::parse_with_overrides(text, &format!("preset `{name}`"), &[])
             .map(|inner| Self { inner })
@@ -113,8 +104,9 @@ impl PyScenario {
             .map_err(|e| errors::scenario(py, e))
     }
 
-    /// Sets `path` (as `--set path=value`: `numerics.dx`, `modes[1].v_f`, `control.gains`) to
-    /// `value`; a path or value the schema refuses raises `ScenarioError` naming the path.
+    /// Sets `path` (the paths of `--set`: `numerics.dx`, `modes[1].v_f` or `modes[id=2].v_f`,
+    /// `control.gains`) to `value`; a path or value the schema refuses raises `ScenarioError`
+    /// naming the path.
     fn set(&mut self, py: Python<'_>, path: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
         let v = to_toml(value)?;
         self.inner = self.with_set(py, path, v)?;
@@ -126,18 +118,9 @@ impl PyScenario {
         let tree = toml::Value::try_from(&self.inner)
             .map_err(|e| PyValueError::new_err(format!("cannot read the scenario: {e}")))?;
         let segments = parse_path(path).map_err(PyValueError::new_err)?;
-        let mut cur = &tree;
-        for seg in &segments {
-            let next = match seg {
-                PathSegment::Key(k) => cur.get(k.as_str()),
-                PathSegment::Index(i) => cur.get(*i),
-            };
-            cur = next.ok_or_else(|| {
-                pyo3::exceptions::PyKeyError::new_err(format!(
-                    "`{path}` is not set in this scenario"
-                ))
-            })?;
-        }
+        let cur = get_path(&tree, &segments).ok_or_else(|| {
+            pyo3::exceptions::PyKeyError::new_err(format!("`{path}` is not set in this scenario"))
+        })?;
         let json = serde_json::to_value(cur)
             .map_err(|e| PyValueError::new_err(format!("`{path}`: {e}")))?;
         json_to_py(py, &json)

@@ -112,7 +112,8 @@ pub struct ScenarioArgs {
     /// Preset name or scenario file.
     #[arg(default_value = DEFAULT_PRESET)]
     pub scenario: String,
-    /// `path=value` override, e.g. `--set numerics.t_end=60` (repeatable).
+    /// `path=value` override, e.g. `--set numerics.t_end=60`, `--set modes[id=2].v_f=30` (the
+    /// mode with id 2, also `modes[1]`: indices are 0-based) (repeatable).
     #[arg(long = "set", value_name = "PATH=VALUE")]
     pub sets: Vec<String>,
     /// Master seed (replaces the scenario's `seed`; any 64-bit unsigned integer).

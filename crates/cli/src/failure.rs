@@ -40,7 +40,11 @@ impl From<ScenarioError> for Failure {
 
 fn invalid(errors: &[rampguard_sim::FieldError]) -> Failure {
     let mut lines = vec!["error: invalid scenario:".to_string()];
-    lines.extend(errors.iter().map(|e| format!("  {e}")));
+    lines.extend(
+        errors
+            .iter()
+            .map(|e| format!("  {}", rampguard_sim::scenario::problem_line(e))),
+    );
     Failure { code: 2, lines }
 }
 

@@ -212,6 +212,105 @@ fn load_accepts_a_file_path_and_lists_presets_otherwise() {
         assert!(msg.contains(name), "{msg}");
     }
     assert!(matches!(e, ScenarioError::UnknownSpec { .. }));
+    assert!(
+        !msg.contains("did you mean"),
+        "nothing near `no-such-preset`: {msg}"
+    );
+}
+
+#[test]
+fn unknown_preset_names_get_the_near_misses() {
+    for (typo, want) in [
+        ("fdii", &["fdi"][..]),
+        ("FDI", &["fdi"]),
+        ("fdi-sensor", &["fdi-sensors"]),
+        ("dos_sensors", &["dos-sensors"]),
+        ("rian", &["rain"]),
+        ("mode", &["mode1", "mode2", "mode3"]),
+    ] {
+        assert_eq!(presets::suggest(typo), want, "{typo}");
+    }
+    for far in ["fdi", "x", "", "no-such-preset", "equilibriumXYZ"] {
+        assert!(
+            presets::suggest(far).is_empty(),
+            "{far}: {:?}",
+            presets::suggest(far)
+        );
+    }
+    let msg = Scenario::load("fdii").unwrap_err().to_string();
+    assert!(
+        msg.contains(
+            "`fdii` is neither a preset nor a scenario file (did you mean `fdi`?); presets: "
+        ),
+        "{msg}"
+    );
+    let msg = ScenarioError::unknown_preset("mode").to_string();
+    assert!(
+        msg.starts_with(
+            "unknown preset `mode` (did you mean `mode1`, `mode2` or `mode3`?); presets: "
+        ),
+        "{msg}"
+    );
+}
+
+#[test]
+fn mode_paths_take_the_id_form_and_messages_say_which_id_an_index_is() {
+    // modes[id=2] is modes[1]: the same scenario either way.
+    let by_id = Scenario::load_with_overrides("fdi", &["modes[id=2].v_f=30".into()]).unwrap();
+    let by_index = Scenario::load_with_overrides("fdi", &["modes[1].v_f=30".into()]).unwrap();
+    assert_eq!(by_id, by_index);
+    assert!((by_id.modes[1].v_f - 30.0).abs() < 1e-12);
+    assert_eq!(by_id.modes[1].id, 2);
+    // A whole-mode replacement and a string key work too.
+    let mut tree = toml::Value::Table(toml::from_str(presets::get("fdi").unwrap()).unwrap());
+    apply_override(&mut tree, "modes[id=3].name=\"busy\"").unwrap();
+    assert_eq!(tree["modes"][2]["name"].as_str(), Some("busy"));
+    apply_override(&mut tree, "modes[name=busy].v_f=33").unwrap();
+    assert_eq!(tree["modes"][2]["v_f"].as_integer(), Some(33));
+    assert_eq!(
+        parse_path("modes[id=2].v_f").unwrap(),
+        vec![
+            PathSegment::Key("modes".into()),
+            PathSegment::Select {
+                key: "id".into(),
+                value: "2".into()
+            },
+            PathSegment::Key("v_f".into()),
+        ]
+    );
+    // No such id: the error names the ids there are.
+    let e = Scenario::load_with_overrides("fdi", &["modes[id=4].v_f=30".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("no element of `modes` has id = 4 (its id values: 1, 2, 3)"),
+        "{e}"
+    );
+    // An index past the end says indices are 0-based and lists the ids.
+    let e = Scenario::load_with_overrides("fdi", &["modes[3].v_f=30".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("(0-based; their ids: 1, 2, 3; `modes[id=N]` selects by id)"),
+        "{e}"
+    );
+    for bad in ["modes[id=].v_f=1", "modes[=2].v_f=1", "modes[x y=2].v_f=1"] {
+        let e = Scenario::load_with_overrides("fdi", &[bad.into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bad selector"), "{bad}: {e}");
+    }
+    // A validation problem in modes[i] says which mode id that is.
+    let e = ScenarioError::Invalid(vec![rampguard_sim::FieldError {
+        path: "modes[1].v_f".into(),
+        value: "-3".into(),
+        rule: "must be > 0".into(),
+    }])
+    .to_string();
+    assert!(
+        e.contains("modes[1].v_f = -3 must be > 0 (modes[1] is the mode with id 2: indices are 0-based, modes[id=2] selects by id)"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -1,18 +1,14 @@
 //! `rampguard presets [NAME]`: list the presets, or print one as TOML.
 
-use rampguard_sim::{DEFAULT_PRESET, Scenario, presets};
+use rampguard_sim::{DEFAULT_PRESET, Scenario, ScenarioError, presets};
 
 use crate::failure::Failure;
 
 pub fn presets(name: Option<String>) -> Result<(), Failure> {
     match name {
         Some(n) => {
-            let text = presets::get(&n).ok_or_else(|| {
-                Failure::input(format!(
-                    "unknown preset `{n}`; presets: {}",
-                    presets::names().join(", ")
-                ))
-            })?;
+            let text =
+                presets::get(&n).ok_or_else(|| Failure::from(ScenarioError::unknown_preset(&n)))?;
             print!("{text}");
         }
         None => {

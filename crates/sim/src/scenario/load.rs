@@ -171,8 +171,5 @@ pub fn resolve(spec: &str) -> Result<(String, Cow<'static, str>), ScenarioError>
                 message: e.to_string(),
             });
     }
-    Err(ScenarioError::UnknownSpec {
-        spec: spec.to_string(),
-        presets: presets::names().iter().map(ToString::to_string).collect(),
-    })
+    Err(ScenarioError::unknown_spec(spec))
 }

@@ -87,12 +87,25 @@ pub enum ScenarioError {
         message: String,
     },
     /// `spec` is neither a preset name nor an existing file.
-    #[error("`{spec}` is neither a preset nor a scenario file; presets: {}", presets.join(", "))]
+    #[error("`{spec}` is neither a preset nor a scenario file{}; presets: {}", did_you_mean(suggestions), presets.join(", "))]
     UnknownSpec {
         /// What was asked for.
         spec: String,
         /// The preset names.
         presets: Vec<String>,
+        /// The presets `spec` is probably a misspelling of ([`crate::presets::suggest`]).
+        suggestions: Vec<String>,
+    },
+    /// `name` is not a preset (where only a preset will do: `rampguard presets NAME`,
+    /// `Scenario.preset` in Python).
+    #[error("unknown preset `{name}`{}; presets: {}", did_you_mean(suggestions), presets.join(", "))]
+    UnknownPreset {
+        /// What was asked for.
+        name: String,
+        /// The preset names.
+        presets: Vec<String>,
+        /// The presets `name` is probably a misspelling of ([`crate::presets::suggest`]).
+        suggestions: Vec<String>,
     },
     /// The scenario could not be printed as TOML.
     #[error("cannot print the scenario as TOML: {0}")]
@@ -105,9 +118,65 @@ pub enum ScenarioError {
         /// Why it does not apply.
         message: String,
     },
-    /// Validation failed; every violated rule.
-    #[error("invalid scenario:\n  {}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n  "))]
+    /// Validation failed; every violated rule (a problem in `modes[i]` also says which mode
+    /// id that is, [`crate::overrides::mode_index_note`]).
+    #[error("invalid scenario:\n  {}", .0.iter().map(problem_line).collect::<Vec<_>>().join("\n  "))]
     Invalid(Vec<FieldError>),
+}
+
+/// One validation problem as a line: the field error, and for a path into `modes[i]` which mode
+/// id that is ([`crate::overrides::mode_index_note`]).
+pub fn problem_line(e: &FieldError) -> String {
+    match crate::overrides::mode_index_note(&e.path) {
+        Some(note) => format!("{e} ({note})"),
+        None => e.to_string(),
+    }
+}
+
+/// ` (did you mean `fdi`?)` (or `` `mode1`, `mode2` or `mode3` ``), empty without suggestions.
+fn did_you_mean(suggestions: &[String]) -> String {
+    match suggestions {
+        [] => String::new(),
+        [one] => format!(" (did you mean `{one}`?)"),
+        [rest @ .., last] => format!(
+            " (did you mean {} or `{last}`?)",
+            rest.iter()
+                .map(|s| format!("`{s}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+impl ScenarioError {
+    /// [`ScenarioError::UnknownSpec`] for `spec`: the preset names and the near misses.
+    pub fn unknown_spec(spec: &str) -> Self {
+        let (presets, suggestions) = names_and_suggestions(spec);
+        ScenarioError::UnknownSpec {
+            spec: spec.to_string(),
+            presets,
+            suggestions,
+        }
+    }
+
+    /// [`ScenarioError::UnknownPreset`] for `name`: the preset names and the near misses.
+    pub fn unknown_preset(name: &str) -> Self {
+        let (presets, suggestions) = names_and_suggestions(name);
+        ScenarioError::UnknownPreset {
+            name: name.to_string(),
+            presets,
+            suggestions,
+        }
+    }
+}
+
+/// The preset names and those `name` is probably a misspelling of.
+fn names_and_suggestions(name: &str) -> (Vec<String>, Vec<String>) {
+    let owned = |v: Vec<&str>| v.into_iter().map(String::from).collect();
+    (
+        owned(crate::presets::names()),
+        owned(crate::presets::suggest(name)),
+    )
 }
 
 impl From<Vec<FieldError>> for ScenarioError {

@@ -8,12 +8,26 @@ use rampguard_sim::DEFAULT_PRESET;
 #[derive(Parser)]
 #[command(
     name = "rampguard",
-    version,
+    version = version(),
     about = "Freeway ramp metering under switching attacks: simulate, attack, detect"
 )]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+}
+
+/// `--version`: the crate version and the git commit it was built from (`unknown` when the
+/// build saw neither a repository nor an exported commit), as campaigns record it
+/// ([`rampguard_sim::campaign::code_version`]): `0.1.0 (commit 3f2a...)`.
+fn version() -> &'static str {
+    static VERSION: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
+        let v = rampguard_sim::campaign::code_version();
+        match v.split_once('+') {
+            Some((crate_version, commit)) => format!("{crate_version} (commit {commit})"),
+            None => v,
+        }
+    });
+    VERSION.as_str()
 }
 
 #[derive(Subcommand)]
@@ -69,6 +83,12 @@ pub enum Command {
     /// Write a run's inputs.jsonl (the detector's inputs at every loop step) to stdout: the feed
     /// of `rampguard monitor`.
     Replay(crate::commands::monitor::ReplayArgs),
+    /// Print the shell completion script for `shell` to stdout, e.g.
+    /// `rampguard completions bash > ~/.local/share/bash-completion/completions/rampguard`.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
 }
 
 /// What `--far` means.

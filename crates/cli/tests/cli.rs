@@ -637,3 +637,42 @@ fn run_flags_a_preset_threshold_that_the_overrides_outdate() {
     assert_eq!(warned(&["numerics.dx=10", "decision.threshold=0.2"]), None);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn version_names_the_crate_version_and_the_commit() {
+    let out = run_ok(&["--version".into()]);
+    let v = String::from_utf8(out.stdout).unwrap();
+    let want = format!("rampguard {} (commit ", env!("CARGO_PKG_VERSION"));
+    assert!(v.starts_with(&want), "{v}");
+    // The commit campaigns record (`code_version`), a full hash from this checkout.
+    let commit = v[want.len()..].trim_end().trim_end_matches(')');
+    assert_eq!(
+        format!("{}+{commit}", env!("CARGO_PKG_VERSION")),
+        rampguard_sim::campaign::code_version()
+    );
+    assert!(
+        commit == "unknown"
+            || (commit.len() == 40 && commit.chars().all(|c| c.is_ascii_hexdigit())),
+        "{commit}"
+    );
+}
+
+#[test]
+fn completions_print_a_script_for_each_shell() {
+    for (shell, marker) in [
+        ("bash", "complete -F"),
+        ("zsh", "#compdef rampguard"),
+        ("fish", "complete -c rampguard"),
+        ("elvish", "rampguard"),
+        ("powershell", "Register-ArgumentCompleter"),
+    ] {
+        let out = run_ok(&["completions".into(), shell.into()]);
+        let script = String::from_utf8(out.stdout).unwrap();
+        assert!(script.contains(marker), "{shell}: no {marker}");
+        for sub in ["campaign", "monitor", "presets", "completions"] {
+            assert!(script.contains(sub), "{shell} script lacks {sub}");
+        }
+    }
+    let out = rampguard(&["completions", "tcsh"]);
+    assert_eq!(out.status.code(), Some(2), "an unknown shell is bad input");
+}

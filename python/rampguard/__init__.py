@@ -4,8 +4,11 @@ The Rust core (``rampguard._core``) does the work; the same engines as the comma
 the same numbers:
 
 - ``presets()``, ``Scenario.preset(name)``, ``Scenario.from_toml(text)``,
-  ``Scenario.load(path)``; ``scenario.set("numerics.dx", 10)`` takes the paths of ``--set``.
+  ``Scenario.load(path)``; ``scenario.set("numerics.dx", 10)`` takes the command line's paths
+  (``modes[id=2].v_f`` is the mode with id 2, also ``modes[1]``: indices are 0-based).
   Problems raise ``ScenarioError`` whose ``problems`` are ``(path, value, rule)`` tuples.
+  ``DEFAULT_PRESET`` is the scenario the functions and the environment use when given none
+  (the command line's default).
 - ``run(scenario, seed=...)`` -> ``RunResult`` (``summary`` is summary.json as a dict,
   ``timeseries`` and ``fields`` numpy arrays, ``to_pandas()``).
 - ``calibrate(...)`` and ``campaign(...)``: ``rampguard calibrate`` and ``rampguard campaign``.
@@ -15,20 +18,24 @@ the same numbers:
 - The Gymnasium environment ``rampguard/RampMetering-v0`` (registered on import;
   ``rampguard.env`` documents its spaces, reward and episodes).
 
-Long calls (run, calibrate, campaign, Simulation.run) release the GIL.
+Long calls (run, calibrate, campaign, Simulation.run) release the GIL. ``__version__`` is
+the package version; ``CODE_VERSION`` adds the commit the engines were built from.
 """
 
 from __future__ import annotations
 
-import os
+import os as _os
 from typing import Any, Dict, Optional, Sequence, Union
 
 from . import _core
-from ._core import DEFAULT_U_BOUND, Monitor, Scenario, Simulation, presets
+from ._core import (CODE_VERSION, DEFAULT_PRESET, DEFAULT_U_BOUND, Monitor, Scenario,
+                    Simulation, __version__, presets)
 from ._errors import RecordError, ScenarioError, SimulationError
 from ._result import RunResult
 
 __all__ = [
+    "CODE_VERSION",
+    "DEFAULT_PRESET",
     "Monitor",
     "RecordError",
     "RunResult",
@@ -51,7 +58,7 @@ def _scenario(scenario: Union[str, Scenario]) -> Scenario:
     return resolve_scenario(scenario)
 
 
-def run(scenario: Union[str, Scenario] = "fdi", seed: Optional[int] = None,
+def run(scenario: Union[str, Scenario] = DEFAULT_PRESET, seed: Optional[int] = None,
         detect: bool = True, calibration: Union[str, Dict[str, Any], None] = None) -> RunResult:
     """Runs ``scenario`` (a ``Scenario`` or a preset name) with its seed replaced by ``seed``
     when given, as ``rampguard run`` does (``detect=False``: ``rampguard simulate``); with
@@ -69,7 +76,7 @@ def apply_calibration(scenario: Scenario, calibration: Union[str, Dict[str, Any]
     return _core.apply_calibration(scenario, calibration)
 
 
-def calibrate(scenario: Union[str, Scenario] = "fdi", far: float = 0.15, runs: int = 40,
+def calibrate(scenario: Union[str, Scenario] = DEFAULT_PRESET, far: float = 0.15, runs: int = 40,
               basis: str = "sample", rule: Optional[str] = None,
               seed: Optional[int] = None) -> Dict[str, Any]:
     """``rampguard calibrate``: the threshold of the scenario's rule (or ``rule``) for a
@@ -78,7 +85,8 @@ def calibrate(scenario: Union[str, Scenario] = "fdi", far: float = 0.15, runs: i
     return _core.calibrate(_scenario(scenario), far, runs, basis, rule, seed)
 
 
-def campaign(spec: Union[str, Scenario], out: Union[str, os.PathLike], runs: Optional[int] = None,
+def campaign(spec: Union[str, Scenario], out: Union[str, "_os.PathLike[str]"],
+             runs: Optional[int] = None,
              sets: Sequence[str] = (), calibration: Union[str, Dict[str, Any], None] = None,
              threads: Optional[int] = None, shard: Optional[tuple] = None, resume: bool = False,
              limit: Optional[int] = None, force: bool = False) -> Dict[str, Any]:
@@ -87,10 +95,10 @@ def campaign(spec: Union[str, Scenario], out: Union[str, os.PathLike], runs: Opt
     dict. ``sets`` are ``--set`` overrides (``"path=value"``), ``shard`` is ``(i, n)``. As on
     the command line, ``out`` holding a campaign is refused (``ValueError``) unless ``resume``
     (same spec only) or ``force`` (replace it)."""
-    out = os.fspath(out)
+    out = _os.fspath(out)
     if isinstance(spec, Scenario):
-        os.makedirs(out, exist_ok=True)
-        path = os.path.join(out, "base.toml")
+        _os.makedirs(out, exist_ok=True)
+        path = _os.path.join(out, "base.toml")
         with open(path, "w") as f:
             f.write(spec.to_toml())
         spec = path
@@ -106,3 +114,9 @@ def _register() -> None:
 
 
 _register()
+
+
+def __dir__() -> list:
+    """The public names (PEP 562): what ``__all__`` lists, the version and the ``env`` module;
+    not the helpers imported for the annotations (``Any``, ``Dict``, ...)."""
+    return sorted(set(__all__) | {"__version__", "env"})

@@ -2,7 +2,9 @@
 simulated freeway while the scenario's attack acts on the channel between the agent and the
 meter, and the scenario's detector watches.
 
-``gym.make("rampguard/RampMetering-v0")`` runs the ``fdi`` preset. Arguments:
+``gym.make("rampguard/RampMetering-v0")`` runs the command line's default scenario,
+``rampguard.DEFAULT_PRESET`` (``fdi-sensors``: case study II with a loop detector at 100 m and the
+nonlinear detector). Arguments:
 
 - ``scenario``: a preset name, a TOML text, a file path or a ``rampguard.Scenario``.
 - ``control_period_s`` (default 1.0): one env step is one control period, a whole number of
@@ -58,7 +60,7 @@ from . import _core
 def resolve_scenario(scenario: Union[str, "_core.Scenario", None]) -> "_core.Scenario":
     """A ``Scenario`` from a preset name, a TOML text, a file path or a ``Scenario``."""
     if scenario is None:
-        return _core.Scenario.preset("fdi")
+        return _core.Scenario.preset(_core.DEFAULT_PRESET)
     if isinstance(scenario, _core.Scenario):
         return scenario.copy()
     if not isinstance(scenario, str):
@@ -79,7 +81,7 @@ class RampMeteringEnv(gym.Env):
 
     def __init__(
         self,
-        scenario: Union[str, "_core.Scenario", None] = "fdi",
+        scenario: Union[str, "_core.Scenario", None] = _core.DEFAULT_PRESET,
         control_period_s: float = 1.0,
         full_state: bool = False,
         reward_weights: Sequence[float] = (1.0, 1.0),

@@ -29,6 +29,18 @@ pub fn scenario_problems(py: Python<'_>, message: &str, errors: &[FieldError]) -
     raise(py, "ScenarioError", (message.to_string(), problems))
 }
 
+/// The command line's words in a message, in Python's: the options become the keyword
+/// arguments of `rampguard.campaign` (`--force` is `force=True`, ...).
+fn pythonic(message: &str) -> String {
+    [
+        ("--force", "force=True"),
+        ("--resume", "resume=True"),
+        ("another --out", "another out"),
+    ]
+    .iter()
+    .fold(message.to_string(), |m, (cli, py)| m.replace(cli, py))
+}
+
 /// A scenario that cannot be obtained or is invalid.
 pub fn scenario(py: Python<'_>, e: ScenarioError) -> PyErr {
     match &e {
@@ -38,9 +50,19 @@ pub fn scenario(py: Python<'_>, e: ScenarioError) -> PyErr {
             path,
             message,
         } => {
-            let value = assignment.split_once('=').map_or("", |(_, v)| v.trim());
-            let problems = vec![(path.clone(), value.to_string(), message.clone())];
-            raise(py, "ScenarioError", (e.to_string(), problems))
+            // `Scenario.set(path, value)` (or a campaign's `sets`), in Python's words: no
+            // `--set`, the path once.
+            let value = assignment
+                .trim_start()
+                .strip_prefix(path.as_str())
+                .and_then(|rest| rest.trim_start().strip_prefix('='))
+                .map_or("", str::trim);
+            let reason = message
+                .strip_prefix(&format!("{path}: "))
+                .unwrap_or(message);
+            let text = format!("cannot set {path} = {value}: {reason}");
+            let problems = vec![(path.clone(), value.to_string(), reason.to_string())];
+            raise(py, "ScenarioError", (text, problems))
         }
         _ => {
             let problems = vec![(String::new(), String::new(), e.to_string())];
@@ -67,8 +89,8 @@ pub fn campaign(py: Python<'_>, e: CampaignError) -> PyErr {
     match e {
         CampaignError::Scenario(e) => scenario(py, e),
         CampaignError::Sim(e) => sim(py, e),
-        CampaignError::Io { .. } => PyOSError::new_err(e.to_string()),
-        e => PyValueError::new_err(e.to_string()),
+        CampaignError::Io { .. } => PyOSError::new_err(pythonic(&e.to_string())),
+        e => PyValueError::new_err(pythonic(&e.to_string())),
     }
 }
 

@@ -29,5 +29,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run::apply_calibration, m)?)?;
     m.add_function(wrap_pyfunction!(run::campaign, m)?)?;
     m.add("DEFAULT_U_BOUND", env::DEFAULT_U_BOUND)?;
+    // The command line's default scenario (`rampguard run` with no preset).
+    m.add("DEFAULT_PRESET", rampguard_sim::DEFAULT_PRESET)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // The crate version and the commit the engines were built from (`rampguard --version`).
+    m.add("CODE_VERSION", rampguard_sim::campaign::code_version())?;
     Ok(())
 }

@@ -8,8 +8,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use rampguard_sim::simulation::{Signals, StepView};
 use rampguard_sim::causal::{CleanRecorder, first_departure, twin_readings};
+use rampguard_sim::simulation::{Signals, StepView};
 use rampguard_sim::{Recorder, Simulation, prepare};
 
 use crate::convert::to_py;

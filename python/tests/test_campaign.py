@@ -78,7 +78,7 @@ def test_campaign_errors(tmp_path):
     with pytest.raises(ValueError, match="runs"):
         rampguard.campaign("fdi", out, runs=0)
     # a directory holding a campaign is not replaced silently
-    with pytest.raises(ValueError, match="--resume"):
+    with pytest.raises(ValueError, match="resume=True"):
         rampguard.campaign("fdi", out, runs=2, sets=["numerics.dx=-1"])
     rep = rampguard.campaign("fdi", out, runs=2, sets=["numerics.dx=-1"], force=True)
     assert rep["failed"] == 2

@@ -19,7 +19,9 @@ ENV_ID = "rampguard/RampMetering-v0"
 def test_registered_on_import_and_passes_check_env():
     assert ENV_ID in gym.registry
     env = gym.make(ENV_ID)
-    assert env.unwrapped.scenario.name == "fdi"
+    # one default everywhere: the command line's (rampguard run with no preset)
+    assert env.unwrapped.scenario.name == rampguard.DEFAULT_PRESET == "fdi-sensors"
+    assert env.unwrapped.channels == ["flow_100m", "speed_100m", "flow_1000m"]
     check_env(env.unwrapped)
     check_env(gym.make(ENV_ID, scenario=fast(), full_state=True).unwrapped)
     check_env(gym.make(ENV_ID, scenario=fast(), control_period_s=0.25).unwrapped)

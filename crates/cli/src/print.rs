@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
-use rampguard_sim::RunResult;
-use rampguard_sim::schema::{CalibrationReport, CampaignReport};
+use rampguard_sim::schema::{CalibrationReport, CampaignReport, Summary};
+use rampguard_sim::{AttackKind, RunResult};
 
 /// The result of `rampguard calibrate`.
 pub fn calibration(rep: &CalibrationReport, wall: f64, path: &Path) {
@@ -59,11 +59,15 @@ pub fn run_summary(r: &RunResult, out: &Path, wall: f64) {
         s.conservation.outflow,
         s.conservation.queue_end
     );
-    let eff = s
-        .attack
-        .effective_s
-        .map_or_else(|| "never".to_string(), |t| format!("{t:.2} s"));
-    println!("attack        {}, effective at {eff}", s.attack.kind);
+    match s.attack.effective_s {
+        _ if s.attack.kind == AttackKind::None => println!("attack        none"),
+        Some(t) => println!("attack        {}, effective at {t:.2} s", s.attack.kind),
+        None => println!(
+            "attack        {}, never effective: {}",
+            s.attack.kind,
+            never_effective(s)
+        ),
+    }
     println!("outflow y     [{ymin:.4}, {ymax:.4}] veh/s");
     match &s.detection {
         Some(d) => {
@@ -128,9 +132,64 @@ pub fn run_summary(r: &RunResult, out: &Path, wall: f64) {
     );
     println!("wall time     {wall:.2} s");
     println!(
-        "outputs       {} (summary.json, timeseries.csv, fields.csv, scenario.toml, report.html)",
-        out.display()
+        "outputs       {} ({})",
+        out.display(),
+        written(out, &rampguard_sim::output::RUN_ENTRIES)
     );
+}
+
+/// Why an attack never changed the command the meter applied, from what the summary records.
+fn never_effective(s: &Summary) -> String {
+    let end = s.numerics.steps as f64 * s.numerics.dt;
+    match (s.attack.kind, s.attack.onset_s) {
+        (_, Some(on)) if on >= end => {
+            format!("its onset {on:.1} s is at or after the end of the run ({end:.1} s)")
+        }
+        (AttackKind::Dos, on) => {
+            let on = on.unwrap_or(0.0);
+            match s.supervisor_switches.iter().find(|w| w.t >= on) {
+                None => format!(
+                    "a DoS holds the last command received, which stays the intended one until \
+                     the supervisor switches, and it made no switch after the onset at {on:.1} s{}",
+                    s.supervisor_switches
+                        .last()
+                        .map_or_else(String::new, |w| format!(" (its last: {:.1} s)", w.t))
+                ),
+                Some(w) => format!(
+                    "the supervisor's first switch after the onset ({:.1} s) came when the DoS was \
+                     no longer holding the command (attack.end_s)",
+                    w.t
+                ),
+            }
+        }
+        (AttackKind::Fdi, _) => "the injected mode's law gave the intended command throughout \
+                                 (the supervisor commanded the target mode whenever the \
+                                 injection was on)"
+            .into(),
+        (AttackKind::Replay, _) => "the replayed commands equal the intended ones throughout \
+                                    (the supervisor's mode did not change between the \
+                                    recording and the replay)"
+            .into(),
+        (AttackKind::None, _) => "there is no attack".into(),
+    }
+}
+
+/// The entries of `names` that `dir` holds (a directory with a trailing `/`), comma-separated.
+fn written(dir: &Path, names: &[&str]) -> String {
+    names
+        .iter()
+        .filter_map(|n| {
+            let p = dir.join(n);
+            p.exists().then(|| {
+                if p.is_dir() {
+                    format!("{n}/")
+                } else {
+                    n.to_string()
+                }
+            })
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The per-group statistics of a campaign.
@@ -208,11 +267,14 @@ pub fn campaign(rep: &CampaignReport, out: &Path) {
     for (i, e) in rep.failures.iter().take(5) {
         println!("failed        case {i}: {e}");
     }
-    println!(
-        "outputs       {} ({})",
-        out.display(),
-        rampguard_sim::campaign::OUTPUT_FILES.join(", ")
-    );
+    let mut names = rampguard_sim::campaign::OUTPUT_FILES.to_vec();
+    names.extend([
+        "spec.json",
+        rampguard_sim::campaign::engine::OPERATING_POINT_FILE,
+        "plots",
+        "report.html",
+    ]);
+    println!("outputs       {} ({})", out.display(), written(out, &names));
 }
 
 /// A threshold in a readable form (the backstepping residual is in veh/s, the nonlinear

@@ -676,3 +676,42 @@ fn completions_print_a_script_for_each_shell() {
     let out = rampguard(&["completions", "tcsh"]);
     assert_eq!(out.status.code(), Some(2), "an unknown shell is bad input");
 }
+
+#[test]
+fn run_says_why_an_attack_never_took_effect_and_lists_what_it_wrote() {
+    let dir = tmp_dir("never");
+    // the DoS starts after the supervisor's last switch (none within these 60 s): nothing to
+    // hold back
+    let mut sets = fast("dos");
+    sets.retain(|s| !s.starts_with("attack.onset_s"));
+    sets.push("attack.onset_s=50");
+    let args = vec![
+        "run".to_string(),
+        "dos".into(),
+        "--out".into(),
+        dir.display().to_string(),
+    ];
+    let out = run_ok(&with_sets(args, &sets));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains(
+            "attack        dos, never effective: a DoS holds the last command received, which \
+             stays the intended one until the supervisor switches, and it made no switch after \
+             the onset at 50.0 s"
+        ),
+        "{text}"
+    );
+    let line = text.lines().find(|l| l.starts_with("outputs")).unwrap();
+    for f in [
+        "summary.json",
+        "timeseries.csv",
+        "fields.csv",
+        "scenario.toml",
+        "inputs.jsonl",
+        "report.html",
+        "plots/",
+    ] {
+        assert!(line.contains(f), "{line}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,5 +1,6 @@
-//! The self-contained `report.html` pages: shared pieces (escaping, rows, head, figures) and the
-//! run page, which headlines the causal truth and keeps the paper's figures as a comparison.
+//! The `report.html` pages (no network, no scripts; the plots are `plots/*` by relative path):
+//! shared pieces (escaping, rows, head, figures) and the run page, which headlines the causal
+//! truth and keeps the paper's figures as a comparison.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

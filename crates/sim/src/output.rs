@@ -136,7 +136,9 @@ pub fn write_outputs(dir: &Path, result: &RunResult) -> io::Result<()> {
     std::fs::write(
         dir.join("scenario.toml"),
         format!(
-            "# Resolved scenario of this run; `rampguard simulate scenario.toml` reruns it.\n{toml}"
+            "# Resolved scenario of this run: `rampguard run scenario.toml` reruns it;\n\
+             # `rampguard simulate scenario.toml` runs its closed loop without the detectors.\n\
+             {toml}"
         ),
     )?;
     Ok(())

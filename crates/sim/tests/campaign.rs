@@ -667,3 +667,30 @@ mod parquet_outputs {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+#[test]
+fn progress_reports_the_calibration_twins_then_the_cases() {
+    let mut s = CampaignSpec::load("fdi", Some(3), &fast_sets()).unwrap();
+    s.calibration_runs = 4;
+    let d = tmp("progress");
+    let seen = std::sync::Mutex::new(Vec::new());
+    let tick = |p: rampguard_sim::campaign::Phase, k: usize, n: usize| {
+        seen.lock().unwrap().push((p, k, n));
+    };
+    run_campaign(&s, &d, &opts(2), Some(&tick)).unwrap();
+    let seen = seen.into_inner().unwrap();
+    use rampguard_sim::campaign::Phase::{Calibration, Cases};
+    // the 4 calibration twins first (one shape), each reported once, then the 3 cases
+    let cal: Vec<_> = seen
+        .iter()
+        .take_while(|(p, ..)| *p == Calibration)
+        .collect();
+    assert_eq!(cal.len(), 4, "{seen:?}");
+    assert!(cal.iter().all(|&&(_, _, n)| n == 4));
+    let mut ks: Vec<usize> = cal.iter().map(|&&(_, k, _)| k).collect();
+    ks.sort_unstable();
+    assert_eq!(ks, [1, 2, 3, 4]);
+    let cases: Vec<_> = seen[4..].to_vec();
+    assert_eq!(cases, [(Cases, 1, 3), (Cases, 2, 3), (Cases, 3, 3)]);
+    let _ = std::fs::remove_dir_all(&d);
+}

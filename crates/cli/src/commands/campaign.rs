@@ -3,7 +3,7 @@
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
-use rampguard_sim::campaign::{CampaignSpec, RunOptions, finalize_run, run_campaign};
+use rampguard_sim::campaign::{CampaignSpec, Phase, RunOptions, finalize_run, run_campaign};
 
 use crate::args::CampaignArgs;
 use crate::commands::read_calibration;
@@ -40,17 +40,28 @@ pub fn campaign(a: CampaignArgs) -> Result<(), Failure> {
         let b = indicatif::ProgressBar::new(0);
         b.set_draw_target(indicatif::ProgressDrawTarget::stderr());
         if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} cases  {per_sec}  ETA {eta}",
+            "{msg:18} {bar:40} {pos}/{len}  {per_sec}  ETA {eta}",
         ) {
             b.set_style(style);
         }
         b
     });
-    let tick = |k: usize, n: usize| {
-        if let Some(b) = &bar {
-            b.set_length(n as u64);
-            b.set_position(k as u64);
+    // Calibration (the held-out twins) and the cases are phases of their own: each has its own
+    // count and rate, so the ETA of the cases is not that of the calibration.
+    let phase = std::sync::Mutex::new(None::<Phase>);
+    let tick = |p: Phase, k: usize, n: usize| {
+        let Some(b) = &bar else { return };
+        let mut cur = phase.lock().unwrap_or_else(|e| e.into_inner());
+        if *cur != Some(p) {
+            *cur = Some(p);
+            b.reset();
+            b.set_message(match p {
+                Phase::Calibration => "calibration twins",
+                Phase::Cases => "cases",
+            });
         }
+        b.set_length(n as u64);
+        b.set_position(k as u64);
     };
     let run = run_campaign(&spec, &a.out, &opts, Some(&tick));
     if let Some(b) = &bar {

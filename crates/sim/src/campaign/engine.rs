@@ -70,8 +70,21 @@ pub(crate) struct Shape {
     prepared: Result<Prepared, String>,
 }
 
+/// What a campaign is doing when it reports progress.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Running the held-out nominal twins that calibrate the operating point (`done` of
+    /// `total` twins, over every twin shape).
+    Calibration,
+    /// Running the cases (`done` of `total`).
+    Cases,
+}
+
+/// A campaign's progress callback: `(phase, done, total)`.
+pub type Progress<'a> = &'a (dyn Fn(Phase, usize, usize) + Sync);
+
 /// Runs `spec` into `dir` (`cases.jsonl` streamed; call [`finalize`] for the other outputs).
-/// `progress(done, total)` is called after each case.
+/// `progress(phase, done, total)` is called after each calibration twin, then after each case.
 ///
 /// Before any case runs, the directory is checked ([`prepare`]): resumed only when its
 /// `spec.json` is this spec and shard, refused when it holds a campaign and neither `resume` nor
@@ -80,7 +93,7 @@ pub fn run_campaign(
     spec: &CampaignSpec,
     dir: &Path,
     opts: &RunOptions,
-    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+    progress: Option<Progress<'_>>,
 ) -> Result<CampaignRun, CampaignError> {
     let mut cases = spec.cases();
     if let Some((i, n)) = opts.shard {
@@ -165,7 +178,7 @@ pub fn run_campaign(
             value: threads.to_string(),
             rule: format!("no thread pool: {e}"),
         })?;
-    let points = pool.install(|| calibrate_shapes(spec, &kcrit))?;
+    let points = pool.install(|| calibrate_shapes(spec, &kcrit, progress))?;
     let op_path = dir.join(OPERATING_POINT_FILE);
     let mut cal: Vec<CampaignCalibration> = points.values().cloned().collect();
     cal.sort_by(|a, b| a.shape.cmp(&b.shape));
@@ -199,7 +212,7 @@ pub fn run_campaign(
                 }
                 let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
                 if let Some(p) = progress {
-                    p(k, n_cases);
+                    p(Phase::Cases, k, n_cases);
                 }
             }
         });
@@ -239,6 +252,7 @@ pub const OPERATING_POINT_FILE: &str = "operating-point.json";
 fn calibrate_shapes(
     spec: &CampaignSpec,
     kcrit: &HashMap<String, (Scenario, CriticalGains)>,
+    progress: Option<Progress<'_>>,
 ) -> Result<HashMap<String, CampaignCalibration>, CampaignError> {
     let n = spec.calibration_runs;
     let mut out = HashMap::new();
@@ -258,6 +272,8 @@ fn calibrate_shapes(
     }
     let mut keys: Vec<&String> = kcrit.keys().collect();
     keys.sort();
+    let total = n * kcrit.values().filter(|(_, kc)| kc.is_ok()).count();
+    let done = AtomicUsize::new(0);
     for key in keys {
         let (nominal, kc) = &kcrit[key];
         let Ok(kc) = kc else { continue };
@@ -275,6 +291,13 @@ fn calibrate_shapes(
                 sim.run_to_end(None)?;
                 let dt = sim.dt();
                 let (_, rec, _) = sim.finish();
+                if let Some(p) = progress {
+                    p(
+                        Phase::Calibration,
+                        done.fetch_add(1, Ordering::Relaxed) + 1,
+                        total,
+                    );
+                }
                 Ok(rec
                     .r
                     .iter()

@@ -31,7 +31,7 @@ pub mod stats;
 
 use std::path::{Path, PathBuf};
 
-pub use engine::{CampaignRun, RunOptions, run_campaign};
+pub use engine::{CampaignRun, Phase, Progress, RunOptions, run_campaign};
 pub use integrity::{SpecDiff, code_version, spec_file, spec_hash};
 pub use merge::{merge, merge_shards};
 pub use output::{

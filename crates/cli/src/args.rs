@@ -8,7 +8,7 @@ use rampguard_sim::DEFAULT_PRESET;
 #[derive(Parser)]
 #[command(
     name = "rampguard",
-    version,
+    version = version(),
     about = "Freeway ramp metering under switching attacks: simulate, attack, detect"
 )]
 pub struct Cli {
@@ -16,10 +16,24 @@ pub struct Cli {
     pub command: Command,
 }
 
+/// `--version`: the crate version and the git commit it was built from (`unknown` when the
+/// build saw neither a repository nor an exported commit), as campaigns record it
+/// ([`rampguard_sim::campaign::code_version`]): `0.1.0 (commit 3f2a...)`.
+fn version() -> &'static str {
+    static VERSION: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
+        let v = rampguard_sim::campaign::code_version();
+        match v.split_once('+') {
+            Some((crate_version, commit)) => format!("{crate_version} (commit {commit})"),
+            None => v,
+        }
+    });
+    VERSION.as_str()
+}
+
 #[derive(Subcommand)]
 pub enum Command {
     /// The main job: the closed loop with its attack and the detectors; writes the outputs,
-    /// plots and report.html, and prints a summary (default preset `fdi`).
+    /// plots and report.html, and prints a summary.
     Run(RunArgs),
     /// The closed loop without detectors (preset name or TOML file); writes the outputs.
     Simulate(SimulateArgs),
@@ -72,6 +86,12 @@ pub enum Command {
     /// Write a run's inputs.jsonl (the detector's inputs at every loop step) to stdout: the feed
     /// of `rampguard monitor`.
     Replay(crate::commands::monitor::ReplayArgs),
+    /// Print the shell completion script for `shell` to stdout, e.g.
+    /// `rampguard completions bash > ~/.local/share/bash-completion/completions/rampguard`.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
 }
 
 /// What `--far` means.
@@ -115,7 +135,8 @@ pub struct ScenarioArgs {
     /// Preset name or scenario file.
     #[arg(default_value = DEFAULT_PRESET)]
     pub scenario: String,
-    /// `path=value` override, e.g. `--set numerics.t_end=60` (repeatable).
+    /// `path=value` override, e.g. `--set numerics.t_end=60`, `--set modes[id=2].v_f=30` (the
+    /// mode with id 2, also `modes[1]`: indices are 0-based) (repeatable).
     #[arg(long = "set", value_name = "PATH=VALUE")]
     pub sets: Vec<String>,
     /// Master seed (replaces the scenario's `seed`; any 64-bit unsigned integer).

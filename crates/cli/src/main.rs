@@ -1,8 +1,8 @@
 //! `rampguard`: run ramp-metering scenarios under switching attacks.
 //!
-//! The binary parses ([`args`]), wires ([`commands`]) and prints ([`mod@print`]); the libraries do
-//! the work. Exit codes: the table of [`failure`] (README.md, "Exit codes"), applied by
-//! [`failure::exit`] alone.
+//! The binary parses ([`args`]), wires ([`commands`]) and prints ([`print`](mod@print)); the
+//! libraries do the work. Exit codes: the table of [`failure`] (README.md, "Exit codes"),
+//! applied by [`failure::exit`] alone.
 
 mod args;
 mod commands;
@@ -34,6 +34,11 @@ fn main() -> ExitCode {
         } => commands::campaign::merge(&dirs, &out, partial, force),
         Command::Monitor(a) => commands::monitor::monitor(a),
         Command::Replay(a) => commands::monitor::replay(a),
+        Command::Completions { shell } => {
+            let mut cmd = <Cli as clap::CommandFactory>::command();
+            clap_complete::generate(shell, &mut cmd, "rampguard", &mut std::io::stdout());
+            Ok(())
+        }
     };
     failure::exit(result)
 }

@@ -5,8 +5,8 @@ use std::io::{self, Write};
 use std::path::Path;
 
 use rampguard_detect::Hypothesis;
-use rampguard_sim::RunResult;
-use rampguard_sim::schema::{CalibrationReport, CampaignReport};
+use rampguard_sim::schema::{CalibrationReport, CampaignReport, Summary};
+use rampguard_sim::{AttackKind, RunResult};
 
 use crate::failure::Failure;
 
@@ -140,11 +140,16 @@ pub fn run_summary(o: &mut Out, r: &RunResult, out: &Path, written: &[String], w
         s.conservation.outflow,
         s.conservation.queue_end
     );
-    let eff = s
-        .attack
-        .effective_s
-        .map_or_else(|| "never".to_string(), |t| format!("{t:.2} s"));
-    say!(o, "attack        {}, effective at {eff}", s.attack.kind);
+    match s.attack.effective_s {
+        _ if s.attack.kind == AttackKind::None => say!(o, "attack        none"),
+        Some(t) => say!(o, "attack        {}, effective at {t:.2} s", s.attack.kind),
+        None => say!(
+            o,
+            "attack        {}, never effective: {}",
+            s.attack.kind,
+            never_effective(s)
+        ),
+    }
     say!(o, "outflow y     [{ymin:.4}, {ymax:.4}] veh/s");
     match &s.detection {
         Some(d) => {
@@ -228,8 +233,70 @@ pub fn run_summary(o: &mut Out, r: &RunResult, out: &Path, written: &[String], w
         o,
         "outputs       {} ({})",
         out.display(),
-        written.join(", ")
+        written
+            .iter()
+            .map(|n| if out.join(n).is_dir() {
+                format!("{n}/")
+            } else {
+                n.clone()
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
     );
+}
+
+/// Why an attack never changed the command the meter applied, from what the summary records.
+fn never_effective(s: &Summary) -> String {
+    let end = s.numerics.steps as f64 * s.numerics.dt;
+    match (s.attack.kind, s.attack.onset_s) {
+        (_, Some(on)) if on >= end => {
+            format!("its onset {on:.1} s is at or after the end of the run ({end:.1} s)")
+        }
+        (AttackKind::Dos, on) => {
+            let on = on.unwrap_or(0.0);
+            match s.supervisor_switches.iter().find(|w| w.t >= on) {
+                None => format!(
+                    "a DoS holds the last command received, which stays the intended one until \
+                     the supervisor switches, and it made no switch after the onset at {on:.1} s{}",
+                    s.supervisor_switches
+                        .last()
+                        .map_or_else(String::new, |w| format!(" (its last: {:.1} s)", w.t))
+                ),
+                Some(w) => format!(
+                    "the supervisor's first switch after the onset ({:.1} s) came when the DoS was \
+                     no longer holding the command (attack.end_s)",
+                    w.t
+                ),
+            }
+        }
+        (AttackKind::Fdi, _) => "the injected mode's law gave the intended command throughout \
+                                 (the supervisor commanded the target mode whenever the \
+                                 injection was on)"
+            .into(),
+        (AttackKind::Replay, _) => "the replayed commands equal the intended ones throughout \
+                                    (the supervisor's mode did not change between the \
+                                    recording and the replay)"
+            .into(),
+        (AttackKind::None, _) => "there is no attack".into(),
+    }
+}
+
+/// The entries of `names` that `dir` holds (a directory with a trailing `/`), comma-separated.
+fn written(dir: &Path, names: &[&str]) -> String {
+    names
+        .iter()
+        .filter_map(|n| {
+            let p = dir.join(n);
+            p.exists().then(|| {
+                if p.is_dir() {
+                    format!("{n}/")
+                } else {
+                    n.to_string()
+                }
+            })
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The per-group statistics of a campaign.
@@ -321,9 +388,6 @@ pub fn campaign(o: &mut Out, rep: &CampaignReport, out: &Path) {
         say!(o, "  FAR run     {} twins", rate(f));
         let s = &g.false_alarm_per_sample;
         say!(o, "  FAR sample  {:.4} [{:.4}, {:.4}]", s.value, s.lo, s.hi);
-        if let Some(a) = g.auc_causal {
-            say!(o, "  causal AUC  {a:.3}");
-        }
         if let Some(op) = &g.operating_point {
             operating_point(o, op);
         }
@@ -345,21 +409,46 @@ pub fn campaign(o: &mut Out, rep: &CampaignReport, out: &Path) {
             );
         }
     }
-    if let (Some(a), Some(c), Some(w)) = (rep.auc, rep.auc_causal, rep.auc_window) {
+    if let (Some(a), Some(w)) = (rep.auc, rep.auc_window) {
         say!(
             o,
-            "ROC           causal AUC {c:.3}, window-matched AUC {w:.3}; paper's AUC {a:.3} \
-             (threshold rule on r)"
+            "ROC           paper's AUC {a:.3}, window-matched AUC {w:.3} (threshold rule on r)"
+        );
+    }
+    // The causal operating characteristic has no area: its best point says what it can.
+    // (the highest threshold among equal rates: the fewest twin alarms)
+    if let Some(p) = rep
+        .roc
+        .iter()
+        .rev()
+        .max_by(|a, b| a.causal_detection.total_cmp(&b.causal_detection))
+    {
+        say!(
+            o,
+            "causal OC     at most {:.3} of the attacks detected after the causal bound with no \
+             alarm before it (threshold {}, twins alarmed {:.3}, attacked runs alarmed early \
+             {:.3}; early alarms count as misses, roc.csv)",
+            p.causal_detection,
+            rampguard_report::fmt_num(p.threshold),
+            p.fpr,
+            p.early_alarm
         );
     }
     for (i, e) in rep.failures.iter().take(5) {
         say!(o, "failed        case {i}: {e}");
     }
+    let mut names = rampguard_sim::campaign::OUTPUT_FILES.to_vec();
+    names.extend([
+        "spec.json",
+        rampguard_sim::campaign::engine::OPERATING_POINT_FILE,
+        "plots",
+        "report.html",
+    ]);
     say!(
         o,
         "outputs       {} ({})",
         out.display(),
-        rampguard_sim::campaign::OUTPUT_FILES.join(", ")
+        written(out, &names)
     );
 }
 

@@ -197,7 +197,8 @@ fn the_causal_figures_lead_and_the_papers_view_is_labelled() {
             < at("paper's view detection")
     );
     assert!(at("  detection   ") < at("paper's view"));
-    assert!(at("causal AUC") < at("paper's AUC"));
+    // the causal operating characteristic is not a ROC: it has no area (issue 24)
+    assert!(!out.contains("causal AUC"), "{out}");
     let cj = std::fs::read_to_string(d.join("campaign.json")).unwrap();
     let key = |k: &str| {
         cj.find(&format!("\"{k}\":"))
@@ -205,6 +206,6 @@ fn the_causal_figures_lead_and_the_papers_view_is_labelled() {
     };
     assert!(key("causal_detection") < key("detection"));
     assert!(key("causal_delay_s") < key("delay_s"));
-    assert!(key("auc_causal") < key("auc"));
+    assert!(!cj.contains("auc_causal"));
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -126,6 +126,31 @@ fn presets_lists_and_prints_a_runnable_preset() {
     for p in PRESETS {
         assert!(list.contains(p), "{list}");
     }
+    // One default: marked once, on the default preset's line, the one `run --help` names.
+    let marked: Vec<&str> = list.lines().filter(|l| l.contains("default")).collect();
+    assert_eq!(marked.len(), 1, "{list}");
+    assert!(marked[0].starts_with(&format!("{} ", rampguard_sim::DEFAULT_PRESET)));
+    assert!(marked[0].ends_with("(default)"));
+    for args in [&["--help"][..], &["run", "--help"]] {
+        let help = String::from_utf8(
+            run_ok(&args.iter().map(|a| a.to_string()).collect::<Vec<_>>()).stdout,
+        )
+        .unwrap();
+        for line in help
+            .lines()
+            .filter(|l| l.contains("[default:") || l.contains("default preset"))
+        {
+            assert!(
+                !line.contains("preset") || line.contains(rampguard_sim::DEFAULT_PRESET),
+                "{args:?} names another default: {line}"
+            );
+        }
+    }
+    let help = String::from_utf8(run_ok(&["run".into(), "--help".into()]).stdout).unwrap();
+    assert!(
+        help.contains(&format!("[default: {}]", rampguard_sim::DEFAULT_PRESET)),
+        "{help}"
+    );
     let out = run_ok(&["presets".into(), "mode2".into()]);
     let text = String::from_utf8(out.stdout).unwrap();
     let parsed: toml::Table = toml::from_str(&text).expect("printed preset parses");
@@ -628,5 +653,83 @@ fn run_flags_a_preset_threshold_that_the_overrides_outdate() {
     assert!(w.contains("changed its uncertainty"), "{w}");
     assert_eq!(warned(&["attack.onset_s=250", "seed=9"]), None);
     assert_eq!(warned(&["numerics.dx=10", "decision.threshold=0.2"]), None);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn version_names_the_crate_version_and_the_commit() {
+    let out = run_ok(&["--version".into()]);
+    let v = String::from_utf8(out.stdout).unwrap();
+    let want = format!("rampguard {} (commit ", env!("CARGO_PKG_VERSION"));
+    assert!(v.starts_with(&want), "{v}");
+    // The commit campaigns record (`code_version`), a full hash from this checkout.
+    let commit = v[want.len()..].trim_end().trim_end_matches(')');
+    assert_eq!(
+        format!("{}+{commit}", env!("CARGO_PKG_VERSION")),
+        rampguard_sim::campaign::code_version()
+    );
+    assert!(
+        commit == "unknown"
+            || (commit.len() == 40 && commit.chars().all(|c| c.is_ascii_hexdigit())),
+        "{commit}"
+    );
+}
+
+#[test]
+fn completions_print_a_script_for_each_shell() {
+    for (shell, marker) in [
+        ("bash", "complete -F"),
+        ("zsh", "#compdef rampguard"),
+        ("fish", "complete -c rampguard"),
+        ("elvish", "rampguard"),
+        ("powershell", "Register-ArgumentCompleter"),
+    ] {
+        let out = run_ok(&["completions".into(), shell.into()]);
+        let script = String::from_utf8(out.stdout).unwrap();
+        assert!(script.contains(marker), "{shell}: no {marker}");
+        for sub in ["campaign", "monitor", "presets", "completions"] {
+            assert!(script.contains(sub), "{shell} script lacks {sub}");
+        }
+    }
+    let out = rampguard(&["completions", "tcsh"]);
+    assert_eq!(out.status.code(), Some(2), "an unknown shell is bad input");
+}
+
+#[test]
+fn run_says_why_an_attack_never_took_effect_and_lists_what_it_wrote() {
+    let dir = tmp_dir("never");
+    // the DoS starts after the supervisor's last switch (none within these 60 s): nothing to
+    // hold back
+    let mut sets = fast("dos");
+    sets.retain(|s| !s.starts_with("attack.onset_s"));
+    sets.push("attack.onset_s=50");
+    let args = vec![
+        "run".to_string(),
+        "dos".into(),
+        "--out".into(),
+        dir.display().to_string(),
+    ];
+    let out = run_ok(&with_sets(args, &sets));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains(
+            "attack        dos, never effective: a DoS holds the last command received, which \
+             stays the intended one until the supervisor switches, and it made no switch after \
+             the onset at 50.0 s"
+        ),
+        "{text}"
+    );
+    let line = text.lines().find(|l| l.starts_with("outputs")).unwrap();
+    for f in [
+        "summary.json",
+        "timeseries.csv",
+        "fields.csv",
+        "scenario.toml",
+        "inputs.jsonl",
+        "report.html",
+        "plots/",
+    ] {
+        assert!(line.contains(f), "{line}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,6 +1,6 @@
 //! `rampguard presets [NAME]`: list the presets, or print one as TOML.
 
-use rampguard_sim::{DEFAULT_PRESET, Scenario, presets};
+use rampguard_sim::{DEFAULT_PRESET, Scenario, ScenarioError, presets};
 
 use crate::failure::Failure;
 use crate::print::{Out, say};
@@ -9,12 +9,8 @@ pub fn presets(name: Option<String>) -> Result<(), Failure> {
     let mut o = Out::stdout();
     match name {
         Some(n) => {
-            let text = presets::get(&n).ok_or_else(|| {
-                Failure::input(format!(
-                    "unknown preset `{n}`; presets: {}",
-                    presets::names().join(", ")
-                ))
-            })?;
+            let text =
+                presets::get(&n).ok_or_else(|| Failure::from(ScenarioError::unknown_preset(&n)))?;
             o.text(format_args!("{text}"));
         }
         None => {

@@ -69,6 +69,12 @@ pub trait ResidualGenerator: std::fmt::Debug + Send {
     /// The last residuals returned.
     fn last(&self) -> &Residuals;
 
+    /// The sensors the generator no longer trusts, in the order it isolated them
+    /// ([`crate::health`]); a generator without health tests isolates none.
+    fn isolations(&self) -> &[crate::Isolation] {
+        &[]
+    }
+
     /// A boxed copy (generators are cloned when a run is forked).
     fn clone_box(&self) -> Box<dyn ResidualGenerator>;
 }

@@ -13,6 +13,7 @@ pub mod calibrate;
 pub mod decision;
 pub mod gains;
 pub mod generator;
+pub mod health;
 pub mod hypothesis;
 pub mod nonlinear;
 pub mod observer;
@@ -25,6 +26,7 @@ pub use calibrate::{
 pub use decision::{Decision, DecisionOutput, DecisionSettings, RuleKind};
 pub use gains::{BacksteppingGains, GainKind, Kernels, kernel_residuals};
 pub use generator::{MonitorSample, ResidualGenerator, Residuals};
+pub use health::{Diagnosis, FaultEvidence, HealthSettings, Isolation};
 pub use hypothesis::{Hypothesis, ParseHypothesisError};
 pub use nonlinear::{NonlinearBank, NonlinearSettings};
 pub use observer::{ModeObserver, ObserverInput, ObserverSettings};

@@ -57,8 +57,14 @@ fn plant_grid() -> Grid {
 fn layout(sensors: &[SensorSettings]) -> SensorLayout {
     SensorLayout::new(sensors, plant_grid())
 }
+/// A bank told that every channel has 2 % uniform noise: for runs whose readings carry it.
 fn bank(lay: &SensorLayout, dt: f64) -> NonlinearBank {
-    let noise = vec![ChannelNoise::uniform(0.02); lay.len()];
+    bank_stating(lay, dt, 0.02)
+}
+/// A bank told the readings' noise is `level` (0 for the noise-free runs: a noise-free reading
+/// that a bank was told is noisy repeats exactly, which its health tests call stuck).
+fn bank_stating(lay: &SensorLayout, dt: f64, level: f64) -> NonlinearBank {
+    let noise = vec![ChannelNoise::uniform(level); lay.len()];
     NonlinearBank::new(
         segment(),
         &modes(),
@@ -253,13 +259,13 @@ fn previous_law_is_forked_at_the_switch_and_named_under_dos() {
         run
     };
     // before the switch: no previous-law fork
-    let mut b = bank(&lay, DT);
+    let mut b = bank_stating(&lay, DT, 0.0);
     let mut run = make(true);
     run.t_end = 249.0;
     run.go(&lay, &mut b);
     assert!(b.forks().iter().all(|f| f.0 != Family::Previous));
     // through the switch
-    let mut b = bank(&lay, DT);
+    let mut b = bank_stating(&lay, DT, 0.0);
     let att = make(true).go(&lay, &mut b);
     let prev: Vec<_> = b
         .forks()
@@ -273,7 +279,7 @@ fn previous_law_is_forked_at_the_switch_and_named_under_dos() {
         "forked at the switch: {}",
         prev[0].2
     );
-    let mut tb = bank(&lay, DT);
+    let mut tb = bank_stating(&lay, DT, 0.0);
     let twin = make(false).go(&lay, &mut tb);
     let twin_max = twin.r.iter().cloned().fold(0.0, f64::max);
     let j = 10.0 * twin_max.max(1.0);
@@ -340,8 +346,8 @@ fn sample<'a>(t: f64, y: f64, readings: &'a [f64]) -> MonitorSample<'a> {
 #[test]
 fn outputs_depend_only_on_past_inputs() {
     let lay = layout(&[flow(100.0), flow(L)]);
-    let mut a = bank(&lay, 0.1);
-    let mut b = bank(&lay, 0.1);
+    let mut a = bank_stating(&lay, 0.1, 0.0);
+    let mut b = bank_stating(&lay, 0.1, 0.0);
     let n0 = 2000;
     let mut differ = false;
     for n in 0..3000 {
@@ -371,7 +377,7 @@ fn outputs_depend_only_on_past_inputs() {
 #[test]
 fn equilibrium_gives_a_zero_statistic() {
     let lay = layout(&[flow(100.0), flow(L)]);
-    let mut b = bank(&lay, 0.1);
+    let mut b = bank_stating(&lay, 0.1, 0.0);
     let q = q_star(2);
     for n in 0..4000 {
         let r = b.step(&sample(n as f64 * 0.1, q, &[q, q])).unwrap();
@@ -385,7 +391,7 @@ fn equilibrium_gives_a_zero_statistic() {
 #[test]
 fn vacuum_and_jam_inputs_never_give_nan() {
     let lay = layout(&[flow(100.0), flow(L)]);
-    let mut b = bank(&lay, 0.1);
+    let mut b = bank_stating(&lay, 0.1, 0.0);
     let extremes = [
         (0.0, 0.0, 0.0, [0.0, 0.0]),
         (5.0, 100.0, 3.0, [5.0, 5.0]),

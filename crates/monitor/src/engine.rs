@@ -121,6 +121,8 @@ pub struct Monitor {
     origin: f64,
     alarm: bool,
     best: Option<(usize, Hypothesis)>,
+    /// sensors the running detector has isolated
+    faulty: usize,
     alarms: Vec<f64>,
     header_seen: bool,
     counts: EndLine,
@@ -164,6 +166,7 @@ impl Monitor {
             origin: 0.0,
             alarm: false,
             best: None,
+            faulty: 0,
             alarms: Vec::new(),
             header_seen: false,
             counts,
@@ -568,6 +571,7 @@ impl Monitor {
     /// The detector and rule start again at the next sample.
     fn restart(&mut self, event: Event) {
         self.running = None;
+        self.faulty = 0;
         self.next_event = event;
     }
 
@@ -636,6 +640,14 @@ impl Monitor {
                 h
             }
         };
+        let faulty: Vec<usize> = running
+            .generator
+            .isolations()
+            .iter()
+            .map(|i| i.sensor)
+            .collect();
+        let newly_faulty = faulty.len() > self.faulty;
+        self.faulty = faulty.len();
         self.running = Some(running);
         let was = self.alarm;
         self.alarm = o.decision;
@@ -647,6 +659,7 @@ impl Monitor {
             (true, false, _) => Event::Raised,
             (_, _, Some(e)) => e,
             (false, true, None) => Event::Cleared,
+            _ if newly_faulty => Event::SensorFault,
             _ if hypothesis_changed => Event::Hypothesis,
             _ => Event::Sample,
         };
@@ -657,6 +670,8 @@ impl Monitor {
             t,
             alarm: self.alarm,
             hypothesis,
+            diagnosis: rampguard_detect::Diagnosis::of(usize::from(self.alarm), faulty.len()),
+            faulty_sensors: faulty,
             r,
             stat: o.stat,
             event,

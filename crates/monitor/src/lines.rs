@@ -23,6 +23,8 @@ pub enum Event {
     Cleared,
     /// The most likely hypothesis changed.
     Hypothesis,
+    /// The detector isolated a sensor (it no longer trusts it: `faulty_sensors`).
+    SensorFault,
     /// Nothing changed (written with `--every` only).
     Sample,
 }
@@ -45,6 +47,12 @@ pub struct DecisionLine {
     /// decided `r`; backstepping: the mode of the closest observer), written as its id or
     /// `previous`.
     pub hypothesis: Hypothesis,
+    /// What the detector concludes at this sample: `attack` while the alarm is raised, else
+    /// `sensor_fault` once a sensor is isolated, else `none`.
+    pub diagnosis: rampguard_detect::Diagnosis,
+    /// The isolated sensors' indices (`[[sensors]]` order), in the order isolated.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub faulty_sensors: Vec<usize>,
     /// The residual statistic `r`.
     pub r: f64,
     /// The statistic the decision rule thresholds.

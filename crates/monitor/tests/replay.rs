@@ -146,3 +146,58 @@ fn every_sample_gets_a_line_with_every_and_the_alarm_state_follows_the_rule() {
     }
     assert_eq!(raises, alarms);
 }
+
+/// A dropped-out 100 m loop (its readings `null` in the feed) and a stuck one: the monitor's
+/// lines say `sensor_fault` naming sensor 0 from the isolation on, with one `sensor_fault`
+/// event, and raise no alarm; the batch run's summary says the same.
+#[test]
+fn the_monitor_diagnoses_a_failed_loop_as_the_run_does() {
+    for kind in ["dropout", "stuck"] {
+        let sets: Vec<String> = [
+            "numerics.dx=10",
+            "numerics.order=1",
+            "numerics.t_end=420",
+            "attack.kind=\"none\"",
+            &format!("sensors[0].fault={{kind=\"{kind}\", start_s=310.0}}"),
+        ]
+        .iter()
+        .map(ToString::to_string)
+        .collect();
+        let sc = Scenario::load_with_overrides("fdi-sensors", &sets).unwrap();
+        let prepared = prepare(&sc).unwrap();
+        let mut sim = Simulation::new(&sc, &prepared, true, InputsRecorder::default()).unwrap();
+        sim.run_to_end(None).unwrap();
+        let header = InputsHeader::new(&sc.name, sc.seed, sim.dt(), sim.sensor_columns());
+        let (summary, inputs, _) = sim.finish();
+        let d = summary.detection.unwrap();
+        assert_eq!(d.faulty_sensors, [0], "{kind}");
+        let mut text = Vec::new();
+        InputsLog { header, inputs }.write_jsonl(&mut text).unwrap();
+        let text = String::from_utf8(text).unwrap();
+        if kind == "dropout" {
+            assert!(text.contains("null"), "the dropout is null in the feed");
+        }
+        let mut m = Monitor::new(
+            rampguard_sim::knowledge(&sc).unwrap(),
+            MonitorSettings::default(),
+        )
+        .unwrap();
+        let mut out = Vec::new();
+        stream::run(&mut m, text.as_bytes(), &mut out, false).unwrap();
+        let lines: Vec<serde_json::Value> = std::str::from_utf8(&out)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        let events: Vec<&serde_json::Value> = lines
+            .iter()
+            .filter(|l| l["event"] == "sensor_fault")
+            .collect();
+        assert_eq!(events.len(), 1, "{kind}");
+        let t = events[0]["t"].as_f64().unwrap();
+        assert!((t - d.sensor_faults[0].t).abs() < 1.0, "{kind}: {t}");
+        assert_eq!(events[0]["diagnosis"], "sensor_fault");
+        assert_eq!(events[0]["faulty_sensors"], serde_json::json!([0]));
+        assert!(lines.iter().all(|l| l["event"] != "raised"), "{kind}");
+    }
+}

@@ -83,6 +83,16 @@ pub struct CaseRecord {
     /// Whether that names the law the meter applied then.
     #[serde(default)]
     pub hypothesis_correct: Option<bool>,
+    /// The attacked run's diagnosis (`attack` / `sensor_fault` / `none`; a run counts as
+    /// detected only with `attack`, which every alarm is).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diagnosis: Option<rampguard_detect::Diagnosis>,
+    /// The sensors the attacked run's detector isolated.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faulty_sensors: Vec<usize>,
+    /// The nominal twin's diagnosis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub twin_diagnosis: Option<rampguard_detect::Diagnosis>,
     /// The operating point's threshold `J` on `r` (its twin shape's).
     #[serde(default)]
     pub op_threshold: Option<f64>,

@@ -25,6 +25,7 @@ pub use campaign::{
     RocPoint, SpecFile, Timings,
 };
 pub use inputs::{InputRecord, InputsHeader};
+pub use rampguard_detect::Diagnosis;
 pub use summary::{
     AttackSummary, Conservation, DetectionSummary, Draws, Impact, ModeSummary, NumericsSummary,
     RoadSummary, SensorSummary, Summary, SwitchSummary, UncertaintySummary,

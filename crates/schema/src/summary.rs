@@ -230,6 +230,16 @@ pub struct DetectionSummary {
     /// applied: a mode id, or `previous` for a blocked switch).
     #[serde(default)]
     pub hypothesis: Option<Hypothesis>,
+    /// What the detector concludes: `attack` (an alarm after the warm-up), else `sensor_fault`
+    /// (a sensor isolated, [`rampguard_detect::health`]), else `none`.
+    #[serde(default)]
+    pub diagnosis: rampguard_detect::Diagnosis,
+    /// The isolated sensors' indices (`[[sensors]]` order), in the order isolated.
+    #[serde(default)]
+    pub faulty_sensors: Vec<usize>,
+    /// When and why each was isolated.
+    #[serde(default)]
+    pub sensor_faults: Vec<rampguard_detect::Isolation>,
 }
 
 /// `summary.impact`: the traffic outcome.

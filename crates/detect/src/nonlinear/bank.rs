@@ -13,6 +13,7 @@ use std::collections::VecDeque;
 use rampguard_model::{ArzPlant, Grid, Segment, SensorLayout, StepSettings, relaxation_dt_limit};
 
 use crate::generator::{MonitorSample, ResidualGenerator, Residuals};
+use crate::nonlinear::faults::SensorHealth;
 use crate::nonlinear::observe::{ChannelNoise, ObservationMap};
 use crate::nonlinear::tracker::{CopyFactory, Tracker};
 use crate::nonlinear::{ModeModel, NonlinearSettings};
@@ -62,10 +63,11 @@ struct Block {
     demand_intended: f64,
     /// mean demand of every mode's law
     demand_law: Vec<f64>,
-    /// block-mean readings
+    /// block-mean readings (of the delivered ones; a channel that delivered none holds its
+    /// previous mean)
     z: Vec<f64>,
-    /// samples in the mean
-    samples: usize,
+    /// delivered readings per channel in the mean
+    counts: Vec<usize>,
     switch: Option<Switch>,
 }
 
@@ -87,6 +89,7 @@ struct Accumulator {
     demand_intended: f64,
     demand_law: Vec<f64>,
     z: Vec<f64>,
+    counts: Vec<usize>,
     switch: Option<Switch>,
 }
 
@@ -122,6 +125,8 @@ pub struct Diagnostics {
     pub innovation: Vec<f64>,
     /// Per component: the start time of the fork that sets it \[s\] (`None` without a live fork).
     pub change_time: Vec<Option<f64>>,
+    /// Per sensor: the fault hypothesis' CUSUM `F_s` \[nats\] ([`crate::health`]).
+    pub fault_stat: Vec<f64>,
 }
 
 /// The bank of nonlinear estimators, one per hypothesis, with the GLR statistic
@@ -161,6 +166,8 @@ pub struct NonlinearBank {
     /// the previous block's readings and rate terms (timing jitter of the variance)
     z_prev: Vec<f64>,
     rate_prev: Vec<f64>,
+    // sensor health
+    health: SensorHealth,
     // outputs
     residuals: Residuals,
     diag: Diagnostics,
@@ -301,6 +308,7 @@ impl NonlinearBank {
                 demand_intended: 0.0,
                 demand_law: vec![0.0; m],
                 z: vec![0.0; channels],
+                counts: vec![0; channels],
                 switch: None,
             },
             block: 0,
@@ -315,6 +323,7 @@ impl NonlinearBank {
             inv_var: vec![0.0; channels],
             z_prev: Vec::new(),
             rate_prev: vec![0.0; channels],
+            health: SensorHealth::new(layout, noise, modes, &segment, &s.health),
             residuals: Residuals {
                 components: vec![0.0; m + 1],
                 r: 0.0,
@@ -335,6 +344,7 @@ impl NonlinearBank {
                 observation: vec![0.0; channels],
                 innovation: vec![0.0; channels],
                 change_time: vec![None; m + 1],
+                fault_stat: vec![0.0; layout.sensors()],
             },
         })
     }
@@ -461,11 +471,26 @@ impl NonlinearBank {
             self.last_outflow = self.tracker.selected().outflow();
             self.acc.t_start = s.t;
             self.snapshot(0, s.t);
+            self.health.start(s.t);
         } else {
-            for (z, r) in self.acc.z.iter_mut().zip(s.readings) {
-                *z += r;
+            for (c, r) in s.readings.iter().enumerate() {
+                if s.is_fresh(c) {
+                    self.acc.z[c] += r;
+                    self.acc.counts[c] += 1;
+                }
             }
             self.acc.readings += 1;
+            if self.settings.health.enabled {
+                let scale = self.scale();
+                let (pred, q) = (&self.diag.prediction, self.obs.quantities());
+                self.health.sample(
+                    &self.settings.health,
+                    s.t,
+                    s.readings,
+                    |c| s.is_fresh(c),
+                    |c| pred[c] / scale[q[c] as usize],
+                );
+            }
             if self.acc.demands == self.block_len {
                 self.finish_block(s.t)?;
             }
@@ -499,7 +524,7 @@ impl NonlinearBank {
     fn finish_block(&mut self, t_end: f64) -> Result<(), DetectError> {
         let a = &mut self.acc;
         let inv_d = 1.0 / a.demands as f64;
-        let inv_r = 1.0 / a.readings.max(1) as f64;
+        let z_prev = &self.z_prev;
         let block = Block {
             index: self.block,
             t_start: a.t_start,
@@ -507,8 +532,19 @@ impl NonlinearBank {
             sigma_start: a.sigma_start,
             demand_intended: a.demand_intended * inv_d,
             demand_law: a.demand_law.iter().map(|d| d * inv_d).collect(),
-            z: a.z.iter().map(|z| z * inv_r).collect(),
-            samples: a.readings,
+            z: a.z
+                .iter()
+                .zip(&a.counts)
+                .enumerate()
+                .map(|(c, (z, &n))| {
+                    if n > 0 {
+                        z * (1.0 / n as f64)
+                    } else {
+                        z_prev.get(c).copied().unwrap_or(0.0)
+                    }
+                })
+                .collect(),
+            counts: a.counts.clone(),
             switch: a.switch.take(),
         };
         a.t_start = t_end;
@@ -517,11 +553,52 @@ impl NonlinearBank {
         a.demand_intended = 0.0;
         a.demand_law.iter_mut().for_each(|d| *d = 0.0);
         a.z.iter_mut().for_each(|z| *z = 0.0);
+        a.counts.iter_mut().for_each(|n| *n = 0);
         self.block += 1;
         self.log.push_back(block.clone());
         self.process(&block, false)?;
         self.statistic();
+        if self.settings.health.enabled {
+            self.isolate(t_end);
+        }
         Ok(())
+    }
+
+    /// The isolation rule after a block ([`crate::health`]): a newly isolated sensor's channels
+    /// leave every estimator, the variants restart from its leave-one-out filter (whose state
+    /// never saw it) and the forks, whose ratios counted it, are dropped: `r` starts again.
+    fn isolate(&mut self, t: f64) {
+        let Some(restart) = self
+            .health
+            .decide(&self.settings.health, t, self.residuals.r)
+        else {
+            return;
+        };
+        if let Some(plant) = restart {
+            let rho_out = self.modes[self.tracker.mode].rho_star;
+            let tr = &mut self.tracker;
+            for (k, c) in tr.main.iter_mut().enumerate() {
+                let mut p = plant.clone();
+                p.set_free_flow_speed(tr.main_v_f + tr.offsets[k], rho_out);
+                *c = p;
+            }
+        }
+        self.forks.clear();
+        self.statistic();
+    }
+
+    /// The scales of the mode's equilibrium readings: `[rho* v*, v*, rho*]` (flow, speed,
+    /// density), `v* = V(rho*)`.
+    fn scale(&self) -> [f64; 3] {
+        let seg = &self.factory.segment;
+        let m = &self.modes[self.tracker.mode];
+        let v_star = m.v_f * (1.0 - (m.rho_star / seg.rho_max).powf(seg.gamma));
+        [m.rho_star * v_star, v_star, m.rho_star]
+    }
+
+    /// The sensors isolated so far.
+    pub fn isolations(&self) -> &[crate::Isolation] {
+        &self.health.isolated
     }
 
     fn snapshot(&mut self, block: u64, t: f64) {
@@ -606,6 +683,12 @@ impl NonlinearBank {
                 self.tracker.change_mode(&self.factory, &self.modes, sw.to);
             }
         }
+        let health = self.settings.health.enabled && !replaying;
+        if health && b.switch.is_some() {
+            let m = &self.modes[self.tracker.mode];
+            let fd = self.factory.diagram(m.v_f);
+            self.health.each_filter(|p| p.set_diagram(fd, m.rho_star));
+        }
         // the variants and every fork follow the fitted v_f
         let rho_out = self.modes[self.tracker.mode].rho_star;
         let v_hat = self.tracker.v_f_estimate();
@@ -614,7 +697,14 @@ impl NonlinearBank {
             for f in &mut self.forks {
                 f.plant.set_free_flow_speed(v_hat + f.offset, rho_out);
             }
+            if health {
+                self.health
+                    .each_filter(|p| p.set_free_flow_speed(v_hat, rho_out));
+            }
         }
+        // the channels this block assimilates: trusted, and delivered at least once
+        self.health.set_block(&b.counts);
+        self.obs.set_active(&self.health.block_active);
         if let Some(sw) = b.switch {
             self.forks.retain(|f| f.family != Family::Previous);
             self.spawn(Family::Previous, sw.from, b.t_start);
@@ -658,12 +748,7 @@ impl NonlinearBank {
             .prediction
             .copy_from_slice(&self.pred_main[best * channels..(best + 1) * channels]);
         // the stated variance and H0's innovations
-        let scale = {
-            let seg = &self.factory.segment;
-            let m = &self.modes[self.tracker.mode];
-            let v_star = m.v_f * (1.0 - (m.rho_star / seg.rho_max).powf(seg.gamma));
-            [m.rho_star * v_star, v_star, m.rho_star]
-        };
+        let scale = self.scale();
         let me2 = self.settings.model_error * self.settings.model_error;
         let k = self.settings.huber_k;
         let dt_b = (b.t_end - b.t_start).max(1e-9);
@@ -671,7 +756,7 @@ impl NonlinearBank {
             let z = b.z[c];
             let q = self.obs.quantities()[c] as usize;
             let floor = 1e-3 * scale[q];
-            let noise = self.noise_var[c] / b.samples.max(1) as f64;
+            let noise = self.noise_var[c] / b.counts[c].max(1) as f64;
             // timing jitter: the denoised rate of change of the readings
             let rate = match self.z_prev.get(c) {
                 Some(&zp) => {
@@ -683,7 +768,12 @@ impl NonlinearBank {
             let jitter = self.settings.timing_s * rate.max(self.rate_prev[c]);
             self.rate_prev[c] = rate;
             let var = z * z * (noise + me2) + floor * floor + jitter * jitter;
-            self.inv_var[c] = 1.0 / var;
+            // a channel not assimilated in this block weighs nothing
+            self.inv_var[c] = if self.health.block_active[c] {
+                1.0 / var
+            } else {
+                0.0
+            };
         }
         self.z_prev.clone_from(&b.z);
         let score = |pred: &[f64], z: &[f64], inv_var: &[f64]| -> f64 {
@@ -733,6 +823,23 @@ impl NonlinearBank {
                 self.forks.swap_remove(f);
                 self.diag.fork_failures += 1;
             }
+        }
+        if health {
+            let sel = &self.tracker.main[self.tracker.best];
+            self.health.block(
+                &self.settings.health,
+                sel,
+                b.demand_intended,
+                self.substeps,
+                &mut self.obs,
+                &b.z,
+                &self.inv_var,
+                k,
+                rho0,
+                gain,
+                cap,
+            );
+            self.diag.fault_stat.clone_from(&self.health.fault);
         }
         // the variants: scores and selection (for the next block), nudging, adoption
         let forget = (-dt_b / self.settings.select_memory_s).exp();
@@ -876,7 +983,7 @@ const VF_STEP: f64 = 0.01;
 
 /// Huber's `rho_k(u)`: `u^2/2` for `|u| <= k`, `k |u| - k^2/2` beyond (the negative log of the
 /// innovation density up to a constant).
-fn huber(u: f64, k: f64) -> f64 {
+pub(super) fn huber(u: f64, k: f64) -> f64 {
     let a = u.abs();
     if a <= k {
         0.5 * a * a
@@ -910,7 +1017,7 @@ fn advance_all(
     failed
 }
 
-fn advance(
+pub(super) fn advance(
     plant: &mut ArzPlant,
     demand: f64,
     substeps: usize,
@@ -944,6 +1051,10 @@ impl ResidualGenerator for NonlinearBank {
 
     fn step(&mut self, sample: &MonitorSample<'_>) -> Result<&Residuals, DetectError> {
         NonlinearBank::step(self, sample)
+    }
+
+    fn isolations(&self) -> &[crate::Isolation] {
+        NonlinearBank::isolations(self)
     }
 
     fn last(&self) -> &Residuals {

@@ -79,6 +79,7 @@
 //! record); none was chosen from the documented case studies' attacked runs alone.
 
 mod bank;
+mod faults;
 mod law;
 pub mod observe;
 mod settings;

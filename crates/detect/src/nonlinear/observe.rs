@@ -86,6 +86,9 @@ pub struct ObservationMap {
     quantities: Vec<Quantity>,
     outlet: Option<usize>,
     scratch: Vec<f64>,
+    /// the channels [`ObservationMap::nudge`] corrects with (all, unless
+    /// [`ObservationMap::set_active`] says otherwise)
+    active: Vec<bool>,
 }
 
 impl ObservationMap {
@@ -156,11 +159,20 @@ impl ObservationMap {
         let scratch = vec![0.0; layout.len()];
         Self {
             layout,
+            active: vec![true; taps.len()],
             taps,
             targets,
             quantities,
             outlet: plant_layout.outlet_flow(),
             scratch,
+        }
+    }
+
+    /// The channels the next [`ObservationMap::nudge`]s correct with (`active[c]`); a channel
+    /// not listed counts as active.
+    pub fn set_active(&mut self, active: &[bool]) {
+        for (c, a) in self.active.iter_mut().enumerate() {
+            *a = active.get(c).copied().unwrap_or(true);
         }
     }
 
@@ -219,6 +231,9 @@ impl ObservationMap {
             }
         };
         for (c, t) in self.targets.iter().enumerate() {
+            if !self.active[c] {
+                continue;
+            }
             let e = gain * (z[c] - pred[c]);
             if !e.is_finite() {
                 continue;

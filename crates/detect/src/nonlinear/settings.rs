@@ -99,6 +99,9 @@ pub struct NonlinearSettings {
     /// switch (`|v - gamma p| < flip_lambda`) starts on the other branch (see
     /// [`crate::nonlinear::tracker`]); 0 disables it. Default 4 m/s.
     pub flip_lambda: f64,
+    /// The sensor-health tests and fault hypotheses (`[detector.nonlinear.health]`,
+    /// [`crate::health`]).
+    pub health: crate::HealthSettings,
 }
 
 impl Default for NonlinearSettings {
@@ -130,6 +133,7 @@ impl Default for NonlinearSettings {
             select_margin: 5.0,
             adopt_every_s: 10.0,
             flip_lambda: 4.0,
+            health: crate::HealthSettings::default(),
         }
     }
 }
@@ -181,6 +185,7 @@ impl NonlinearSettings {
         c.non_negative("select_margin", self.select_margin);
         c.positive("adopt_every_s", self.adopt_every_s);
         c.non_negative("flip_lambda", self.flip_lambda);
+        c.extend(self.health.validate(&c.path("health")));
         c.into_errors()
     }
 }

@@ -148,6 +148,9 @@ pub fn summary_value(detection: bool) -> Summary {
         },
         detection: detection.then(|| DetectionSummary {
             rule: "persistence(3)".into(),
+            diagnosis: rampguard_schema::Diagnosis::Attack,
+            faulty_sensors: Vec::new(),
+            sensor_faults: Vec::new(),
             threshold: J,
             warmup_s: 60.0,
             first_alarm_s: Some(T_FIRST_ALARM),

@@ -505,6 +505,11 @@ fn run_job(
                         d.first_causal_alarm_s.is_some() && d.alarms_before_bound == 0;
                     r.hypothesis = d.hypothesis;
                     r.hypothesis_correct = a.hypothesis_correct;
+                    r.diagnosis = Some(d.diagnosis);
+                    r.faulty_sensors.clone_from(&d.faulty_sensors);
+                }
+                if let Some(d) = &tw.det {
+                    r.twin_diagnosis = Some(d.diagnosis);
                 }
                 r.attacked_max_r_pre_bound = a.max_pre_bound;
                 r.twin_alarms = tw.det.as_ref().map_or(0, |d| d.alarms.len());

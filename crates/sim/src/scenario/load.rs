@@ -28,14 +28,25 @@ impl Scenario {
     /// prints. Optional keys that are absent stay absent. Parses back to an equal scenario.
     pub fn to_full_toml_string(&self) -> Result<String, ScenarioError> {
         let ser = |e: toml::ser::Error| ScenarioError::Serialize(e.to_string());
+        // a section under its own path, its sub-tables (`[detector.nonlinear.health]`) too
+        let under = |path: &[&str], value: toml::Value| -> Result<String, ScenarioError> {
+            let mut v = value;
+            for key in path.iter().rev() {
+                let mut t = toml::map::Map::new();
+                t.insert((*key).to_string(), v);
+                v = toml::Value::Table(t);
+            }
+            toml::to_string(&v).map_err(ser)
+        };
+        let value = |x: &dyn erased::Ser| x.value().map_err(ser);
         let mut text = self.to_toml_string()?;
         if self.detector.nonlinear == rampguard_detect::NonlinearSettings::default() {
-            let t = toml::to_string(&self.detector.nonlinear).map_err(ser)?;
-            text.push_str(&format!("\n[detector.nonlinear]\n{t}"));
+            let t = under(&["detector", "nonlinear"], value(&self.detector.nonlinear)?)?;
+            text.push_str(&format!("\n{t}"));
         }
         if self.limits.is_default() {
-            let t = toml::to_string(&self.limits).map_err(ser)?;
-            text.push_str(&format!("\n[limits]\n{t}"));
+            let t = under(&["limits"], value(&self.limits)?)?;
+            text.push_str(&format!("\n{t}"));
         }
         Ok(text)
     }
@@ -250,4 +261,16 @@ pub fn resolve(spec: &str) -> Result<(String, Cow<'static, str>), ScenarioError>
             });
     }
     Err(ScenarioError::unknown_spec(spec))
+}
+
+/// A serializable value as a TOML value (object-safe, for a list of sections).
+mod erased {
+    pub trait Ser {
+        fn value(&self) -> Result<toml::Value, toml::ser::Error>;
+    }
+    impl<T: serde::Serialize> Ser for T {
+        fn value(&self) -> Result<toml::Value, toml::ser::Error> {
+            toml::Value::try_from(self)
+        }
+    }
 }

@@ -115,7 +115,11 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f
             let i = d.alarms.iter().position(|&t| t.to_bits() == tc.to_bits())?;
             d.alarm_hypotheses.get(i).map(|h| h.0)
         });
+        let faults = d.generator.isolations().to_vec();
         DetectionSummary {
+            diagnosis: rampguard_detect::Diagnosis::of(after_warm.len(), faults.len()),
+            faulty_sensors: faults.iter().map(|f| f.sensor).collect(),
+            sensor_faults: faults,
             detector: sc.detector.kind.name().to_string(),
             causal_bound: causal_bound.to_string(),
             nominal_transport_s,

@@ -28,6 +28,7 @@ pub mod calibrate;
 pub mod campaign;
 pub mod causal;
 pub mod clock;
+pub mod external_plant;
 pub mod fsio;
 pub mod knowledge;
 pub mod output;

@@ -91,6 +91,40 @@ pub(crate) struct Detection {
     pub(crate) hypothesis: Option<(usize, Hypothesis)>,
 }
 
+impl Detection {
+    /// The generator fed `sample`, then the decision rule: `(r, stat, decision, correct)`, where
+    /// `correct` says whether the most likely hypothesis names the law the meter applies
+    /// (`sigma_applied`; [`Hypothesis::Previous`] resolved to `before_switch`, the command
+    /// before the supervisor's last switch). An alarm is kept with its hypothesis.
+    #[inline]
+    pub(crate) fn observe(
+        &mut self,
+        sample: &MonitorSample<'_>,
+        before_switch: u32,
+        sigma_applied: u32,
+    ) -> Result<(f64, f64, bool, bool), SimError> {
+        let res = self.generator.step(sample).map_err(SimError::Detect)?;
+        let (r, best) = (res.r, res.best);
+        let t = sample.t;
+        let o = self.decision.update(t, r);
+        let h = match self.hypothesis {
+            Some((b, h)) if b == best => h,
+            _ => {
+                let h = self.generator.hypothesis(best);
+                self.hypothesis = Some((best, h));
+                h
+            }
+        };
+        // does the most likely hypothesis name the law the meter applies now?
+        let correct = h.law(before_switch) == sigma_applied;
+        if o.alarm {
+            self.alarms.push(t);
+            self.alarm_hypotheses.push((h, correct));
+        }
+        Ok((r, o.stat, o.decision, correct))
+    }
+}
+
 /// Everything a finished run produced.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunResult {
@@ -208,38 +242,20 @@ impl<R: Recorder> Simulation<R> {
         let q_s = self.mainline.at(t, self.consts[i].q_star);
         let (sigma_applied, out) = self.command(t, sigma, y_meas, q_s);
         // detection: what the monitor knows, nothing else
+        let before_switch = self.supervisor.switches().last().map_or(sigma, |s| s.from);
         let det = match self.detection.as_mut() {
-            Some(d) => {
-                let res = d
-                    .generator
-                    .step(&MonitorSample {
-                        t,
-                        sigma,
-                        u_intended: out.u_nominal,
-                        q_s,
-                        readings: self.sensors.measured(),
-                        fresh: Some(self.sensors.fresh()),
-                    })
-                    .map_err(SimError::Detect)?;
-                let (r, best) = (res.r, res.best);
-                let o = d.decision.update(t, r);
-                let h = match d.hypothesis {
-                    Some((b, h)) if b == best => h,
-                    _ => {
-                        let h = d.generator.hypothesis(best);
-                        d.hypothesis = Some((best, h));
-                        h
-                    }
-                };
-                // does the most likely hypothesis name the law the meter applies now?
-                let before_switch = self.supervisor.switches().last().map_or(sigma, |s| s.from);
-                let correct = h.law(before_switch) == sigma_applied;
-                if o.alarm {
-                    d.alarms.push(t);
-                    d.alarm_hypotheses.push((h, correct));
-                }
-                Some((r, o.stat, o.decision, correct))
-            }
+            Some(d) => Some(d.observe(
+                &MonitorSample {
+                    t,
+                    sigma,
+                    u_intended: out.u_nominal,
+                    q_s,
+                    readings: self.sensors.measured(),
+                    fresh: Some(self.sensors.fresh()),
+                },
+                before_switch,
+                sigma_applied,
+            )?),
             None => None,
         };
         self.impact.observe(&self.plant, dt);

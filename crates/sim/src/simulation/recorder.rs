@@ -213,7 +213,7 @@ impl Recorder for RunRecorder {
 /// 64th of the loop step, which is what the recorded times have always been), else one jump to
 /// `(floor(t/interval) + 1) interval`, so that an interval far below the loop step costs O(1)
 /// per step, never O(dt/interval).
-fn advance(next: &mut f64, interval: f64, t: f64) {
+pub(crate) fn advance(next: &mut f64, interval: f64, t: f64) {
     for _ in 0..64 {
         if *next > t {
             return;

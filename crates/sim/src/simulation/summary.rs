@@ -15,11 +15,14 @@ use rampguard_schema::{
     RoadSummary, SensorSummary, Summary, SwitchSummary, UncertaintySummary,
 };
 
+use rampguard_model::{ModeConstants, SensorLayout};
+
 use crate::road::Road;
 use crate::scenario::Scenario;
+use crate::schedule::ModeSchedule;
 use crate::uncertainty::stream;
 
-use super::{Recorder, Simulation};
+use super::{Detection, Recorder, Simulation};
 
 /// The summary of `sim` as it stands. `measured_bound`: the causal bound measured against the
 /// nominal twin (the first time a sensor's noise-free reading departed from the twin's;
@@ -76,64 +79,18 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f
     }
     let at = &sc.attack;
     let effective_s = sim.effective_time();
-    // x_s / v* of the scheduled mode at the effective time, for the sensor nearest the inlet
-    let x_s = sim
-        .sensors
-        .layout()
-        .channels()
-        .iter()
-        .map(|c| c.position_m)
-        .fold(sc.segment.length, f64::min);
-    let nominal_transport_s = effective_s.map(|te| {
-        let m = sim.schedule.mode_at_any(te);
-        x_s / sim.consts[mode_index(m)].v_star
-    });
-    let (earliest_visible_s, causal_bound) = match (measured_bound, effective_s) {
-        (Some(b), Some(_)) => (b, "measured"),
-        _ => (
-            effective_s.zip(nominal_transport_s).map(|(te, tt)| te + tt),
-            "transport",
-        ),
-    };
-    let detection = sim.detection.as_ref().map(|d| {
-        let s = d.decision.settings();
-        let warm = s.warmup_s;
-        let after_warm: Vec<f64> = d.alarms.iter().copied().filter(|&t| t >= warm).collect();
-        let (first_alarm_s, before) = match effective_s {
-            Some(te) => (
-                after_warm.iter().copied().find(|&t| time_reached(t, te)),
-                after_warm.iter().filter(|&&t| !time_reached(t, te)).count(),
-            ),
-            None => (None, after_warm.len()),
-        };
-        let first_causal_alarm_s = earliest_visible_s
-            .and_then(|tv| after_warm.iter().copied().find(|&t| time_reached(t, tv)));
-        let alarms_before_bound = earliest_visible_s.map_or(0, |tv| {
-            after_warm.iter().filter(|&&t| !time_reached(t, tv)).count()
-        });
-        let hypothesis = first_causal_alarm_s.and_then(|tc| {
-            let i = d.alarms.iter().position(|&t| t.to_bits() == tc.to_bits())?;
-            d.alarm_hypotheses.get(i).map(|h| h.0)
-        });
-        DetectionSummary {
-            detector: sc.detector.kind.name().to_string(),
-            causal_bound: causal_bound.to_string(),
-            nominal_transport_s,
-            causal_delay_s: first_causal_alarm_s.zip(effective_s).map(|(a, e)| a - e),
-            alarms_before_bound,
-            hypothesis,
-            rule: s.rule.name().to_string(),
-            threshold: s.active_threshold(),
-            warmup_s: warm,
-            first_alarm_s,
-            delay_s: first_alarm_s.zip(effective_s).map(|(a, e)| a - e),
-            detected: first_alarm_s.is_some(),
-            alarms_before_effective: before,
-            first_causal_alarm_s,
-            alarms: after_warm,
-            earliest_visible_s,
-        }
-    });
+    let bound = CausalBound::of(
+        sc,
+        sim.sensors.layout(),
+        &sim.schedule,
+        &sim.consts,
+        effective_s,
+        measured_bound,
+    );
+    let detection = sim
+        .detection
+        .as_ref()
+        .map(|d| detection_summary(sc, d, effective_s, &bound));
     let im = sim.impact;
     let impact = Impact {
         vehicle_hours_road: im.road_veh_s / 3600.0,
@@ -189,7 +146,7 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f
         source_limited_steps: plant.source_limited_steps(),
         warnings,
         defaulted_sections: Vec::new(),
-        sensors: sensor_summaries(sim),
+        sensors: sensor_summaries(sc, sim.sensors.layout(), true),
         units: units(),
         version: format!("rampguard {}", env!("CARGO_PKG_VERSION")),
         model: Some(model_summary(sc)),
@@ -197,8 +154,101 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f
     }
 }
 
+/// The attack's visibility at the sensors: the earliest time an alarm can be causal, how it was
+/// obtained (`measured` against the twin, else `transport`), and the transport estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct CausalBound {
+    pub(crate) earliest_visible_s: Option<f64>,
+    pub(crate) kind: &'static str,
+    pub(crate) nominal_transport_s: Option<f64>,
+}
+
+impl CausalBound {
+    /// The measured bound when there is one and the attack was effective, else
+    /// `t_e + x_s/v*` of the scheduled mode at `t_e`, for the sensor nearest the inlet.
+    pub(crate) fn of(
+        sc: &Scenario,
+        layout: &SensorLayout,
+        schedule: &ModeSchedule,
+        consts: &[ModeConstants],
+        effective_s: Option<f64>,
+        measured_bound: Option<Option<f64>>,
+    ) -> Self {
+        let x_s = layout
+            .channels()
+            .iter()
+            .map(|c| c.position_m)
+            .fold(sc.segment.length, f64::min);
+        let nominal_transport_s = effective_s.map(|te| {
+            let m = schedule.mode_at_any(te);
+            x_s / consts[mode_index(m)].v_star
+        });
+        let (earliest_visible_s, kind) = match (measured_bound, effective_s) {
+            (Some(b), Some(_)) => (b, "measured"),
+            _ => (
+                effective_s.zip(nominal_transport_s).map(|(te, tt)| te + tt),
+                "transport",
+            ),
+        };
+        Self {
+            earliest_visible_s,
+            kind,
+            nominal_transport_s,
+        }
+    }
+}
+
+/// `summary.detection`: the alarms after the warm-up, the first at or after the effective time
+/// `t_e` and the first at or after the causal bound, the alarms before each, the hypothesis of
+/// the first causal alarm.
+pub(crate) fn detection_summary(
+    sc: &Scenario,
+    d: &Detection,
+    effective_s: Option<f64>,
+    bound: &CausalBound,
+) -> DetectionSummary {
+    let earliest_visible_s = bound.earliest_visible_s;
+    let s = d.decision.settings();
+    let warm = s.warmup_s;
+    let after_warm: Vec<f64> = d.alarms.iter().copied().filter(|&t| t >= warm).collect();
+    let (first_alarm_s, before) = match effective_s {
+        Some(te) => (
+            after_warm.iter().copied().find(|&t| time_reached(t, te)),
+            after_warm.iter().filter(|&&t| !time_reached(t, te)).count(),
+        ),
+        None => (None, after_warm.len()),
+    };
+    let first_causal_alarm_s =
+        earliest_visible_s.and_then(|tv| after_warm.iter().copied().find(|&t| time_reached(t, tv)));
+    let alarms_before_bound = earliest_visible_s.map_or(0, |tv| {
+        after_warm.iter().filter(|&&t| !time_reached(t, tv)).count()
+    });
+    let hypothesis = first_causal_alarm_s.and_then(|tc| {
+        let i = d.alarms.iter().position(|&t| t.to_bits() == tc.to_bits())?;
+        d.alarm_hypotheses.get(i).map(|h| h.0)
+    });
+    DetectionSummary {
+        detector: sc.detector.kind.name().to_string(),
+        causal_bound: bound.kind.to_string(),
+        nominal_transport_s: bound.nominal_transport_s,
+        causal_delay_s: first_causal_alarm_s.zip(effective_s).map(|(a, e)| a - e),
+        alarms_before_bound,
+        hypothesis,
+        rule: s.rule.name().to_string(),
+        threshold: s.active_threshold(),
+        warmup_s: warm,
+        first_alarm_s,
+        delay_s: first_alarm_s.zip(effective_s).map(|(a, e)| a - e),
+        detected: first_alarm_s.is_some(),
+        alarms_before_effective: before,
+        first_causal_alarm_s,
+        alarms: after_warm,
+        earliest_visible_s,
+    }
+}
+
 /// `summary.model`: what the operator's side used.
-fn model_summary(sc: &Scenario) -> RoadSummary {
+pub(crate) fn model_summary(sc: &Scenario) -> RoadSummary {
     let seg = sc.segment;
     let u = &sc.uncertainty;
     RoadSummary {
@@ -233,11 +283,14 @@ fn plant_summary(sc: &Scenario) -> RoadSummary {
     }
 }
 
-/// The sensors in effect, their noise level and stream, and their columns.
-fn sensor_summaries<R: Recorder>(sim: &Simulation<R>) -> Vec<SensorSummary> {
-    let sc = &sim.scenario;
+/// The sensors in effect, their noise level and stream (`streams`: rampguard drew their
+/// noise), and their columns.
+pub(crate) fn sensor_summaries(
+    sc: &Scenario,
+    layout: &SensorLayout,
+    streams: bool,
+) -> Vec<SensorSummary> {
     let u = &sc.uncertainty;
-    let layout = sim.sensors.layout();
     let n = layout.cells();
     sc.sensor_list()
         .iter()
@@ -249,7 +302,7 @@ fn sensor_summaries<R: Recorder>(sim: &Simulation<R>) -> Vec<SensorSummary> {
                 position_m: s.position_m,
                 measures: s.measures.clone(),
                 noise_level: s.noise_level.unwrap_or(u.noise.level),
-                stream: (!only_meter).then_some(stream::SENSOR_BASE + k as u64),
+                stream: (streams && !only_meter).then_some(stream::SENSOR_BASE + k as u64),
                 columns: channels.iter().map(|c| c.column()).collect(),
             }
         })

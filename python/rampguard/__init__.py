@@ -15,6 +15,9 @@ the same numbers:
 - ``Simulation(scenario, seed)``: the loop step by step (``step()``, ``state()``,
   ``set_ramp_rate(u)``, the detector's residuals and alarm at each step).
 - ``Monitor(scenario).push(record)``: the online monitor of ``rampguard monitor``.
+- ``ExternalPlantLoop(scenario)``: the operator's loop around a road another program simulates
+  (``step(y, q_s, readings, mode)`` -> the ramp command the meter applies; ``finish(out_dir)``
+  writes a run directory).
 - The Gymnasium environment ``rampguard/RampMetering-v0`` (registered on import;
   ``rampguard.env`` documents its spaces, reward and episodes).
 
@@ -28,14 +31,15 @@ import os as _os
 from typing import Any, Dict, Optional, Sequence, Union
 
 from . import _core
-from ._core import (CODE_VERSION, DEFAULT_PRESET, DEFAULT_U_BOUND, Monitor, Scenario,
-                    Simulation, __version__, presets)
+from ._core import (CODE_VERSION, DEFAULT_PRESET, DEFAULT_U_BOUND, ExternalPlantLoop, Monitor,
+                    Scenario, Simulation, __version__, presets)
 from ._errors import RecordError, ScenarioError, SimulationError
 from ._result import RunResult
 
 __all__ = [
     "CODE_VERSION",
     "DEFAULT_PRESET",
+    "ExternalPlantLoop",
     "Monitor",
     "RecordError",
     "RunResult",

@@ -11,6 +11,7 @@ use pyo3::prelude::*;
 pub mod convert;
 pub mod env;
 pub mod errors;
+pub mod external;
 pub mod monitor;
 pub mod run;
 pub mod scenario;
@@ -23,6 +24,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<stepping::PySimulation>()?;
     m.add_class::<env::EnvCore>()?;
     m.add_class::<monitor::PyMonitor>()?;
+    m.add_class::<external::PyExternalPlantLoop>()?;
     m.add_function(wrap_pyfunction!(scenario::presets, m)?)?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_function(wrap_pyfunction!(run::calibrate, m)?)?;

@@ -37,7 +37,8 @@ fn run(sc: &Scenario) -> (Vec<f64>, Vec<f64>, String) {
     let mut sim = Simulation::new(sc, &prepared, true, InputsRecorder::default()).unwrap();
     sim.run_to_end(None).unwrap();
     let alarms = sim.alarms().to_vec();
-    let header = InputsHeader::new(&sc.name, sc.seed, sim.dt(), sim.sensor_columns());
+    let header = InputsHeader::new(&sc.name, sc.seed, sim.dt(), sim.sensor_columns())
+        .with_periods(rampguard_sim::build::channel_periods(sc));
     let (summary, inputs, _) = sim.finish();
     let mut text = Vec::new();
     InputsLog { header, inputs }.write_jsonl(&mut text).unwrap();
@@ -145,4 +146,48 @@ fn every_sample_gets_a_line_with_every_and_the_alarm_state_follows_the_rule() {
         assert!(l["hypothesis"].as_str().unwrap().parse::<u32>().is_ok());
     }
     assert_eq!(raises, alarms);
+}
+
+#[test]
+fn a_feed_with_sensor_periods_carries_nulls_and_the_monitor_raises_the_run_alarms() {
+    // the loop at 100 m delivers 30 s interval averages; the outlet every loop step
+    let sets: Vec<String> = [
+        "numerics.dx=10",
+        "numerics.order=1",
+        "numerics.t_end=500",
+        "decision.warmup_s=100",
+        "decision.threshold=2",
+        "sensors[0].period_s=30",
+    ]
+    .iter()
+    .map(ToString::to_string)
+    .collect();
+    let sc = Scenario::load_with_overrides("fdi-sensors", &sets).unwrap();
+    let (alarms, _, text) = run(&sc);
+    assert!(!alarms.is_empty());
+    let header: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    assert_eq!(header["periods"], serde_json::json!([30.0, 30.0, null]));
+    let nulls = text
+        .lines()
+        .skip(1)
+        .filter(|l| l.contains("\"flow_100m\":null"))
+        .count();
+    let records = text.lines().count() - 1;
+    // deliveries at t = 0 and about every 30 s: all other records carry null for the loop
+    assert!(
+        nulls > records - records / 20 && nulls < records,
+        "{nulls} of {records}"
+    );
+    let mut m = Monitor::new(
+        rampguard_sim::knowledge(&sc).unwrap(),
+        MonitorSettings::default(),
+    )
+    .unwrap();
+    let mut out = Vec::new();
+    assert!(stream::run(&mut m, text.as_bytes(), &mut out, false).unwrap());
+    let (raised, end) = raised(&out);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&raised), bits(&alarms));
+    assert_eq!(end["refused"], 0);
+    assert_eq!(end["resets"], 0);
 }

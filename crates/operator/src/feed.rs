@@ -55,9 +55,20 @@ pub struct InputsHeader {
     pub dt: f64,
     /// The sensor channels, in channel order (the record keys after `q_s`).
     pub channels: Vec<String>,
+    /// Each channel's aggregation period \[s\] (`null`: a reading every loop step); absent
+    /// when every channel is read every step. A channel with a period carries `null` between
+    /// its deliveries.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub periods: Option<Vec<Option<f64>>>,
 }
 
 impl InputsHeader {
+    /// The header stating each channel's aggregation period (`None` everywhere: no `periods`).
+    pub fn with_periods(mut self, periods: Vec<Option<f64>>) -> Self {
+        self.periods = periods.iter().any(Option::is_some).then_some(periods);
+        self
+    }
+
     /// The header of a stream recorded by scenario `scenario` with `seed`, loop period `dt` and
     /// sensor `channels`.
     pub fn new(scenario: &str, seed: u64, dt: f64, channels: Vec<String>) -> Self {
@@ -68,6 +79,7 @@ impl InputsHeader {
             seed: Some(seed),
             dt,
             channels,
+            periods: None,
         }
     }
 }

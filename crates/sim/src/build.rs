@@ -113,7 +113,8 @@ pub fn simulation<R: Recorder>(
         grid,
         u,
         scenario.seed,
-    );
+    )
+    .with_periods(&scenario.sensor_periods(), dt);
     let mut forcing = draws.forcing_phase.map(|phi| {
         SinusoidalForcing::new(&x, seg.length, u.forcing.amplitude, u.forcing.period_s, phi)
     });
@@ -178,4 +179,15 @@ pub fn design_inputs(scenario: &Scenario) -> DesignInputs {
         lambda: scenario.detector.lambda,
         search: Default::default(),
     }
+}
+
+/// Each sensor channel's aggregation period \[s\] (`[[sensors]] period_s` of its sensor;
+/// `None`: every loop step), in channel order.
+pub fn channel_periods(scenario: &Scenario) -> Vec<Option<f64>> {
+    let periods = scenario.sensor_periods();
+    rampguard_model::SensorLayout::new(&scenario.sensor_list(), plant_grid(scenario))
+        .channels()
+        .iter()
+        .map(|c| periods.get(c.sensor).copied().flatten())
+        .collect()
 }

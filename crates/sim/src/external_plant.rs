@@ -507,7 +507,8 @@ impl ExternalPlantLoop {
             .as_ref()
             .map(|d| d.generator.labels())
             .unwrap_or_default();
-        let header = InputsHeader::new(&sc.name, sc.seed, self.clock.loop_dt, self.columns.clone());
+        let header = InputsHeader::new(&sc.name, sc.seed, self.clock.loop_dt, self.columns.clone())
+            .with_periods(crate::build::channel_periods(sc));
         let result = RunResult {
             scenario: sc.clone(),
             summary,

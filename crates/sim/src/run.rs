@@ -67,6 +67,7 @@ pub fn run_with_inputs(
     let dt = crate::Clock::of(scenario)
         .map_err(SimError::Invalid)?
         .loop_dt;
-    let header = InputsHeader::new(&scenario.name, scenario.seed, dt, result.channels.clone());
+    let header = InputsHeader::new(&scenario.name, scenario.seed, dt, result.channels.clone())
+        .with_periods(crate::build::channel_periods(scenario));
     Ok((result, InputsLog { header, inputs }))
 }

@@ -28,6 +28,7 @@ pub mod load;
 pub mod overrides;
 pub mod plant;
 pub mod schema;
+pub mod sensor;
 
 use std::fmt;
 
@@ -43,6 +44,7 @@ pub use rampguard_model::{FieldError, Segment};
 pub use schema::{
     InitialSettings, ModeChange, NumericsSettings, OutputSettings, PlantKind, ScheduleSettings,
 };
+pub use sensor::ScenarioSensor;
 
 use crate::uncertainty::UncertaintySettings;
 
@@ -228,7 +230,7 @@ pub struct Scenario {
     /// The sensors the detectors read (`[[sensors]]`); empty (default): the outlet flow only,
     /// the paper's `y`.
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub sensors: Vec<SensorSettings>,
+    pub sensors: Vec<ScenarioSensor>,
     /// The residual generator.
     pub detector: DetectorSettings,
     /// The decision rule on the residual.
@@ -298,7 +300,17 @@ impl Scenario {
         if self.sensors.is_empty() {
             vec![SensorSettings::outlet(self.segment.length)]
         } else {
-            self.sensors.clone()
+            self.sensors.iter().map(ScenarioSensor::settings).collect()
+        }
+    }
+
+    /// Each sensor's aggregation period \[s\] (`[[sensors]] period_s`; `None`: every loop step),
+    /// in [`Scenario::sensor_list`] order.
+    pub fn sensor_periods(&self) -> Vec<Option<f64>> {
+        if self.sensors.is_empty() {
+            vec![None]
+        } else {
+            self.sensors.iter().map(|s| s.period_s).collect()
         }
     }
 

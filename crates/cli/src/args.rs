@@ -86,6 +86,10 @@ pub enum Command {
     /// Write a run's inputs.jsonl (the detector's inputs at every loop step) to stdout: the feed
     /// of `rampguard monitor`.
     Replay(crate::commands::monitor::ReplayArgs),
+    /// Fit a mode's fundamental diagram V(rho) = v_f (1 - (rho/rho_max)^gamma) to nominal loop
+    /// data (CSV `t,sensor,flow,speed[,occupancy]`, flow in veh/s, speed in m/s); prints the
+    /// `[segment]` / `[[modes]]` TOML fragment with the fit's residuals and confidence.
+    Fit(crate::commands::fit::FitArgs),
     /// Print the shell completion script for `shell` to stdout, e.g.
     /// `rampguard completions bash > ~/.local/share/bash-completion/completions/rampguard`.
     Completions {

@@ -34,6 +34,7 @@ fn main() -> ExitCode {
         } => commands::campaign::merge(&dirs, &out, partial, force),
         Command::Monitor(a) => commands::monitor::monitor(a),
         Command::Replay(a) => commands::monitor::replay(a),
+        Command::Fit(a) => commands::fit::fit(a),
         Command::Completions { shell } => {
             let mut cmd = <Cli as clap::CommandFactory>::command();
             clap_complete::generate(shell, &mut cmd, "rampguard", &mut std::io::stdout());

@@ -29,6 +29,7 @@ pub mod campaign;
 pub mod causal;
 pub mod clock;
 pub mod external_plant;
+pub mod fit;
 pub mod fsio;
 pub mod knowledge;
 pub mod output;

@@ -4,6 +4,7 @@ pub mod calibrate;
 pub mod campaign;
 pub mod check;
 pub mod design;
+pub mod fit;
 pub mod monitor;
 pub mod presets;
 pub mod report;

@@ -108,8 +108,8 @@ impl PyExternalPlantLoop {
         Ok(d.into_any().unbind())
     }
 
-    /// Writes the run directory `out_dir` (summary.json, timeseries.csv, fields.csv,
-    /// scenario.toml, inputs.jsonl) and returns the summary as a dict. `causal_bound`: the first
+    /// Writes the run directory `out_dir` (summary.json, timeseries.csv, scenario.toml,
+    /// inputs.jsonl) and returns the summary as a dict. `causal_bound`: the first
     /// time [s] a sensor's reading departed from the caller's nominal twin (`float("inf")`:
     /// never departed; `None`: not measured, the transport estimate is used). The loop cannot
     /// be stepped after.

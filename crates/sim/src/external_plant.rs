@@ -19,13 +19,12 @@
 //!
 //! It returns what the meter applies ([`LoopStep`]: the ramp command `U_sigma~` [veh/s] and the
 //! inflow demand `q_in`). The operator's parts are built from
-//! [`crate::knowledge`]`(&scenario)` through [`rampguard_operator::Operator`] only, as in a run.
+//! [`crate::knowledge()`]`(&scenario)` through [`rampguard_operator::Operator`] only, as in a run.
 //!
 //! [`ExternalPlantLoop::finish`] writes the records of a run: `summary.json` (the detection
 //! outcome against the causal bound the caller measured on its own nominal twin, else the
 //! transport estimate), `timeseries.csv` (every `output.dt`; `y` is the measured outlet flow,
-//! `queue` 0: the road's own state is the other program's), an empty `fields.csv`,
-//! `scenario.toml` and `inputs.jsonl` (`null` for an undelivered reading), so `rampguard replay
+//! `queue` 0: the road's own state is the other program's; no `fields.csv`), `scenario.toml` and `inputs.jsonl` (`null` for an undelivered reading), so `rampguard replay
 //! DIR | rampguard monitor ...` and `rampguard report DIR` work on it. The vehicle balance and
 //! the impact are the other program's to measure: `summary.json` counts only the outflow and the
 //! demand integrated from the measurements, and says so in its warnings.
@@ -543,6 +542,10 @@ impl ExternalPlantLoop {
             source,
         };
         write_outputs(run_dir.staging(), &result).map_err(|e| io("write into", e))?;
+        // no space-time fields: the road's state is the other program's (the report skips
+        // the heatmaps when fields.csv is absent)
+        std::fs::remove_file(run_dir.staging().join("fields.csv"))
+            .map_err(|e| io("remove fields.csv from", e))?;
         inputs
             .write_file(&run_dir.staging().join("inputs.jsonl"))
             .map_err(|e| io("write inputs.jsonl into", e))?;

@@ -165,9 +165,11 @@ fn writes_a_run_directory_that_replays() {
     let rec: serde_json::Value = serde_json::from_str(lines[10]).unwrap();
     assert_eq!(rec["u_nominal"].as_f64(), Some(rows[9].u_nominal));
     assert_eq!(rec["q_s"].as_f64(), Some(rows[9].q_s));
-    for f in ["timeseries.csv", "fields.csv", "scenario.toml"] {
+    for f in ["timeseries.csv", "scenario.toml"] {
         assert!(dir.join(f).exists(), "{f}");
     }
+    // no space-time fields: the road is the other program's
+    assert!(!dir.join("fields.csv").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

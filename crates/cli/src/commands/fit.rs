@@ -17,7 +17,7 @@ pub struct FitArgs {
     /// Fit only this sensor's rows (default: every sensor's, pooled).
     #[arg(long)]
     pub sensor: Option<String>,
-    /// The mode id the fragment's [[modes]] entry is for.
+    /// The mode id the fragment's `[[modes]]` entry is for.
     #[arg(long, default_value_t = 1)]
     pub mode: u32,
     /// Write the fragment to this file instead of standard output.

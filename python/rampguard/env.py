@@ -14,12 +14,16 @@ nonlinear detector). Arguments:
   whole number of the scenario's loop periods.
 - ``full_state`` (default False): the observation is then a dict ``{"sensors", "rho", "v"}``.
 - ``reward_weights`` (default ``(1.0, 1.0)``): the weights of the vehicle-seconds on the road
-  and in the ramp queue; ``reward_fn(info) -> float`` replaces the reward altogether.
+  and in the queues; ``reward_fn(info) -> float`` replaces the reward altogether.
+- ``meter`` (default ``"physical"``): the agent's ``U`` sets the ramp release
+  ``r = clip(r* + U, r_min, r_max)`` from a ramp queue fed by the ramp's arrivals, never more
+  than is queued, and the mainline is never metered; ``"paper"`` keeps the paper's
+  ``q_in = q_s + U`` (where a negative ``U`` removes mainline vehicles).
 
 Spaces and rules:
 
-- **Action**: ``Box(u_min, u_max, (1,), float32)``, the ramp command ``U`` [veh/s], signed as
-  in the scenario (``q_in = q_s + U``, clipped at 0 by the plant): the meter's
+- **Action**: ``Box(u_min, u_max, (1,), float32)``, the ramp command ``U`` [veh/s] (physical
+  meter: the release ``r* + U``, clipped; paper: ``q_in = q_s + U``, clipped at 0): the meter's
   ``control.u_min`` / ``control.u_max`` when set, otherwise ``[-1, 1]`` veh/s (a ramp lane
   carries about 1 veh/s). Actions outside are clipped. The command is held over the period.
 - **Observation**: ``Box(0, high, (channels,), float64)``, the scenario's sensors (measured,
@@ -28,15 +32,16 @@ Spaces and rules:
   (``2 rho_max v_max``, ``2 v_max``, ``2 rho_max``, ``v_max = max v_f + half-width``);
   readings are clipped to the box. With ``full_state`` also ``rho`` (0..rho_max) and ``v``
   (0..2 v_max) per cell.
-- **Reward** (default): minus the total time spent during the step, on the road and in the ramp
-  queue, in vehicle-seconds: ``-(road_weight * road + queue_weight * queue)`` (their sum over
+- **Reward** (default): minus the total time spent during the step, on the road and in the
+  queues (upstream of the inlet and, with the physical meter, on the ramp), in vehicle-seconds:
+  ``-(road_weight * road + queue_weight * queue)`` (their sum over
   an episode is ``-3600 * vehicle_hours_total`` of summary.json).
 - **Attacks**: the scenario's ``[attack]`` acts on the agent's channel: DoS holds the last
   command the meter received before the onset, FDI makes the meter apply the target mode's
   proportional law, replay plays back the commands recorded in its window. The detector is
   told the command the agent sent; ``info`` carries ``r``, ``stat``, ``alarm``,
   ``alarm_raised`` (during this step) and ``hypothesis``, and, as ground truth for analysis
-  (not an observation), ``u_applied``, ``q_s``, ``queue``.
+  (not an observation), ``u_applied``, ``q_s``, ``queue``, ``ramp_queue``.
 - **Episodes**: time is in seconds throughout (``info["t"]``); each step advances the plant by
   exactly ``control_period_s``; ``truncated`` is True at ``numerics.t_end``
   (``t_end / control_period_s`` steps), ``terminated`` only when the simulation breaks down
@@ -87,12 +92,14 @@ class RampMeteringEnv(gym.Env):
         reward_weights: Sequence[float] = (1.0, 1.0),
         reward_fn: Optional[Callable[[Dict[str, Any]], float]] = None,
         render_mode: Optional[str] = None,
+        meter: str = "physical",
     ):
         if render_mode is not None:
             raise ValueError(f"render_mode = {render_mode!r}: this environment does not render")
         road, queue = (float(w) for w in reward_weights)
         self._core = _core.EnvCore(
-            resolve_scenario(scenario), float(control_period_s), bool(full_state), road, queue
+            resolve_scenario(scenario), float(control_period_s), bool(full_state), road, queue,
+            str(meter),
         )
         self._reward_fn = reward_fn
         lo, hi = self._core.action_bounds

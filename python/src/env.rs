@@ -11,8 +11,12 @@
 //! - **Observation**: the sensors' measured readings after the period (the reading the next
 //!   period's first step uses), clipped to the stated bounds; with `full_state`, also `rho` and
 //!   `v` per cell.
+//! - **Meter**: `meter = "physical"` (default): `U` sets the ramp release
+//!   `r = clip(r* + U, r_min, r_max)` from a ramp queue, the mainline is never metered;
+//!   `"paper"` keeps the paper's `q_in = q_s + U`.
 //! - **Reward**: `-(road_weight * road + queue_weight * queue)`, the vehicle-seconds spent on the
-//!   road and in the ramp queue during the period (the summary's vehicle-hours accounts).
+//!   road and in the queues (upstream and ramp) during the period (the summary's vehicle-hours
+//!   accounts), so holding vehicles off the road costs their waiting time.
 //! - **Episode**: `truncated` when the time reaches `t_end`; `terminated` only on a numerical
 //!   breakdown (`info["error"]` says why).
 
@@ -25,7 +29,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat, PyInt};
 
 use rampguard_model::Quantity;
-use rampguard_sim::{Clock, Prepared, Scenario, Simulation, build, prepare};
+use rampguard_sim::{Clock, MeterKind, Prepared, Scenario, Simulation, build, prepare};
 
 use crate::errors;
 use crate::scenario::PyScenario;
@@ -190,6 +194,7 @@ impl EnvCore {
         d.set_item(intern!(py, "u_applied"), g.map_or(0.0, |g| g.u_applied))?;
         d.set_item(intern!(py, "q_s"), g.map_or(0.0, |g| g.q_s))?;
         d.set_item(intern!(py, "queue"), sim.plant().queue())?;
+        d.set_item(intern!(py, "ramp_queue"), sim.ramp_queue())?;
         d.set_item(intern!(py, "vehicle_seconds_road"), road)?;
         d.set_item(intern!(py, "vehicle_seconds_queue"), queue)?;
         self.raised = raised;
@@ -201,7 +206,7 @@ impl EnvCore {
 impl EnvCore {
     /// The core of an environment on `scenario` with one step per `control_period_s` seconds.
     #[new]
-    #[pyo3(signature = (scenario, control_period_s=1.0, full_state=false, road_weight=1.0, queue_weight=1.0))]
+    #[pyo3(signature = (scenario, control_period_s=1.0, full_state=false, road_weight=1.0, queue_weight=1.0, meter="physical"))]
     fn new(
         py: Python<'_>,
         scenario: &PyScenario,
@@ -209,7 +214,17 @@ impl EnvCore {
         full_state: bool,
         road_weight: f64,
         queue_weight: f64,
+        meter: &str,
     ) -> PyResult<Self> {
+        let meter = match meter {
+            "physical" => MeterKind::Physical,
+            "paper" => MeterKind::Paper,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "meter = {other:?}: must be \"physical\" or \"paper\""
+                )));
+            }
+        };
         if !(control_period_s.is_finite() && control_period_s > 0.0) {
             return Err(PyValueError::new_err(format!(
                 "control_period_s = {control_period_s}: must be finite and > 0"
@@ -223,6 +238,7 @@ impl EnvCore {
             }
         }
         let mut sc = scenario.inner.clone();
+        sc.control.meter = meter;
         // the scenario must pass its own rules before its clock is chosen
         sc.validate()
             .map_err(|e| errors::scenario(py, rampguard_sim::ScenarioError::Invalid(e)))?;

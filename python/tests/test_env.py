@@ -167,19 +167,24 @@ def test_reward_and_observations_are_those_of_the_simulation():
 
 
 def test_the_reward_is_configurable():
-    actions = [0.3] * 30
+    # the physical meter holds the ramp at U = -0.3 (r = clip(r* - 0.3, 0, r_max) = 0): a queue
+    actions = [-0.3] * 30
     base = rollout(rampguard.env.RampMeteringEnv(fast()), 1, actions)
     queue_only = rampguard.env.RampMeteringEnv(fast(), reward_weights=(0.0, 1.0))
-    custom = rampguard.env.RampMeteringEnv(fast(), reward_fn=lambda info: -info["queue"])
+    custom = rampguard.env.RampMeteringEnv(
+        fast(), reward_fn=lambda info: -(info["queue"] + info["ramp_queue"])
+    )
     q = rollout(queue_only, 1, actions)
     c = rollout(custom, 1, actions)
     assert all(x[1] <= 0 for x in q[1:]) and any(x[1] < 0 for x in q[1:])
     assert all(abs(x[1]) < abs(y[1]) for x, y in zip(q[1:], base[1:]))
-    env = rampguard.env.RampMeteringEnv(fast(), reward_fn=lambda info: -info["queue"])
+    env = rampguard.env.RampMeteringEnv(
+        fast(), reward_fn=lambda info: -(info["queue"] + info["ramp_queue"])
+    )
     env.reset(seed=1)
     for _ in range(30):
-        _, r, _, _, info = env.step(np.array([0.3], np.float32))
-        assert r == -info["queue"]
+        _, r, _, _, info = env.step(np.array([-0.3], np.float32))
+        assert r == -(info["queue"] + info["ramp_queue"])
     assert c[-1][1] < 0
 
 
@@ -243,3 +248,34 @@ def test_actions_in_every_form_and_bad_ones():
         env.step(np.array([np.nan], np.float32))
     with pytest.raises(ValueError, match="one number"):
         env.step(np.array([0.1, 0.2], np.float32))
+
+
+def _episode_return(env, policy, seed=3):
+    obs, _ = env.reset(seed=seed)
+    total, done = 0.0, False
+    while not done:
+        obs, reward, term, trunc, _ = env.step(np.array([policy(obs)], np.float32))
+        total += reward
+        done = term or trunc
+    return total
+
+
+def test_blocking_the_ramp_scores_worse_than_the_documented_baseline():
+    # the physical meter (the env's default): a constant U = -1 releases nothing from the ramp,
+    # and the vehicles it holds wait in the ramp queue, which the reward counts. No attack (FDI
+    # would replace both policies by the target mode's law); 1200 s (measured: -144 852 for the
+    # baseline against -194 492 at seed 1; over 600 s the margin is only 1-3 %)
+    sc = Scenario.preset("fdi-sensors")
+    sc.set("numerics.t_end", 1200.0)
+    sc.set("attack.kind", "none")
+    env = rampguard.env.RampMeteringEnv(sc)
+    baseline = _episode_return(env, lambda obs: -1.24 * (obs[0] - 0.96))
+    blocked = _episode_return(env, lambda obs: -1.0)
+    assert blocked < baseline, (blocked, baseline)
+    # on the paper's meter, U = -1 deletes mainline vehicles and wins (the finding)
+    paper = rampguard.env.RampMeteringEnv(sc, meter="paper")
+    assert _episode_return(paper, lambda obs: -1.0) > _episode_return(
+        paper, lambda obs: -1.24 * (obs[0] - 0.96)
+    )
+    with pytest.raises(ValueError, match="meter"):
+        rampguard.env.RampMeteringEnv(sc, meter="valve")

@@ -44,7 +44,7 @@ pub mod meter;
 pub mod supervisor;
 
 pub use law::ProportionalLaw;
-pub use meter::{ControlSettings, MeterOutput, RampMeter};
+pub use meter::{ControlSettings, MeterKind, MeterOutput, RampMeter, ramp_release};
 pub use rampguard_model::FeedbackSign;
 use rampguard_model::FieldError;
 use rampguard_model::field::num;

@@ -32,6 +32,73 @@ pub struct ControlSettings {
     /// Upper bound on `U` [veh/s] (default: none); `>= u_min`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub u_max: Option<f64>,
+    /// What `U` acts on (default `paper`: the mainline inflow `q_s + U`; `physical`: the ramp
+    /// release `r = clip(r* + U, ramp_min, ramp_max)` from a queue; [`MeterKind`]).
+    #[serde(skip_serializing_if = "MeterKind::is_paper")]
+    pub meter: MeterKind,
+    /// The physical meter's equilibrium ramp share: `r*^sigma = ramp_share q*^sigma` [-]
+    /// (default 0.2; in `[0, 1]`).
+    #[serde(skip_serializing_if = "is_default_share")]
+    pub ramp_share: f64,
+    /// The physical meter's least release `r_min` [veh/s] (default 0).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub ramp_min: f64,
+    /// The physical meter's largest release `r_max` [veh/s] (default 0.25: 900 veh/h, one
+    /// vehicle per 4 s green of a one-lane meter); `>= ramp_min`, at most 1 veh/s.
+    #[serde(skip_serializing_if = "is_default_ramp_max")]
+    pub ramp_max: f64,
+}
+
+/// Default `control.ramp_share`.
+pub const DEFAULT_RAMP_SHARE: f64 = 0.2;
+/// Default `control.ramp_max` [veh/s].
+pub const DEFAULT_RAMP_MAX: f64 = 0.25;
+
+fn is_default_share(v: &f64) -> bool {
+    *v == DEFAULT_RAMP_SHARE
+}
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+fn is_default_ramp_max(v: &f64) -> bool {
+    *v == DEFAULT_RAMP_MAX
+}
+
+/// `control.meter`: what the command `U` acts on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MeterKind {
+    /// The paper's: the inflow at `x = 0` is `q_s + U`, clipped at 0 (a negative `U` removes
+    /// mainline vehicles).
+    #[default]
+    Paper,
+    /// A ramp meter: `U` sets the ramp release `r = clip(r* + U, r_min, r_max)`, never more
+    /// than the ramp queue holds; the mainline demand `q_s` is never metered.
+    Physical,
+}
+
+impl MeterKind {
+    /// True for [`MeterKind::Paper`].
+    pub fn is_paper(&self) -> bool {
+        *self == MeterKind::Paper
+    }
+}
+
+/// The physical meter's release over one step `dt` \[s\]: `r = clip(r* + U, r_min, r_max)`,
+/// then at most the queue `Q` plus the arrivals `a` can give, `r <= Q/dt + a` (and `>= 0`)
+/// [veh/s].
+#[inline]
+pub fn ramp_release(
+    r_star: f64,
+    u: f64,
+    r_min: f64,
+    r_max: f64,
+    queue: f64,
+    a: f64,
+    dt: f64,
+) -> f64 {
+    let r = (r_star + u).max(r_min).min(r_max);
+    r.min(queue / dt + a).max(0.0)
 }
 
 impl Default for ControlSettings {
@@ -42,13 +109,18 @@ impl Default for ControlSettings {
             allow_unstable: false,
             u_min: None,
             u_max: None,
+            meter: MeterKind::Paper,
+            ramp_share: DEFAULT_RAMP_SHARE,
+            ramp_min: 0.0,
+            ramp_max: DEFAULT_RAMP_MAX,
         }
     }
 }
 
 impl ControlSettings {
     /// Checks the fields for `n_modes` modes, naming them `{prefix}.gains[i]`, ...: one gain per
-    /// mode, each in `[0, 100]`; bounds finite with `|U| <= 10 veh/s`; `u_min <= u_max`.
+    /// mode, each in `[0, 100]`; bounds finite with `|U| <= 10 veh/s`; `u_min <= u_max`;
+    /// `ramp_share` in `[0, 1]`, `0 <= ramp_min <= ramp_max <= 1 veh/s`.
     pub fn validate(&self, prefix: &str, n_modes: usize) -> Vec<FieldError> {
         let mut c = Checks::new(prefix);
         if self.gains.len() != n_modes {
@@ -75,6 +147,16 @@ impl ControlSettings {
                 "u_max",
                 num(hi),
                 format!("must be >= {} = {}", c.path("u_min"), num(lo)),
+            );
+        }
+        c.within("ramp_share", self.ramp_share, 0.0, 1.0);
+        let lo_ok = c.within("ramp_min", self.ramp_min, 0.0, 1.0);
+        let hi_ok = c.within("ramp_max", self.ramp_max, 0.0, 1.0);
+        if lo_ok && hi_ok && self.ramp_min > self.ramp_max {
+            c.err(
+                "ramp_max",
+                num(self.ramp_max),
+                format!("must be >= {} = {}", c.path("ramp_min"), num(self.ramp_min)),
             );
         }
         c.into_errors()
@@ -258,5 +340,42 @@ mod tests {
     #[should_panic(expected = "sigma_applied")]
     fn command_panics_on_unknown_mode() {
         let _ = meter().command(1, 9, 1.0, 0.6);
+    }
+}
+
+#[cfg(test)]
+// the clamps return their bounds exactly
+#[allow(clippy::float_cmp)]
+mod physical_tests {
+    use super::*;
+
+    #[test]
+    fn the_release_is_clipped_and_never_more_than_queued() {
+        // r* + U inside the bounds, plenty queued: r = r* + U
+        assert_eq!(
+            ramp_release(0.2, -0.05, 0.0, 0.25, 10.0, 0.1, 1.0),
+            0.2 - 0.05
+        );
+        // above r_max / below r_min
+        assert_eq!(ramp_release(0.2, 0.5, 0.0, 0.25, 10.0, 0.1, 1.0), 0.25);
+        assert_eq!(ramp_release(0.2, -1.0, 0.05, 0.25, 10.0, 0.1, 1.0), 0.05);
+        // U = -1 on a zero minimum: nothing released, never negative
+        assert_eq!(ramp_release(0.2, -1.0, 0.0, 0.25, 10.0, 0.1, 1.0), 0.0);
+        // an empty queue releases at most the arrivals, a short one its content over dt
+        assert_eq!(ramp_release(0.2, 0.0, 0.0, 0.25, 0.0, 0.1, 1.0), 0.1);
+        assert_eq!(ramp_release(0.2, 0.0, 0.0, 0.25, 0.05, 0.0, 0.5), 0.1);
+    }
+
+    #[test]
+    fn ramp_bounds_are_validated() {
+        let c = ControlSettings {
+            ramp_min: 0.3,
+            ramp_max: 0.2,
+            ramp_share: 1.5,
+            ..ControlSettings::default()
+        };
+        let e = c.validate("control", 3);
+        let paths: Vec<_> = e.iter().map(|e| e.path.as_str()).collect();
+        assert_eq!(paths, ["control.ramp_share", "control.ramp_max"]);
     }
 }

@@ -26,6 +26,7 @@ pub use campaign::{
 };
 pub use inputs::{InputRecord, InputsHeader};
 pub use summary::{
-    AttackSummary, Conservation, DetectionSummary, Draws, Impact, ModeSummary, NumericsSummary,
-    RoadSummary, SensorSummary, Summary, SwitchSummary, UncertaintySummary,
+    AttackSummary, Conservation, DetectionSummary, Draws, Impact, MeterSummary, ModeSummary,
+    NumericsSummary, RampSummary, RoadSummary, SensorSummary, Summary, SwitchSummary,
+    UncertaintySummary,
 };

@@ -59,6 +59,53 @@ pub struct Summary {
     /// The road the simulation ran (the model with `[plant]` applied).
     #[serde(default)]
     pub plant: Option<RoadSummary>,
+    /// The meter: how long its command sat at a bound (older files: absent).
+    #[serde(default)]
+    pub meter: Option<MeterSummary>,
+}
+
+/// `summary.meter`: the time the applied command `U` sat at its bounds, and the time the
+/// inflow demand `q_s + U` was negative (clipped to 0 by the plant), each summed over the loop
+/// steps the plant advanced (the command held over `[t_k, t_k + dt)`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeterSummary {
+    /// `control.u_min` \[veh/s\] (`None`: unbounded below).
+    pub u_min: Option<f64>,
+    /// `control.u_max` \[veh/s\] (`None`: unbounded above).
+    pub u_max: Option<f64>,
+    /// Time with `U = u_min` \[s\].
+    pub at_u_min_s: f64,
+    /// Time with `U = u_max` \[s\].
+    pub at_u_max_s: f64,
+    /// Time with `q_s + U < 0` \[s\].
+    pub inflow_clipped_s: f64,
+    /// The time those shares are of \[s\].
+    pub metered_s: f64,
+    /// `control.meter`: `paper` or `physical`.
+    #[serde(default)]
+    pub kind: String,
+    /// The physical meter's ramp queue account (`None` with the paper's meter).
+    #[serde(default)]
+    pub ramp: Option<RampSummary>,
+}
+
+/// `summary.meter.ramp`: the physical meter's ramp queue. `arrived - released = queue_end -
+/// queue_start` to round-off; the road's balance (`conservation`) counts `released` in its
+/// `demanded`, and `impact.vehicle_hours_queue` includes `vehicle_hours`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RampSummary {
+    /// Vehicles that arrived at the ramp.
+    pub arrived: f64,
+    /// Vehicles the meter released.
+    pub released: f64,
+    /// Vehicles queued at the start.
+    pub queue_start: f64,
+    /// Vehicles queued at the end.
+    pub queue_end: f64,
+    /// The largest queue \[veh\].
+    pub max_queue_veh: f64,
+    /// Vehicle-hours waited in the ramp queue \[veh h\].
+    pub vehicle_hours: f64,
 }
 
 /// `summary.model` or `summary.plant`: a road's parameters (`model.tau`, `plant.tau`, ...).
@@ -237,7 +284,8 @@ pub struct DetectionSummary {
 pub struct Impact {
     /// Vehicle-hours travelled on the segment.
     pub vehicle_hours_road: f64,
-    /// Vehicle-hours waited in the ramp queue.
+    /// Vehicle-hours waited in the queues: the inlet's (the paper's ramp queue; with the physical meter
+    /// the mainline's upstream queue) and the physical meter's ramp queue.
     pub vehicle_hours_queue: f64,
     /// Their sum.
     pub vehicle_hours_total: f64,

@@ -7,6 +7,7 @@ use std::f64::consts::TAU;
 use std::sync::Arc;
 
 use rampguard_attack::Channel;
+use rampguard_control::MeterKind;
 use rampguard_design::DesignInputs;
 use rampguard_model::{ArzPlant, Grid, ModeConstants, ModelError, mode_index};
 
@@ -16,6 +17,7 @@ use crate::road::Road;
 use crate::scenario::{FieldError, Scenario};
 use crate::schedule::ModeSchedule;
 use crate::sensors::SensorSuite;
+use crate::simulation::ramp::RampQueue;
 use crate::simulation::{Detection, ImpactAccumulator, Prepared, Recorder, SimError, Simulation};
 use crate::uncertainty::{self, MainlineDemand, SinusoidalForcing};
 
@@ -120,7 +122,23 @@ pub fn simulation<R: Recorder>(
     if let Some(f) = forcing.as_mut() {
         f.set_equilibrium(eq.q_star, eq.v_star);
     }
-    let mainline = MainlineDemand::new(&u.mainline, draws.mainline_phase);
+    let mainline = MainlineDemand::new(&u.mainline, draws.mainline_phase).with_profile(
+        scenario
+            .demand
+            .as_ref()
+            .map(crate::demand::DemandSettings::mainline_profile),
+    );
+
+    let ramp = (scenario.control.meter == MeterKind::Physical).then(|| {
+        let q_stars: Vec<f64> = consts.iter().map(|c| c.q_star).collect();
+        let d = scenario.demand.as_ref();
+        RampQueue::new(
+            &scenario.control,
+            &q_stars,
+            d.is_some(),
+            d.and_then(crate::demand::DemandSettings::ramp_profile),
+        )
+    });
 
     // detection: built from what the operator knows
     let detection = if detect {
@@ -149,6 +167,7 @@ pub fn simulation<R: Recorder>(
         draws,
         schedule: ModeSchedule::new(&scenario.schedule),
         mainline,
+        ramp,
         plant,
         meter,
         supervisor,

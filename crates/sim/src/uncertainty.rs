@@ -9,8 +9,11 @@
 //!   [`SinusoidalForcing`].
 
 use std::f64::consts::TAU;
+use std::sync::Arc;
 
 use rampguard_model::Forcing;
+
+use crate::demand::Profile;
 use rampguard_model::field::{Checks, FieldError};
 use rampguard_schema::Draws;
 use rand::{RngExt, SeedableRng};
@@ -336,14 +339,17 @@ impl Noise {
     }
 }
 
-/// The mainline demand `q_s(t) = q*_alpha (1 + offset + a sin(2 pi t/P + phi))` of the current
-/// mode's `q*`, or `q*_alpha` when the source is off (no phase drawn).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The mainline demand `q_s(t) = b (1 + offset + a sin(2 pi t/P + phi))` about the base `b`:
+/// the current mode's `q*_alpha`, or `[demand]`'s profile `D(t)`; `q_s = b` when the source is
+/// off (no phase drawn).
+#[derive(Debug, Clone, PartialEq)]
 pub struct MainlineDemand {
     phase: Option<f64>,
     offset: f64,
     amplitude: f64,
     period_s: f64,
+    /// `[demand]`'s mainline profile `D(t)`, the base in place of the mode's `q*`
+    profile: Option<Arc<Profile>>,
 }
 
 impl MainlineDemand {
@@ -354,18 +360,29 @@ impl MainlineDemand {
             offset: m.offset,
             amplitude: m.amplitude,
             period_s: m.period_s,
+            profile: None,
         }
     }
 
-    /// `q_s(t)` for the active mode's set point `q_star` [veh/s].
+    /// The same process about the profile `D(t)` instead of the mode's set point.
+    pub fn with_profile(mut self, profile: Option<Profile>) -> Self {
+        self.profile = profile.map(Arc::new);
+        self
+    }
+
+    /// `q_s(t) = b (1 + offset + a sin(2 pi t/P + phi))` [veh/s] (`q_s = b` with the source off),
+    /// `b` the profile's `D(t)` where `[demand]` gives one, else the active mode's `q_star`.
     #[inline]
     pub fn at(&self, t: f64, q_star: f64) -> f64 {
+        let base = match &self.profile {
+            Some(p) => p.at(t),
+            None => q_star,
+        };
         match self.phase {
             Some(phi) => {
-                q_star
-                    * (1.0 + self.offset + self.amplitude * (TAU * t / self.period_s + phi).sin())
+                base * (1.0 + self.offset + self.amplitude * (TAU * t / self.period_s + phi).sin())
             }
-            None => q_star,
+            None => base,
         }
     }
 }

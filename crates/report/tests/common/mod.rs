@@ -192,6 +192,7 @@ pub fn summary_value(detection: bool) -> Summary {
         version: "rampguard test".into(),
         model: None,
         plant: None,
+        meter: None,
     }
 }
 

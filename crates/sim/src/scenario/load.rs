@@ -6,6 +6,7 @@
 //! - [`Scenario::apply_calibration`]: the decision settings of a `calibration.json`.
 
 use std::borrow::Cow;
+use std::path::{Path, PathBuf};
 
 use rampguard_schema::CalibrationReport;
 
@@ -15,7 +16,18 @@ use crate::presets;
 impl Scenario {
     /// Parses a TOML document. Errors carry toml's message (line, column, key).
     pub fn from_toml_str(text: &str) -> Result<Scenario, ScenarioError> {
-        parse_from(text, "scenario")
+        parse_from(text, "scenario")?.with_demand_file(Path::new("."))
+    }
+
+    /// Reads `demand.file` (relative to `base`) into the demand's points
+    /// ([`crate::demand::DemandSettings::read_file`]); a bad file is
+    /// [`ScenarioError::Invalid`] naming `demand.file`, the line and the column.
+    pub fn with_demand_file(mut self, base: &Path) -> Result<Scenario, ScenarioError> {
+        if let Some(d) = self.demand.as_mut() {
+            d.read_file(base)
+                .map_err(|e| ScenarioError::Invalid(vec![e]))?;
+        }
+        Ok(self)
     }
 
     /// Prints the scenario as TOML; parsing the text gives back an equal scenario.
@@ -47,7 +59,7 @@ impl Scenario {
     /// name. Neither: [`ScenarioError::UnknownSpec`] lists the presets.
     pub fn load(spec: &str) -> Result<Scenario, ScenarioError> {
         let (origin, text) = resolve(spec)?;
-        parse_from(&text, &origin)
+        parse_from(&text, &origin)?.with_demand_file(&base_of(spec))
     }
 
     /// [`Scenario::load`], then applies `--set path=value` overrides in order (see
@@ -57,7 +69,7 @@ impl Scenario {
         assignments: &[String],
     ) -> Result<Scenario, ScenarioError> {
         let (origin, text) = resolve(spec)?;
-        Self::parse_with_overrides(&text, &origin, assignments)
+        Self::parse_with_overrides(&text, &origin, assignments)?.with_demand_file(&base_of(spec))
     }
 
     /// [`Scenario::load_with_overrides`], and the sections of a printed scenario
@@ -68,7 +80,8 @@ impl Scenario {
         assignments: &[String],
     ) -> Result<(Scenario, Vec<String>), ScenarioError> {
         let (origin, text) = resolve(spec)?;
-        let scenario = Self::parse_with_overrides(&text, &origin, assignments)?;
+        let scenario = Self::parse_with_overrides(&text, &origin, assignments)?
+            .with_demand_file(&base_of(spec))?;
         let mut tree =
             toml::Value::Table(toml::from_str(&text).map_err(|e| ScenarioError::Parse {
                 origin: origin.clone(),
@@ -231,6 +244,19 @@ fn parse_from(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
         origin: origin.to_string(),
         message: e.to_string().trim_end().to_string(),
     })
+}
+
+/// The directory a scenario's relative paths (`demand.file`) start from: the scenario file's
+/// own directory, the working directory for a preset.
+fn base_of(spec: &str) -> PathBuf {
+    let looks_like_file = spec.ends_with(".toml") || spec.contains(['/', '\\']);
+    if !looks_like_file && presets::get(spec).is_some() {
+        return PathBuf::from(".");
+    }
+    match Path::new(spec).parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
 }
 
 /// The origin (for messages) and text of a preset name or a file path.

@@ -16,6 +16,7 @@
 //! | `[detector]` | [`DetectorSettings`] | detect |
 //! | `[decision]` | [`DecisionSettings`] | detect |
 //! | `[uncertainty]` | [`UncertaintySettings`] | sim ([`crate::uncertainty`]) |
+//! | `[demand]` | [`DemandSettings`] (the demand over time; left out when absent) | sim ([`crate::demand`]) |
 //! | `[plant]` | [`PlantSettings`] (the road's truth where it differs from the model) | sim ([`plant`]) |
 //! | `[schedule]`, `[initial]`, `[numerics]`, `[output]` | [`schema`] | sim |
 //!
@@ -44,6 +45,7 @@ pub use schema::{
     InitialSettings, ModeChange, NumericsSettings, OutputSettings, PlantKind, ScheduleSettings,
 };
 
+use crate::demand::DemandSettings;
 use crate::uncertainty::UncertaintySettings;
 
 /// Something legal but probably unintended (a non-equilibrium mode, the paper's control sign).
@@ -240,6 +242,9 @@ pub struct Scenario {
     /// The largest work a run may ask for ([`crate::clock::Work`]); left out when default.
     #[serde(skip_serializing_if = "LimitsSettings::is_default")]
     pub limits: LimitsSettings,
+    /// The demand over time (`[demand]`; absent: the modes' constant `q*`, as in the paper).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub demand: Option<DemandSettings>,
 }
 
 impl Default for Scenario {
@@ -263,6 +268,7 @@ impl Default for Scenario {
             decision: DecisionSettings::default(),
             plant: PlantSettings::default(),
             limits: LimitsSettings::default(),
+            demand: None,
         }
     }
 }

@@ -102,6 +102,11 @@ impl<R: Recorder> Simulation<R> {
         &self.impact
     }
 
+    /// The physical meter's ramp queue \[veh\] (0 with the paper's meter).
+    pub fn ramp_queue(&self) -> f64 {
+        self.ramp.as_ref().map_or(0.0, |r| r.queue)
+    }
+
     /// Every alarm (rising edge of the decision) so far \[s\]; empty without detection.
     pub fn alarms(&self) -> &[f64] {
         self.detection.as_ref().map_or(&[], |d| d.alarms.as_slice())

@@ -17,6 +17,14 @@ pub struct ImpactAccumulator {
     pub max_rho_last: f64,
     /// Vehicles that left at the outlet.
     pub outflow_veh: f64,
+    /// Time the applied command sat at `u_min` \[s\].
+    pub at_u_min_s: f64,
+    /// Time the applied command sat at `u_max` \[s\].
+    pub at_u_max_s: f64,
+    /// Time the inflow demand `q_s + U` was negative \[s\].
+    pub inflow_clipped_s: f64,
+    /// Time metered (the steps the plant advanced) \[s\].
+    pub metered_s: f64,
 }
 
 impl ImpactAccumulator {
@@ -30,5 +38,27 @@ impl ImpactAccumulator {
         self.max_queue = self.max_queue.max(plant.queue());
         let rho = plant.rho();
         self.max_rho_last = self.max_rho_last.max(rho[rho.len() - 1]);
+    }
+
+    /// Adds one step `dt` of the meter: the applied command `u` against the bounds (the law's
+    /// clamp returns the bound itself, so equality is exact) and the demand `q_demand`.
+    #[inline]
+    pub fn observe_meter(
+        &mut self,
+        u: f64,
+        q_demand: f64,
+        bounds: (Option<f64>, Option<f64>),
+        dt: f64,
+    ) {
+        self.metered_s += dt;
+        if bounds.0 == Some(u) {
+            self.at_u_min_s += dt;
+        }
+        if bounds.1 == Some(u) {
+            self.at_u_max_s += dt;
+        }
+        if q_demand < 0.0 {
+            self.inflow_clipped_s += dt;
+        }
     }
 }

@@ -7,9 +7,12 @@
 //!    offset, and outlet density `rho*`);
 //! 2. `sigma = supervisor.step(t_k, alpha)`;
 //! 3. the sensors read the plant: `y = q(L)`, `y_meas = y (1 + e)` and every channel;
-//! 4. `q_s = q*_alpha (1 + offset + a sin(2 pi t/P + phi))`; `sigma~ = channel.transmit(t_k,
+//! 4. `q_s = b (1 + offset + a sin(2 pi t/P + phi))`, `b` the mode's `q*_alpha` or `[demand]`'s
+//!    profile; `sigma~ = channel.transmit(t_k,
 //!    sigma)` and the meter gives `q_in = q_s + U` (`U` of the applied command; the nominal one
-//!    is what the monitor expects), or an external controller's command passes its own channel
+//!    is what the monitor expects), or with the physical meter `q_in = q_s + r`, `r = clip(r* +
+//!    U, r_min, r_max)` from the ramp queue ([`ramp`]; the monitor is fed `q_s + r*_sigma`);
+//!    or an external controller's command passes its own channel
 //!    ([`external`]);
 //! 5. the residual generator takes what the monitor knows (`sigma`, `U_sigma`, `q_s`, the
 //!    readings), the decision rule its statistic;
@@ -24,6 +27,7 @@ pub mod external;
 pub mod inputs;
 pub mod metrics;
 pub mod prepare;
+pub mod ramp;
 pub mod recorder;
 pub mod summary;
 
@@ -125,6 +129,8 @@ pub struct Simulation<R: Recorder = ()> {
     pub(crate) draws: Draws,
     pub(crate) schedule: ModeSchedule,
     pub(crate) mainline: MainlineDemand,
+    /// The physical meter's ramp queue (`None`: the paper's meter).
+    pub(crate) ramp: Option<ramp::RampQueue>,
     pub(crate) plant: ArzPlant,
     pub(crate) meter: RampMeter,
     pub(crate) supervisor: Supervisor,
@@ -205,8 +211,21 @@ impl<R: Recorder> Simulation<R> {
         let i = mode_index(alpha);
         let sigma = self.supervisor.step(t, alpha);
         let (y, y_meas) = self.read_sensors();
-        let q_s = self.mainline.at(t, self.consts[i].q_star);
-        let (sigma_applied, out) = self.command(t, sigma, y_meas, q_s);
+        let q_total = self.mainline.at(t, self.consts[i].q_star);
+        let (q_s, arrivals) = match &self.ramp {
+            Some(rq) => rq.split(t, q_total),
+            None => (q_total, 0.0),
+        };
+        let (sigma_applied, mut out) = self.command(t, sigma, y_meas, q_s);
+        // the physical meter: U sets the ramp's release; the monitor expects q_s + r* + U
+        let (release, q_s_monitor) = match &self.ramp {
+            Some(rq) => {
+                let r = rq.release(mode_index(sigma_applied), out.u_applied, arrivals, dt);
+                out.q_demand = q_s + r;
+                (r, q_s + rq.r_star(mode_index(sigma)))
+            }
+            None => (0.0, q_s),
+        };
         // detection: what the monitor knows, nothing else
         let det = match self.detection.as_mut() {
             Some(d) => {
@@ -216,7 +235,7 @@ impl<R: Recorder> Simulation<R> {
                         t,
                         sigma,
                         u_intended: out.u_nominal,
-                        q_s,
+                        q_s: q_s_monitor,
                         readings: self.sensors.measured(),
                         fresh: Some(self.sensors.fresh()),
                     })
@@ -281,6 +300,14 @@ impl<R: Recorder> Simulation<R> {
         self.k += 1;
         if last {
             return Ok(());
+        }
+        let c = &self.scenario.control;
+        self.impact
+            .observe_meter(out.u_applied, out.q_demand, (c.u_min, c.u_max), dt);
+        if let Some(rq) = self.ramp.as_mut() {
+            // the delay counts both queues
+            self.impact.queue_veh_s += rq.queue * dt;
+            rq.advance(arrivals, release, dt);
         }
         let forcing = self.forcing.as_ref().map(|f| f as &dyn Forcing);
         let report = self.plant.step(out.q_demand, forcing)?;

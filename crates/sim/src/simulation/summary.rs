@@ -11,8 +11,9 @@ use std::collections::BTreeMap;
 
 use rampguard_model::DiagramShape;
 use rampguard_schema::{
-    AttackSummary, Conservation, DetectionSummary, Impact, ModeSummary, NumericsSummary,
-    RoadSummary, SensorSummary, Summary, SwitchSummary, UncertaintySummary,
+    AttackSummary, Conservation, DetectionSummary, Impact, MeterSummary, ModeSummary,
+    NumericsSummary, RampSummary, RoadSummary, SensorSummary, Summary, SwitchSummary,
+    UncertaintySummary,
 };
 
 use crate::road::Road;
@@ -194,6 +195,27 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f
         version: format!("rampguard {}", env!("CARGO_PKG_VERSION")),
         model: Some(model_summary(sc)),
         plant: Some(plant_summary(sc)),
+        meter: Some(MeterSummary {
+            u_min: sc.control.u_min,
+            u_max: sc.control.u_max,
+            at_u_min_s: im.at_u_min_s,
+            at_u_max_s: im.at_u_max_s,
+            inflow_clipped_s: im.inflow_clipped_s,
+            metered_s: im.metered_s,
+            kind: match sc.control.meter {
+                rampguard_control::MeterKind::Paper => "paper",
+                rampguard_control::MeterKind::Physical => "physical",
+            }
+            .to_string(),
+            ramp: sim.ramp.as_ref().map(|rq| RampSummary {
+                arrived: rq.arrived,
+                released: rq.released,
+                queue_start: 0.0,
+                queue_end: rq.queue,
+                max_queue_veh: rq.max_queue,
+                vehicle_hours: rq.queue_veh_s / 3600.0,
+            }),
+        }),
     }
 }
 
@@ -289,6 +311,10 @@ pub fn units() -> BTreeMap<String, String> {
             "detection.nominal_transport_s",
             "detection.causal_delay_s",
             "supervisor_switches[].t",
+            "meter.at_u_min_s",
+            "meter.at_u_max_s",
+            "meter.inflow_clipped_s",
+            "meter.metered_s",
         ],
     );
     put(
@@ -304,7 +330,7 @@ pub fn units() -> BTreeMap<String, String> {
         ],
     );
     put("veh/m", &["modes[].rho_star"]);
-    put("veh/s", &["modes[].q_star"]);
+    put("veh/s", &["modes[].q_star", "meter.u_min", "meter.u_max"]);
     put(
         "veh",
         &[
@@ -318,6 +344,11 @@ pub fn units() -> BTreeMap<String, String> {
             "conservation.source",
             "impact.max_queue_veh",
             "impact.vehicles_out",
+            "meter.ramp.arrived",
+            "meter.ramp.released",
+            "meter.ramp.queue_start",
+            "meter.ramp.queue_end",
+            "meter.ramp.max_queue_veh",
         ],
     );
     put(
@@ -326,6 +357,7 @@ pub fn units() -> BTreeMap<String, String> {
             "impact.vehicle_hours_road",
             "impact.vehicle_hours_queue",
             "impact.vehicle_hours_total",
+            "meter.ramp.vehicle_hours",
         ],
     );
     put(

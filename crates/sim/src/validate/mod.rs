@@ -8,6 +8,7 @@
 mod attack;
 mod control;
 mod decision;
+mod demand;
 mod detector;
 mod initial;
 mod modes;
@@ -113,7 +114,7 @@ impl Scenario {
     /// The sections in order, each with its own rules and those that relate it to the sections
     /// before it (one file each): the segment and the modes, numerics, the schedule, control and
     /// the supervisor, uncertainty, `[plant]`, the clock (the road's), the demand against
-    /// capacity, the initial state, output, the attack, the sensors, the detector, the decision
+    /// capacity, `[demand]`, the initial state, output, the attack, the sensors, the detector, the decision
     /// rule, then the work asked for against `[limits]`.
     pub fn validate_with(
         &self,
@@ -134,6 +135,7 @@ impl Scenario {
             }
         }
         uncertainty::check_demand(self, &mut p, &f);
+        demand::check(self, &mut p, &f);
         initial::check(self, &mut p, &f);
         output::check(self, &mut p, &f);
         attack::check(self, &mut p, &f);

@@ -32,7 +32,16 @@ const PRESETS: &[(&str, &str)] = &[
         "dos-sensors",
         include_str!("../../../scenarios/dos-sensors.toml"),
     ),
+    ("day", include_str!("../../../scenarios/day.toml")),
+    (
+        "day-sensors",
+        include_str!("../../../scenarios/day-sensors.toml"),
+    ),
 ];
+
+/// The presets that simulate a whole day (24 h): tests run them shortened
+/// (`numerics.t_end`), never in full.
+pub const DAY_PRESETS: &[&str] = &["day", "day-sensors"];
 
 /// The preset names, the default first.
 pub fn names() -> Vec<&'static str> {

@@ -1,5 +1,5 @@
 //! Golden outputs: `summary.json` and the first and last rows of `timeseries.csv` of every preset
-//! at seed 1, and `campaign.json` of `campaign fdi --runs 20`, compared with the files under
+//! at seed 1 (the day presets' first 1800 s), and `campaign.json` of `campaign fdi --runs 20`, compared with the files under
 //! `tests/golden/`.
 //!
 //! The comparison is by key: every key (and every column) of a golden file must be present in
@@ -123,6 +123,10 @@ fn every_preset_at_seed_1_matches_its_golden_summary_and_timeseries_rows() {
     for name in presets::names() {
         let mut sc = Scenario::load(name).unwrap();
         sc.seed = 1;
+        if presets::DAY_PRESETS.contains(&name) {
+            // a day is never run in full by the default tests: its first half hour
+            sc.numerics.t_end = 1800.0;
+        }
         let result = run(&sc, None).unwrap_or_else(|e| panic!("preset {name}: {e}"));
         let dir = tmp(name);
         write_outputs(&dir, &result).unwrap();

@@ -84,7 +84,12 @@ fn presets_carry_the_paper_segment_modes_and_gains() {
         assert_eq!(s.control.gains, gains, "{name}");
         assert_eq!(s.control.allow_unstable, name == "paper-table", "{name}");
         assert_eq!(s.control.sign, FeedbackSign::Negative, "{name}");
-        assert!((s.numerics.t_end - 600.0).abs() < 1e-12);
+        let t_end = if presets::DAY_PRESETS.contains(&name) {
+            86400.0
+        } else {
+            600.0
+        };
+        assert!((s.numerics.t_end - t_end).abs() < 1e-12, "{name}");
         if name == "paper-table" {
             let table: Vec<TrafficMode> = samples::paper_table_modes();
             assert_eq!(s.modes, table);
@@ -130,6 +135,42 @@ fn preset_case_studies_are_as_specified() {
         (2, 5.0)
     );
     assert!(nominal.uncertainty.enabled && nominal.attack.kind == AttackKind::None);
+
+    // a day: 24 h, two rain episodes (mode 1), at least six changes, the physical meter, peaks
+    // near capacity (mode 2's 0.04 v_f = 1.12 veh/s = 4032 veh/h), night at 10-20 % of it
+    for name in presets::DAY_PRESETS {
+        let d = preset(name);
+        assert_eq!(
+            d.control.meter,
+            rampguard_sim::MeterKind::Physical,
+            "{name}"
+        );
+        assert!(d.schedule.changes.len() >= 6, "{name}");
+        let rains = d.schedule.changes.iter().filter(|c| c.mode == 1).count();
+        assert!(rains >= 2, "{name}: {rains} rain episodes");
+        assert_eq!(d.attack.kind, AttackKind::None, "{name}");
+        let demand = d.demand.as_ref().expect("a day has a [demand]");
+        let total = |t: f64| {
+            let at = |p: &[[f64; 2]]| rampguard_sim::demand::Profile::new(p).at(t) * 3600.0;
+            at(&demand.mainline) + at(&demand.ramp)
+        };
+        let cap = 4032.0;
+        let peak = (0..=86400)
+            .step_by(600)
+            .map(|t| total(t as f64))
+            .fold(0.0, f64::max);
+        assert!(
+            (0.9 * cap..=1.05 * cap).contains(&peak),
+            "{name}: peak {peak} veh/h"
+        );
+        for t in [7200.0, 10800.0, 14400.0] {
+            let night = demand.mainline_profile().at(t) * 3600.0 / cap;
+            assert!(
+                (0.1..=0.2).contains(&night),
+                "{name}: night {night} at {t} s"
+            );
+        }
+    }
 
     let eq = preset("equilibrium");
     assert!(!eq.uncertainty.enabled);
@@ -408,12 +449,16 @@ fn rule_schedule() {
         "schedule.changes[0].t",
         "NaN",
     );
-    let e = rule(
-        &["schedule.changes=[{t = 600.0, mode = 1}]"],
-        "schedule.changes[0].t",
-        "600.0",
+    // a change at or after t_end is never reached: a warning (a day preset run shortened)
+    let w = with("nominal", &["schedule.changes=[{t = 600.0, mode = 1}]"])
+        .validate()
+        .expect("valid, with a warning");
+    assert!(
+        w.iter().any(|w| w.path == "schedule.changes[0].t"
+            && w.message.contains("numerics.t_end")
+            && w.message.contains("never reached")),
+        "{w:?}"
     );
-    assert!(e.rule.contains("numerics.t_end"), "{e}");
     let e = rule(
         &["schedule.changes=[{t = 100.0, mode = 1}, {t = 100.0, mode = 2}]"],
         "schedule.changes[1].t",

@@ -38,7 +38,7 @@ pub(super) fn check(s: &Scenario, p: &mut Problems, f: &Facts) {
             ),
         );
     }
-    if !d.ramp.is_empty() {
+    if !d.ramp.is_empty() && s.control.meter == rampguard_control::MeterKind::Paper {
         p.warn(
             "demand.ramp",
             "the paper's meter adds U to the mainline inflow and has no ramp queue: the ramp \

@@ -1,5 +1,6 @@
 //! `[schedule]`: the initial mode and every change name a mode; changes strictly increasing in
-//! time, before `numerics.t_end`; a change to the active mode is a warning.
+//! time; a change at or after `numerics.t_end` (never reached) and a change to the active mode
+//! are warnings.
 
 use rampguard_model::field::num;
 
@@ -38,10 +39,14 @@ pub(super) fn check(s: &Scenario, p: &mut Problems, f: &Facts) {
             if let Some(te) = t_end
                 && ch.t >= te
             {
-                p.err(
+                // a shortened run of a longer schedule (a day preset at a smaller t_end)
+                p.warn(
                     &path,
-                    num(ch.t),
-                    format!("must be < numerics.t_end = {}", num(te)),
+                    format!(
+                        "{} is at or after numerics.t_end = {}: never reached",
+                        num(ch.t),
+                        num(te)
+                    ),
                 );
             }
             prev_t = Some(ch.t);

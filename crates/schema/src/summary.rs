@@ -106,6 +106,12 @@ pub struct RampSummary {
     pub max_queue_veh: f64,
     /// Vehicle-hours waited in the ramp queue \[veh h\].
     pub vehicle_hours: f64,
+    /// Time the release sat at `control.ramp_min` \[s\] (the meter held shut when 0).
+    #[serde(default)]
+    pub at_ramp_min_s: f64,
+    /// Time the release sat at `control.ramp_max` \[s\].
+    #[serde(default)]
+    pub at_ramp_max_s: f64,
 }
 
 /// `summary.model` or `summary.plant`: a road's parameters (`model.tau`, `plant.tau`, ...).

@@ -83,6 +83,9 @@ fn a_closed_meter_holds_the_ramp_and_not_the_mainline() {
     let ramp = r.summary.meter.as_ref().unwrap().ramp.unwrap();
     // r = clip(r* - 1, 0, r_max) = 0: nothing released, every arrival waits
     assert_eq!(ramp.released, 0.0);
+    let metered = r.summary.meter.as_ref().unwrap().metered_s;
+    assert!((ramp.at_ramp_min_s - metered).abs() < 1e-9, "{ramp:?}");
+    assert_eq!(ramp.at_ramp_max_s, 0.0);
     assert!((ramp.queue_end - ramp.arrived).abs() < 1e-9, "{ramp:?}");
     let exact = Profile::new(&MAINLINE).integral(0.0, 300.0);
     let demanded = r.summary.conservation.demanded;

@@ -37,6 +37,10 @@ pub struct RampQueue {
     pub queue_veh_s: f64,
     /// the largest queue \[veh\]
     pub max_queue: f64,
+    /// time the release sat at `r_min` \[s\]
+    pub at_r_min_s: f64,
+    /// time the release sat at `r_max` \[s\]
+    pub at_r_max_s: f64,
 }
 
 impl RampQueue {
@@ -60,6 +64,8 @@ impl RampQueue {
             released: 0.0,
             queue_veh_s: 0.0,
             max_queue: 0.0,
+            at_r_min_s: 0.0,
+            at_r_max_s: 0.0,
         }
     }
 
@@ -83,10 +89,17 @@ impl RampQueue {
         ramp_release(self.r_star[i], u, self.r_min, self.r_max, self.queue, a, dt)
     }
 
-    /// Books one step: the queue held over `dt`, then `R += (a - r) dt` (clamped at 0 against
+    /// Books one step: the queue held over `dt`, the time at `r_min` / `r_max`, then `R += (a - r) dt` (clamped at 0 against
     /// round-off; `r <= R/dt + a` keeps it non-negative).
     pub fn advance(&mut self, a: f64, r: f64, dt: f64) {
         self.queue_veh_s += self.queue * dt;
+        // the clamp returns its bounds exactly
+        if r == self.r_min {
+            self.at_r_min_s += dt;
+        }
+        if r == self.r_max {
+            self.at_r_max_s += dt;
+        }
         self.arrived += a * dt;
         self.released += r * dt;
         self.queue = (self.queue + (a - r) * dt).max(0.0);

@@ -214,6 +214,8 @@ pub fn summary<R: Recorder>(sim: &Simulation<R>, measured_bound: Option<Option<f
                 queue_end: rq.queue,
                 max_queue_veh: rq.max_queue,
                 vehicle_hours: rq.queue_veh_s / 3600.0,
+                at_ramp_min_s: rq.at_r_min_s,
+                at_ramp_max_s: rq.at_r_max_s,
             }),
         }),
     }
@@ -315,6 +317,8 @@ pub fn units() -> BTreeMap<String, String> {
             "meter.at_u_max_s",
             "meter.inflow_clipped_s",
             "meter.metered_s",
+            "meter.ramp.at_ramp_min_s",
+            "meter.ramp.at_ramp_max_s",
         ],
     );
     put(

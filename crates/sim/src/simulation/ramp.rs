@@ -91,9 +91,9 @@ impl RampQueue {
 
     /// Books one step: the queue held over `dt`, the time at `r_min` / `r_max`, then `R += (a - r) dt` (clamped at 0 against
     /// round-off; `r <= R/dt + a` keeps it non-negative).
+    #[allow(clippy::float_cmp)] // the clamp returns its bounds exactly
     pub fn advance(&mut self, a: f64, r: f64, dt: f64) {
         self.queue_veh_s += self.queue * dt;
-        // the clamp returns its bounds exactly
         if r == self.r_min {
             self.at_r_min_s += dt;
         }

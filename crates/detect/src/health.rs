@@ -14,7 +14,9 @@
 //! - **zero**: the same run of readings exactly 0 while the intended-law
 //!   filter predicts more than `zero_fraction` of the mode's equilibrium value there (an empty
 //!   road reads 0 too: the prediction tells them apart);
-//! - **dropout**: no reading delivered for `dropout_s`;
+//! - **dropout**: no reading delivered for `max(dropout_s, 3 T)`, `T` the shortest interval
+//!   between two delivered readings seen so far (a loop that reports 30 s averages is not
+//!   dropped out between its reports; before its second report, `10 dropout_s`);
 //! - **fault hypothesis** (bias, drift, raised noise: what the tests above cannot see; off by
 //!   default, `fault_hypothesis = true` turns it on, see below): the
 //!   CUSUM of the log-likelihood ratio of "sensor `s` reads nothing that the model explains"
@@ -207,6 +209,9 @@ pub(crate) struct ChannelHealth {
     repeats: u32,
     repeat_since: f64,
     last_fresh_t: f64,
+    /// the shortest interval between two delivered readings seen \[s\]
+    min_interval: f64,
+    delivered: bool,
     suspect: bool,
 }
 
@@ -217,6 +222,8 @@ impl ChannelHealth {
             repeats: 0,
             repeat_since: t,
             last_fresh_t: t,
+            min_interval: f64::INFINITY,
+            delivered: false,
             suspect: false,
         }
     }
@@ -242,8 +249,19 @@ impl ChannelHealth {
         predicted_share: f64,
     ) -> Option<FaultEvidence> {
         if !fresh {
-            return (t - self.last_fresh_t >= s.dropout_s).then_some(FaultEvidence::Dropout);
+            // before two deliveries the period is unknown: 10 dropout_s (a loop reporting up
+            // to 30 s averages has reported twice by then)
+            let limit = if self.min_interval.is_finite() {
+                s.dropout_s.max(3.0 * self.min_interval)
+            } else {
+                10.0 * s.dropout_s
+            };
+            return (t - self.last_fresh_t >= limit).then_some(FaultEvidence::Dropout);
         }
+        if self.delivered && t > self.last_fresh_t {
+            self.min_interval = self.min_interval.min(t - self.last_fresh_t);
+        }
+        self.delivered = true;
         self.last_fresh_t = t;
         if !(value >= 0.0 && value <= max) {
             return Some(FaultEvidence::Implausible);
@@ -329,10 +347,36 @@ mod tests {
         );
         // dropout: 10 s without a delivered reading
         let mut d = ChannelHealth::new(0.0);
+        assert_eq!(d.sample(&s, 4.9, 0.91, true, 0.02, 2.0, 1.0), None);
         assert_eq!(d.sample(&s, 5.0, 0.9, true, 0.02, 2.0, 1.0), None);
         assert_eq!(d.sample(&s, 14.9, 0.9, false, 0.02, 2.0, 1.0), None);
         assert_eq!(
             d.sample(&s, 15.0, 0.9, false, 0.02, 2.0, 1.0),
+            Some(FaultEvidence::Dropout)
+        );
+        // a loop that reports every 30 s: silent for 3 periods before it counts
+        let mut p = ChannelHealth::new(0.0);
+        for k in 0..4 {
+            assert_eq!(
+                p.sample(
+                    &s,
+                    30.0 * k as f64,
+                    0.9 + 0.01 * k as f64,
+                    true,
+                    0.02,
+                    2.0,
+                    1.0
+                ),
+                None
+            );
+            assert_eq!(
+                p.sample(&s, 30.0 * k as f64 + 29.0, 0.9, false, 0.02, 2.0, 1.0),
+                None
+            );
+        }
+        assert_eq!(p.sample(&s, 90.0 + 89.0, 0.9, false, 0.02, 2.0, 1.0), None);
+        assert_eq!(
+            p.sample(&s, 90.0 + 90.0, 0.9, false, 0.02, 2.0, 1.0),
             Some(FaultEvidence::Dropout)
         );
     }

@@ -432,6 +432,8 @@ impl ExternalPlantLoop {
         let at = &sc.attack;
         let steps_taken = self.k.saturating_sub(1);
         let summary = Summary {
+            // the meter's bound times are the other program's to report (not counted here)
+            meter: None,
             scenario: sc.name.clone(),
             seed: sc.seed,
             numerics: NumericsSummary {

@@ -132,10 +132,11 @@ fn reproduces_a_nonlinear_run_with_two_sensors_and_a_dropout() {
         &[
             "numerics.t_end=400",
             "decision.threshold=20",
-            "sensors[0].fault={ kind = \"dropout\", start_s = 150.0, end_s = 200.0 }",
+            "sensors[0].fault={ kind = \"dropout\", start_s = 150.0, end_s = 155.0 }",
         ],
     );
-    // the dropout's steps are fed as `None`
+    // the dropout's steps are fed as `None` (5 s: shorter than the health test's 10 s, so the
+    // loop stays trusted and the attack is found by both)
     let (rows, _) = run_rows(&sc);
     assert!(rows.iter().any(|r| r.fresh.iter().any(|f| !f)));
     assert_same(&sc);

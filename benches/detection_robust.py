@@ -46,8 +46,8 @@ MISMATCH = [
     ("plant gamma +20 %", ["plant.gamma=1.2"]),
     ("v_f spread +-5 m/s", ["uncertainty.v_f.half_width=5"]),
     ("wrong inlet (plant lebacque)", ["plant.inlet=\"lebacque\""]),
-    ("other diagram (triangular, w = 11 m/s: the model's capacity)",
-     ["plant.pressure={kind=\"triangular\", wave_speed=11.0}"]),
+    ("other diagram (triangular, w = 24 m/s: the mode's equilibrium speed)",
+     ["plant.pressure={kind=\"triangular\", wave_speed=24.0}"]),
     ("FDI from the light mode (2) to 3", ["schedule.initial_mode=2", "attack.target_mode=3"]),
 ]
 

@@ -50,20 +50,27 @@ def test_bad_records_raise_record_error_and_the_monitor_goes_on():
         ({**ok, "t": 0.5, "sigma": 0}, "field", "sigma"),
         ({**ok, "t": 0.5, "q_s": "high"}, "field", "q_s"),
         ({**ok, "t": 0.5, "q_s": True}, "field", "q_s"),
-        ({**ok, "t": -1.0}, "backwards", "t"),
+        # off the feed's clock: kept aside (no decision, no error yet) until the next record,
+        # which is on the clock and so refuses it (counted below)
+        ({**ok, "t": -1.0}, None, "t"),
         ({**ok, "t": 0.1}, "early", "t"),
         ("{not json", "json", None),
     ]
     for line, (rec, kind, field) in enumerate(cases, start=2):
+        if kind is None:
+            assert m.push(rec) is None
+            continue
         with pytest.raises(RecordError) as e:
             m.push(rec)
         assert (e.value.kind, e.value.field, e.value.line) == (kind, field, line), rec
     d = m.push({**ok, "t": 2.0})  # three held samples, then the record
     assert d["filled"] == 3 and d["t"] == 2.0
-    d = m.push({**ok, "t": 100.0})
-    assert d["event"] == "reset" and d["gap_s"] == 98.0
-    d = m.push({"t": 100.5, "sigma": 3, "u_nominal": 0.0, "q_s": 0.96})
-    assert d["event"] in {"sample", "hypothesis"}
+    # a jump of the clock waits for two more records on the new clock before the detector
+    # restarts (one record cannot reset the monitor)
+    assert m.push({**ok, "t": 100.0}) is None
+    assert m.push({**ok, "t": 100.5}) is None
+    d = m.push({"t": 101.0, "sigma": 3, "u_nominal": 0.0, "q_s": 0.96})
+    assert d["event"] in {"sample", "hypothesis"} and d["t"] == 101.0
     c = m.counts
     assert c["refused"] == len(cases) and c["resets"] == 1 and c["held_samples"] == 3
     assert c["held_sensors"] == {"flow_1000m": 1}

@@ -51,50 +51,7 @@ pub mod channel;
 pub use agent::AgentChannel;
 pub use channel::{AttackKind, AttackSettings, Channel};
 
-use rampguard_model::FieldError;
-use rampguard_model::field::num;
-
-/// Invalid attack settings or commands: every violated rule, each naming its field's path.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum AttackError {
-    /// One or more parameters outside their admissible range.
-    #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
-    Invalid(Vec<FieldError>),
-}
-
-impl AttackError {
-    pub(crate) fn field(field: &str, value: f64, rule: impl Into<String>) -> Self {
-        Self::Invalid(vec![FieldError::new(field, num(value), rule)])
-    }
-
-    /// `Ok(())` when `errors` is empty.
-    pub(crate) fn check(errors: Vec<FieldError>) -> Result<(), Self> {
-        if errors.is_empty() {
-            Ok(())
-        } else {
-            Err(Self::Invalid(errors))
-        }
-    }
-
-    /// The path of the first offending field.
-    pub fn field_name(&self) -> &str {
-        match self {
-            Self::Invalid(e) => e.first().map_or("", |e| e.path.as_str()),
-        }
-    }
-
-    /// Every problem.
-    pub fn problems(&self) -> &[FieldError] {
-        match self {
-            Self::Invalid(e) => e,
-        }
-    }
-}
-
-impl From<AttackError> for Vec<FieldError> {
-    fn from(e: AttackError) -> Self {
-        match e {
-            AttackError::Invalid(v) => v,
-        }
-    }
+rampguard_model::field_errors! {
+    /// Invalid attack settings or commands: every violated rule, each naming its field's path.
+    AttackError
 }

@@ -46,56 +46,14 @@ pub mod supervisor;
 pub use law::ProportionalLaw;
 pub use meter::{ControlSettings, MeterKind, MeterOutput, RampMeter, ramp_release};
 pub use rampguard_model::FeedbackSign;
-use rampguard_model::FieldError;
-use rampguard_model::field::num;
 pub use supervisor::{Supervisor, SupervisorSettings, SwitchEvent};
 
 /// A 1-based mode id (the paper's `alpha`, `sigma` in `M = {1, ..., m}`).
 pub type ModeId = u32;
 
-/// Invalid control settings: every violated rule, each naming its field's path.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ControlError {
-    /// One or more parameters outside their admissible range.
-    #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
-    Invalid(Vec<FieldError>),
-}
-
-impl ControlError {
-    pub(crate) fn field(field: &str, value: f64, rule: impl Into<String>) -> Self {
-        Self::Invalid(vec![FieldError::new(field, num(value), rule)])
-    }
-
-    /// `Ok(())` when `errors` is empty.
-    pub(crate) fn check(errors: Vec<FieldError>) -> Result<(), Self> {
-        if errors.is_empty() {
-            Ok(())
-        } else {
-            Err(Self::Invalid(errors))
-        }
-    }
-
-    /// The path of the first offending field.
-    pub fn field_name(&self) -> &str {
-        match self {
-            Self::Invalid(e) => e.first().map_or("", |e| e.path.as_str()),
-        }
-    }
-
-    /// Every problem.
-    pub fn problems(&self) -> &[FieldError] {
-        match self {
-            Self::Invalid(e) => e,
-        }
-    }
-}
-
-impl From<ControlError> for Vec<FieldError> {
-    fn from(e: ControlError) -> Self {
-        match e {
-            ControlError::Invalid(v) => v,
-        }
-    }
+rampguard_model::field_errors! {
+    /// Invalid control settings: every violated rule, each naming its field's path.
+    ControlError
 }
 
 pub use rampguard_model::{time_eps, time_reached};

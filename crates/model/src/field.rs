@@ -155,6 +155,67 @@ impl<'a> Checks<'a> {
     }
 }
 
+/// An error type that is a list of [`FieldError`]s: `$name::Invalid(Vec<FieldError>)`,
+/// displayed as its problems joined by "; ", with `field(path, value, rule)` and
+/// `check(errors)` (crate-private constructors), `field_name()` (the first path),
+/// `problems()` and `From<$name> for Vec<FieldError>`. The invoking crate depends on
+/// `thiserror`. One definition for every component's settings error (attack, control).
+#[macro_export]
+macro_rules! field_errors {
+    ($(#[$doc:meta])* $name:ident) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+        pub enum $name {
+            /// One or more parameters outside their admissible range.
+            #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
+            Invalid(Vec<$crate::FieldError>),
+        }
+
+        impl $name {
+            #[allow(dead_code)]
+            pub(crate) fn field(field: &str, value: f64, rule: impl Into<String>) -> Self {
+                Self::Invalid(vec![$crate::FieldError::new(
+                    field,
+                    $crate::field::num(value),
+                    rule,
+                )])
+            }
+
+            /// `Ok(())` when `errors` is empty.
+            #[allow(dead_code)]
+            pub(crate) fn check(errors: Vec<$crate::FieldError>) -> Result<(), Self> {
+                if errors.is_empty() {
+                    Ok(())
+                } else {
+                    Err(Self::Invalid(errors))
+                }
+            }
+
+            /// The path of the first offending field.
+            pub fn field_name(&self) -> &str {
+                match self {
+                    Self::Invalid(e) => e.first().map_or("", |e| e.path.as_str()),
+                }
+            }
+
+            /// Every problem.
+            pub fn problems(&self) -> &[$crate::FieldError] {
+                match self {
+                    Self::Invalid(e) => e,
+                }
+            }
+        }
+
+        impl From<$name> for Vec<$crate::FieldError> {
+            fn from(e: $name) -> Self {
+                match e {
+                    $name::Invalid(v) => v,
+                }
+            }
+        }
+    };
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

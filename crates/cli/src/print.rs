@@ -388,9 +388,13 @@ pub fn campaign(o: &mut Out, rep: &CampaignReport, out: &Path) {
         say!(o, "  FAR run     {} twins", rate(f));
         let s = &g.false_alarm_per_sample;
         say!(o, "  FAR sample  {:.4} [{:.4}, {:.4}]", s.value, s.lo, s.hi);
+        if let Some(h) = &g.false_alarms_per_hour {
+            hourly(o, "  FA/hour    ", h);
+        }
         if let Some(op) = &g.operating_point {
             operating_point(o, op);
         }
+        onset_regimes(o, &g.detection_by_onset_regime);
         let d = &g.detection;
         say!(
             o,
@@ -508,6 +512,71 @@ fn operating_point(o: &mut Out, op: &rampguard_sim::schema::OperatingPoint) {
             o,
             "    isolation {} named the law the meter applied",
             rate(i)
+        );
+    }
+    if let Some(h) = &op.false_alarms_per_hour {
+        hourly(o, "    FA/hour   ", h);
+    }
+}
+
+/// `0.123 /h [0.050, 0.250] (3.0 /day; 5 episodes in 40.6 h)`.
+fn poisson_text(r: &rampguard_detect::PoissonRate) -> String {
+    format!(
+        "{:.3} /h [{:.3}, {:.3}] ({:.1} /day; {} episodes in {:.1} h)",
+        r.per_hour, r.lo, r.hi, r.per_day, r.count, r.hours
+    )
+}
+
+/// False alarms per hour of armed operation, overall and per regime.
+fn hourly(o: &mut Out, head: &str, h: &rampguard_sim::schema::HourlyFalseAlarms) {
+    say!(
+        o,
+        "{head}{} over {} twins, exact Poisson 95 %; alarms within {:.0} s form one \
+         episode ({})",
+        poisson_text(&h.all),
+        h.twins,
+        h.episode_gap_s,
+        h.rule
+    );
+    let pad = " ".repeat(head.len());
+    for r in h.by_mode.iter().chain(&h.by_since_switch) {
+        say!(o, "{pad}  {:<22} {}", r.regime, poisson_text(&r.rate));
+    }
+}
+
+/// Detection grouped by the regime at the attack's onset.
+fn onset_regimes(o: &mut Out, rows: &[rampguard_sim::schema::OnsetRegimeRow]) {
+    for r in rows {
+        let c = &r.causal_detection;
+        let op = r.op_detection.as_ref().map_or_else(String::new, |d| {
+            format!(
+                "; operating point {:.3} [{:.3}, {:.3}]{}",
+                d.value,
+                d.lo,
+                d.hi,
+                r.op_delay_after_bound_s
+                    .as_ref()
+                    .map_or_else(String::new, |x| format!(
+                        ", median {:.1} s after the bound",
+                        x.p50
+                    ))
+            )
+        });
+        say!(
+            o,
+            "  onset in {:<22} {} attacks: causal detection {:.3} [{:.3}, {:.3}]{}{}",
+            r.regime,
+            r.cases,
+            c.value,
+            c.lo,
+            c.hi,
+            r.delay_after_bound_s
+                .as_ref()
+                .map_or_else(String::new, |x| format!(
+                    ", median {:.1} s after the bound",
+                    x.p50
+                )),
+            op
         );
     }
 }

@@ -17,6 +17,7 @@ pub mod health;
 pub mod hypothesis;
 pub mod nonlinear;
 pub mod observer;
+pub mod poisson;
 pub mod settings;
 
 pub use bank::{BankSample, DetectorBank};
@@ -30,6 +31,7 @@ pub use health::{Diagnosis, FaultEvidence, HealthSettings, Isolation};
 pub use hypothesis::{Hypothesis, ParseHypothesisError};
 pub use nonlinear::{NonlinearBank, NonlinearSettings};
 pub use observer::{ModeObserver, ObserverInput, ObserverSettings};
+pub use poisson::PoissonRate;
 pub use settings::{DetectorKind, DetectorSettings};
 
 /// Failures of the detection layer (outcomes such as alarms or misses are data, not errors).

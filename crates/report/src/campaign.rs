@@ -595,6 +595,116 @@ fn operating_table(o: &mut String, c: &CampaignReport) {
     o.push_str("</table>\n<p>Threshold rule on r at J; an alarm before the causal bound counts as a false alarm and the run as not detected.</p>\n");
 }
 
+/// `0.12 [0.05, 0.25] (3/24.5 h)`: episodes per hour with the exact Poisson interval.
+fn per_hour(r: &rampguard_detect::PoissonRate) -> String {
+    format!(
+        "{} [{}, {}] ({}/{} h)",
+        fmt_num(r.per_hour),
+        fmt_num(r.lo),
+        fmt_num(r.hi),
+        r.count,
+        fmt_num(r.hours)
+    )
+}
+
+/// False alarms per hour of armed operation (the scenario's rule, and the operating point's),
+/// overall and per regime; detection by the regime at the onset.
+fn hourly_table(o: &mut String, groups: &[GroupStats]) {
+    let rows: Vec<(&GroupStats, &str, &rampguard_schema::HourlyFalseAlarms)> = groups
+        .iter()
+        .flat_map(|g| {
+            let rule = g
+                .false_alarms_per_hour
+                .as_ref()
+                .map(|h| (g, "scenario's rule", h));
+            let op = g
+                .operating_point
+                .as_ref()
+                .and_then(|op| op.false_alarms_per_hour.as_ref())
+                .map(|h| (g, "operating point", h));
+            rule.into_iter().chain(op)
+        })
+        .collect();
+    if !rows.is_empty() {
+        o.push_str("<h2>False alarms per hour of armed operation</h2>\n");
+        let regimes: Vec<String> = {
+            let mut v: Vec<String> = Vec::new();
+            for (_, _, h) in &rows {
+                for r in h.by_mode.iter().chain(&h.by_since_switch) {
+                    if !v.contains(&r.regime) {
+                        v.push(r.regime.clone());
+                    }
+                }
+            }
+            v
+        };
+        let mut cols: Vec<&str> = vec![
+            "rule",
+            "twins",
+            "all regimes /h [lo, hi] (episodes/hours)",
+            "per day",
+        ];
+        cols.extend(regimes.iter().map(String::as_str));
+        header(o, &cols);
+        for (g, which, h) in &rows {
+            let _ = write!(o, "<tr><th>{}</th>", esc(&g.name));
+            td(o, &format!("{which}: {}", h.rule));
+            td(o, &h.twins.to_string());
+            td(o, &per_hour(&h.all));
+            td(o, &fmt_num(h.all.per_day));
+            for name in &regimes {
+                let r = h
+                    .by_mode
+                    .iter()
+                    .chain(&h.by_since_switch)
+                    .find(|r| &r.regime == name);
+                td(
+                    o,
+                    &r.map_or_else(|| DASH.to_string(), |r| per_hour(&r.rate)),
+                );
+            }
+            o.push_str("</tr>\n");
+        }
+        let gap = rows[0].2.episode_gap_s;
+        let _ = writeln!(
+            o,
+            "</table>\n<p>Episodes of the distinct nominal twins after the warm-up: alarm onsets each within {} s of the previous one count as one episode, in the regime of its first alarm (the supervisor's mode, and the time since its last switch or the start). Rates are episodes per hour spent in the regime, with the exact (Garwood) Poisson 95 % interval.</p>",
+            fmt_num(gap)
+        );
+    }
+    if groups
+        .iter()
+        .all(|g| g.detection_by_onset_regime.is_empty())
+    {
+        return;
+    }
+    o.push_str("<h2>Detection by the regime at the onset</h2>\n");
+    header(
+        o,
+        &[
+            "regime at the effective time",
+            "attacks",
+            "causal detection [lo, hi] (n/N)",
+            "delay after the bound [s]: median [p10, p90]",
+            "operating point: causal detection",
+            "operating point: delay after the bound [s]",
+        ],
+    );
+    for g in groups {
+        for r in &g.detection_by_onset_regime {
+            let _ = write!(o, "<tr><th>{}</th>", esc(&g.name));
+            td(o, &r.regime);
+            td(o, &r.cases.to_string());
+            td(o, &rate(&r.causal_detection));
+            td(o, &opt_dist(r.delay_after_bound_s.as_ref()));
+            td(o, &opt_rate(r.op_detection.as_ref()));
+            td(o, &opt_dist(r.op_delay_after_bound_s.as_ref()));
+            o.push_str("</tr>\n");
+        }
+    }
+    o.push_str("</table>\n<p>Each effective attack appears once per kind of regime: under the supervisor's mode at its effective time, and under the time since that mode's switch.</p>\n");
+}
+
 fn paper_table(o: &mut String, groups: &[GroupStats]) {
     o.push_str("<h2>Paper's reading per group (for comparison)</h2>\n<p class=\"paper\">paper's reading: first alarm at or after the effective time, whatever could be seen (an alarm before the causal bound counts as a detection here).</p>\n");
     header(
@@ -672,6 +782,7 @@ fn page(c: &Campaign, out: &Output) -> String {
     } else {
         causal_table(&mut o, &r.groups);
         operating_table(&mut o, r);
+        hourly_table(&mut o, &r.groups);
         paper_table(&mut o, &r.groups);
     }
     o.push_str("<h2>ROC and causal operating characteristic</h2>\n<p>The causal operating characteristic is not a ROC: at each threshold it counts an attacked run as detected only when the alarm comes after the causal bound with none before it, so an early alarm is a miss. As the threshold falls, more attacked runs alarm early and the causal detection falls while the false-positive rate rises; it has no AUC.</p>\n<table>\n");

@@ -207,6 +207,29 @@ fn campaign_page_shows_the_causal_figures_per_group_and_dashes_for_absent_ones()
 }
 
 #[test]
+fn campaign_page_shows_false_alarms_per_hour_and_detection_by_onset_regime() {
+    let dir = fresh_dir("camp-hourly");
+    write_campaign(&dir, true, true);
+    let rep = render_campaign(&dir).unwrap();
+    let html = std::fs::read_to_string(&rep.html).unwrap();
+    let row_of = |name: &str, section: &str| -> String {
+        let s = &html[html.find(section).unwrap_or_else(|| panic!("no {section}"))..];
+        let s = &s[s.find(&format!("<tr><th>{name}</th>")).unwrap()..];
+        s[..s.find("</tr>").unwrap()].to_string()
+    };
+    let fa = row_of("no-attack", "False alarms per hour of armed operation");
+    // 3 episodes in 24 h: 0.125 /h, 3 /day; mode 1: 2 in 6 h
+    for cell in ["0.125 [", "(3/24 h)", ">3<", "(2/6 h)", "(1/18 h)"] {
+        assert!(fa.contains(cell), "{cell} not in {fa}");
+    }
+    let onset = row_of("dos-rain", "Detection by the regime at the onset");
+    assert!(
+        onset.contains(">mode=1<") && onset.contains("(7/10)"),
+        "{onset}"
+    );
+}
+
+#[test]
 fn campaign_without_roc_renders_without_the_roc_plot() {
     let dir = fresh_dir("camp-noroc");
     write_campaign(&dir, false, true);

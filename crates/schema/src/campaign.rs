@@ -1,7 +1,7 @@
 //! A campaign's files: `spec.json` (what was run), `cases.jsonl` (one [`CaseRecord`] per line)
 //! and `campaign.json` ([`CampaignReport`]: statistics per group, ROC, timings).
 
-use rampguard_detect::{Hypothesis, Rate};
+use rampguard_detect::{Hypothesis, PoissonRate, Rate};
 use serde::{Deserialize, Serialize};
 
 /// One case's result (a line of `cases.jsonl`, a row of `cases.csv`).
@@ -112,6 +112,15 @@ pub struct CaseRecord {
     /// At the operating point: the twin alarmed after warm-up.
     #[serde(default)]
     pub op_twin_alarm: Option<bool>,
+    /// The twin's armed operation by regime and its alarm episodes (false alarms per hour).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub twin_regime: Option<TwinRegime>,
+    /// The supervisor's mode at the attack's effective time (the regime at the onset).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub onset_mode: Option<u32>,
+    /// Time since the supervisor's last switch (or the start) at the effective time \[s\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub onset_since_switch_s: Option<f64>,
     /// Wall time of the case (not deterministic) \[s\].
     pub wall_s: f64,
     /// The spec hash of the campaign that wrote the line (see [`SpecFile::spec_hash`]; absent
@@ -121,6 +130,108 @@ pub struct CaseRecord {
     /// The code version that wrote the line (crate version `+` git commit, or `+unknown`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub version: Option<String>,
+}
+
+/// One alarm episode of a nominal twin: alarms (onsets) each within
+/// [`TwinRegime::episode_gap_s`] of the previous one form one episode, counted once.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AlarmEpisode {
+    /// Its first alarm \[s\].
+    pub t_s: f64,
+    /// Its last alarm onset \[s\].
+    pub last_s: f64,
+    /// Alarm onsets in it.
+    pub alarms: u32,
+    /// The supervisor's mode at its first alarm.
+    pub mode: u32,
+    /// Time since the supervisor's last switch (or the start) at its first alarm \[s\].
+    pub since_switch_s: f64,
+}
+
+/// A nominal twin's armed operation (after the warm-up, to `t_end`) split by regime, and its
+/// alarm episodes: the exposure and the events of false alarms per hour.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TwinRegime {
+    /// The scenario's rule and threshold (`threshold J = 276.06`).
+    #[serde(default)]
+    pub rule: String,
+    /// Armed time, `t_end - warm-up` \[s\].
+    pub armed_s: f64,
+    /// Armed time per supervisor mode `(mode, seconds)`, in mode order.
+    pub mode_s: Vec<(u32, f64)>,
+    /// Armed time per time-since-switch bin ([`SINCE_SWITCH_BINS`]) \[s\].
+    pub since_switch_s: Vec<f64>,
+    /// Onsets closer than this join one episode \[s\].
+    pub episode_gap_s: f64,
+    /// Episodes of the scenario's rule (its alarms after the warm-up).
+    pub episodes: Vec<AlarmEpisode>,
+    /// Episodes of the threshold rule `r > J` at the operating point's `J` (absent without
+    /// one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub op_episodes: Option<Vec<AlarmEpisode>>,
+    /// Episodes beyond the first [`MAX_EPISODES`] of each list are counted here, not listed:
+    /// `(rule, operating point)`.
+    #[serde(default)]
+    pub episodes_unlisted: (u64, u64),
+}
+
+/// Most episodes listed per twin and rule (the rest are counted in
+/// [`TwinRegime::episodes_unlisted`], so a pathological twin cannot grow `cases.jsonl` without
+/// bound).
+pub const MAX_EPISODES: usize = 500;
+
+/// The time-since-switch bins of the regime split: `(name, from, to)` \[s\].
+pub const SINCE_SWITCH_BINS: [(&str, f64, f64); 3] = [
+    ("since_switch<60s", 0.0, 60.0),
+    ("since_switch 60-300s", 60.0, 300.0),
+    ("since_switch>300s", 300.0, f64::INFINITY),
+];
+
+/// False alarms per hour of armed operation in one regime.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RegimeRate {
+    /// The regime: `mode=ID` or a [`SINCE_SWITCH_BINS`] name.
+    pub regime: String,
+    /// Episodes per hour spent in that regime, exact Poisson 95 %.
+    pub rate: PoissonRate,
+}
+
+/// False alarms per hour of armed operation of a group's distinct nominal twins: alarm episodes
+/// (not samples) over the armed hours, overall and per regime (an episode belongs to the regime
+/// at its first alarm; the exposure is the time spent in the regime).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HourlyFalseAlarms {
+    /// The rule counted: the scenario's (`rule`) or the operating point's threshold on `r`.
+    pub rule: String,
+    /// Distinct twins.
+    pub twins: u64,
+    /// Onsets closer than this join one episode \[s\].
+    pub episode_gap_s: f64,
+    /// Every regime.
+    pub all: PoissonRate,
+    /// Per supervisor mode.
+    pub by_mode: Vec<RegimeRate>,
+    /// Per time since the last switch.
+    pub by_since_switch: Vec<RegimeRate>,
+}
+
+/// Detection of the attacks whose onset fell in one regime.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OnsetRegimeRow {
+    /// `mode=ID` or a [`SINCE_SWITCH_BINS`] name.
+    pub regime: String,
+    /// Effective attacks with their onset in it.
+    pub cases: u64,
+    /// Causal detection by the scenario's rule (Wilson 95 %).
+    pub causal_detection: Rate,
+    /// First causal alarm minus the causal bound (scenario's rule) \[s\].
+    pub delay_after_bound_s: Option<Distribution>,
+    /// Causal detection at the operating point (absent without one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub op_detection: Option<Rate>,
+    /// At the operating point: first alarm minus the causal bound \[s\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub op_delay_after_bound_s: Option<Distribution>,
 }
 
 /// Timings of one invocation.
@@ -278,6 +389,13 @@ pub struct GroupStats {
     /// The paper's view: AUC of this group's ROC (threshold rule on r, any alarm after the
     /// effective time a detection).
     pub auc: Option<f64>,
+    /// False alarms per hour of the scenario's rule (absent when no twin recorded its regime).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub false_alarms_per_hour: Option<HourlyFalseAlarms>,
+    /// Detection grouped by the regime at the attack's onset (supervisor's mode, and time
+    /// since its last switch).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub detection_by_onset_regime: Vec<OnsetRegimeRow>,
     /// Extra vehicle-hours of the attack over the twin.
     pub extra_vehicle_hours: Option<Distribution>,
     /// Largest ramp queue of the attacked runs \[veh\].
@@ -305,6 +423,9 @@ pub struct OperatingPoint {
     pub delay_s: Option<Distribution>,
     /// First alarm minus the causal bound \[s\].
     pub delay_after_bound_s: Option<Distribution>,
+    /// False alarms per hour of the evaluated twins at `J` (threshold rule on `r`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub false_alarms_per_hour: Option<HourlyFalseAlarms>,
 }
 
 /// The held-out calibration of a campaign's operating point, for one twin shape (the

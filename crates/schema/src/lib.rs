@@ -21,8 +21,9 @@ pub mod summary;
 
 pub use calibration::CalibrationReport;
 pub use campaign::{
-    CampaignCalibration, CampaignReport, CaseRecord, Distribution, GroupStats, OperatingPoint,
-    RocPoint, SpecFile, Timings,
+    AlarmEpisode, CampaignCalibration, CampaignReport, CaseRecord, Distribution, GroupStats,
+    HourlyFalseAlarms, MAX_EPISODES, OnsetRegimeRow, OperatingPoint, RegimeRate, RocPoint,
+    SINCE_SWITCH_BINS, SpecFile, Timings, TwinRegime,
 };
 pub use inputs::{InputRecord, InputsHeader};
 pub use rampguard_detect::Diagnosis;

@@ -12,12 +12,13 @@ use rampguard_attack::AttackKind;
 use rampguard_design::{
     ComplexValue, DesignInputs, DesignReport, Indices, LocusPoint, ModeEntry, Verdict,
 };
-use rampguard_detect::Rate;
+use rampguard_detect::{PoissonRate, Rate};
 use rampguard_model::{FeedbackSign, ModeConstants, Quantity, samples};
 use rampguard_schema::{
     AttackSummary, CampaignCalibration, CampaignReport, Conservation, DetectionSummary,
-    Distribution, Draws, GroupStats, Impact, ModeSummary, NumericsSummary, OperatingPoint,
-    RocPoint, SensorSummary, Summary, SwitchSummary, Timings, UncertaintySummary,
+    Distribution, Draws, GroupStats, HourlyFalseAlarms, Impact, ModeSummary, NumericsSummary,
+    OnsetRegimeRow, OperatingPoint, RegimeRate, RocPoint, SensorSummary, Summary, SwitchSummary,
+    Timings, UncertaintySummary,
 };
 
 pub const L: f64 = 1000.0;
@@ -467,7 +468,37 @@ pub fn group_stats() -> Vec<GroupStats> {
                     isolation: Some(Rate::wilson(27, 30)),
                     delay_s: Some(spread(30, centre + 30.0)),
                     delay_after_bound_s: Some(spread(30, 25.0)),
+                    false_alarms_per_hour: None,
                 }),
+                // the no-attack group: 3 episodes in 24 h of twins, 2 of them in mode 1
+                false_alarms_per_hour: (tt.is_none()).then(|| HourlyFalseAlarms {
+                    rule: "threshold J = 0.14".into(),
+                    twins: 4,
+                    episode_gap_s: 60.0,
+                    all: PoissonRate::garwood(3, 24.0),
+                    by_mode: vec![
+                        RegimeRate {
+                            regime: "mode=1".into(),
+                            rate: PoissonRate::garwood(2, 6.0),
+                        },
+                        RegimeRate {
+                            regime: "mode=3".into(),
+                            rate: PoissonRate::garwood(1, 18.0),
+                        },
+                    ],
+                    by_since_switch: Vec::new(),
+                }),
+                detection_by_onset_regime: (i == 0)
+                    .then(|| OnsetRegimeRow {
+                        regime: "mode=1".into(),
+                        cases: 10,
+                        causal_detection: Rate::wilson(7, 10),
+                        delay_after_bound_s: Some(spread(7, 20.0)),
+                        op_detection: None,
+                        op_delay_after_bound_s: None,
+                    })
+                    .into_iter()
+                    .collect(),
             }
         })
         .collect()

@@ -470,7 +470,7 @@ fn run_job(
     let twin_out = match twin_err {
         Some(e) => Err(e),
         None => twin.run_to_end(None).map_err(|e| e.to_string()).map(|_| {
-            let clean = twin.recorder().1.clone();
+            let clean = twin.recorder().clean.clone();
             (finish_run(twin, &twin_sc, None, op), clean)
         }),
     };
@@ -524,6 +524,11 @@ fn run_job(
                 r.extra_vehicle_hours = fin(a.vh - tw.vh);
                 r.max_queue_veh = fin(a.max_queue);
                 r.twin_max_queue_veh = fin(tw.max_queue);
+                r.twin_regime.clone_from(&tw.regime);
+                if let Some((m, since)) = a.onset {
+                    r.onset_mode = Some(m);
+                    r.onset_since_switch_s = Some(since);
+                }
                 r.conservation_error = fin(a.cons.abs().max(tw.cons.abs()));
                 if let Some(j) = op {
                     let warm = shape.attacked.decision.warmup_s;

@@ -20,12 +20,14 @@
 //! `earliest_visible_s` and never before it: an early alarm is a miss.
 
 pub mod engine;
+pub mod hourly;
 pub mod integrity;
 pub mod jsonl;
 pub mod merge;
 pub mod outdir;
 pub mod output;
 pub mod record;
+pub mod regime;
 pub mod spec;
 pub mod stats;
 

@@ -8,10 +8,12 @@ use rampguard_model::time_reached;
 use rampguard_schema::{CaseRecord, DetectionSummary};
 
 use super::CampaignError;
+use super::regime::ModeRecorder;
 use super::spec::{CampaignSpec, Case, display_value};
 use crate::causal::{CleanRecorder, first_departure};
 use crate::scenario::Scenario;
-use crate::simulation::{ResidualRecorder, Simulation};
+use crate::simulation::{Recorder, ResidualRecorder, Simulation, StepView};
+use rampguard_schema::TwinRegime;
 
 pub(crate) fn fin(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
@@ -45,9 +47,23 @@ fn first_above(r: &[f64], dt: f64, t0: f64, j: f64) -> Option<(usize, f64)> {
         .map(|(i, t, _)| (i, t))
 }
 
-/// What a case's runs record: the residual of every step and the noise-free readings (the
-/// causal bound is measured from them).
-pub(crate) type CaseRecorder = (ResidualRecorder, CleanRecorder);
+/// What a case's runs record: the residual of every step, the noise-free readings (the
+/// causal bound is measured from them) and the supervisor's mode changes (the regime).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct CaseRecorder {
+    pub(crate) residual: ResidualRecorder,
+    pub(crate) clean: CleanRecorder,
+    pub(crate) modes: ModeRecorder,
+}
+
+impl Recorder for CaseRecorder {
+    #[inline]
+    fn record(&mut self, s: &StepView<'_>) {
+        self.residual.record(s);
+        self.clean.record(s);
+        self.modes.record(s);
+    }
+}
 
 /// What one finished run gives the records.
 #[derive(Debug, Clone)]
@@ -70,6 +86,11 @@ pub(crate) struct RunOut {
     pub(crate) op_first_alarm: Option<f64>,
     /// whether the hypothesis named at that alarm is the law applied then
     pub(crate) op_isolated: Option<bool>,
+    /// A run without an effective attack: its armed exposure per regime and alarm episodes.
+    pub(crate) regime: Option<TwinRegime>,
+    /// An attacked run: the supervisor's mode and the time since its last switch at the
+    /// effective time.
+    pub(crate) onset: Option<(u32, f64)>,
     /// `r` per loop step (kept for twins: their attacked runs' windows are known later)
     r: Vec<f64>,
     dt: f64,
@@ -97,10 +118,11 @@ pub(crate) fn finish_run(
         .detection
         .as_ref()
         .map(|d| (d.alarms.clone(), d.alarm_hypotheses.clone()));
-    let bound = twin.map(|tw| first_departure(tw, &sim.recorder().1, dt));
-    let (s, (rec, _), _) = sim.finish_with_bound(bound);
-    let r = rec.r;
-    let isolated = rec.isolated;
+    let bound = twin.map(|tw| first_departure(tw, &sim.recorder().clean, dt));
+    let (s, rec, _) = sim.finish_with_bound(bound);
+    let modes = rec.modes;
+    let r = rec.residual.r;
+    let isolated = rec.residual.isolated;
     let warm = scenario.decision.warmup_s;
     let effective = s.attack.effective_s;
     let det = s.detection.clone();
@@ -126,7 +148,29 @@ pub(crate) fn finish_run(
             hyps.get(i).map(|h| h.1)
         });
     let op_first = op.and_then(|j| first_above(&r, dt, warm, j));
+    let regime = (effective.is_none() && det.is_some()).then(|| {
+        let onsets = det.as_ref().map_or(&[][..], |d| d.alarms.as_slice());
+        let d = &scenario.decision;
+        modes.twin_regime(
+            format!(
+                "{} {} = {}",
+                d.rule.name(),
+                if d.rule == rampguard_detect::RuleKind::Cusum {
+                    "h"
+                } else {
+                    "J"
+                },
+                d.active_threshold()
+            ),
+            warm,
+            scenario.numerics.t_end,
+            onsets,
+            op.map(|j| (r.as_slice(), dt, j)),
+        )
+    });
     RunOut {
+        regime,
+        onset: effective.and_then(|te| modes.regime_at(te)),
         op_first_alarm: op_first.map(|(_, t)| t),
         op_isolated: op_first.and_then(|(k, _)| isolated.get(k).copied()),
         max_pre_bound: bound.and_then(|tv| max_between(&r, dt, warm, tv)),

@@ -6,8 +6,10 @@ use std::collections::BTreeMap;
 use rampguard_detect::Rate;
 use rampguard_schema::{
     CampaignCalibration, CampaignReport, CaseRecord, Distribution, GroupStats, OperatingPoint,
-    RocPoint, SpecFile, Timings,
+    RocPoint, SpecFile, Timings, TwinRegime,
 };
+
+use super::hourly::{Counted, hourly, onset_rows};
 
 /// `axis=value, ...` (or `all`).
 pub fn group_name(group: &[(String, String)]) -> String {
@@ -61,7 +63,14 @@ pub fn group_stats(group: Vec<(String, String)>, records: &[&CaseRecord]) -> Gro
         .iter()
         .filter(|r| r.hypothesis_correct == Some(true))
         .count() as u64;
+    let regimes: Vec<&TwinRegime> = twins
+        .values()
+        .filter_map(|r| r.twin_regime.as_ref())
+        .collect();
+    let rule = regimes.first().map(|r| r.rule.clone()).unwrap_or_default();
     GroupStats {
+        false_alarms_per_hour: hourly(&regimes, Counted::Rule, &rule),
+        detection_by_onset_regime: onset_rows(&eff),
         transport_time_s: transport,
         causal_bound_s: Distribution::of(&bounds),
         causal_detection: Some(Rate::wilson(causal.len() as u64, eff.len() as u64)),
@@ -115,6 +124,17 @@ fn operating_point(
         isolation: Some(Rate::wilson(isolated, detected)),
         delay_s: Distribution::of(&delays),
         delay_after_bound_s: Distribution::of(&after),
+        false_alarms_per_hour: {
+            let regimes: Vec<&TwinRegime> = twins
+                .values()
+                .filter_map(|r| r.twin_regime.as_ref())
+                .collect();
+            hourly(
+                &regimes,
+                Counted::OperatingPoint,
+                "threshold rule r > J at the operating point",
+            )
+        },
     })
 }
 

@@ -141,4 +141,6 @@ def campaign(spec: str, out: Union[str, PathLike[str]], runs: Optional[int] = No
              sets: List[str] = ..., calibration: Union[str, Dict[str, Any], None] = None,
              threads: Optional[int] = None, shard: Optional[Tuple[int, int]] = None,
              resume: bool = False, limit: Optional[int] = None,
-             force: bool = False) -> Dict[str, Any]: ...
+             force: bool = False,
+             calibration_cache: Union[str, PathLike[str], None] = None,
+             no_calibration_cache: bool = False) -> Dict[str, Any]: ...

@@ -247,9 +247,10 @@ pub fn apply_calibration(
 }
 
 /// Runs a campaign (a campaign file, a preset or a scenario file, as `rampguard campaign`) into
-/// `out`; returns campaign.json as a dict.
+/// `out`; returns campaign.json as a dict. The calibration twins are cached in `out` and in
+/// `calibration_cache` (default: the CLI's shared cache; `no_calibration_cache=True`: none).
 #[pyfunction]
-#[pyo3(signature = (spec, out, runs=None, sets=Vec::new(), calibration=None, threads=None, shard=None, resume=false, limit=None, force=false))]
+#[pyo3(signature = (spec, out, runs=None, sets=Vec::new(), calibration=None, threads=None, shard=None, resume=false, limit=None, force=false, calibration_cache=None, no_calibration_cache=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn campaign(
     py: Python<'_>,
@@ -263,6 +264,8 @@ pub fn campaign(
     resume: bool,
     limit: Option<usize>,
     force: bool,
+    calibration_cache: Option<PathBuf>,
+    no_calibration_cache: bool,
 ) -> PyResult<Py<PyAny>> {
     if runs == Some(0) {
         return Err(PyValueError::new_err("runs = 0: must be >= 1"));
@@ -280,6 +283,12 @@ pub fn campaign(
         force,
         limit,
         no_fork: false,
+        // as the CLI: the shared cache unless refused (see rampguard_sim::campaign::calcache)
+        calibration_cache: if no_calibration_cache {
+            None
+        } else {
+            calibration_cache.or_else(rampguard_sim::campaign::calcache::default_user_cache)
+        },
     };
     let report = py
         .detach(move || {

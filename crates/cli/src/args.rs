@@ -245,6 +245,14 @@ pub struct CampaignArgs {
     /// Replace the campaign in --out, of any spec (what a campaign writes is cleared first).
     #[arg(long)]
     pub force: bool,
+    /// Reuse and add to the calibration twins' results in DIR, shared across campaigns
+    /// (default: $RAMPGUARD_CACHE, else $XDG_CACHE_HOME/rampguard, else ~/.cache/rampguard; the
+    /// campaign's own OUT/calibration-cache is always used).
+    #[arg(long, value_name = "DIR", conflicts_with = "no_calibration_cache")]
+    pub calibration_cache: Option<PathBuf>,
+    /// Use no shared calibration cache (only OUT/calibration-cache).
+    #[arg(long)]
+    pub no_calibration_cache: bool,
 }
 
 #[derive(Args)]

@@ -327,6 +327,14 @@ pub fn campaign(o: &mut Out, rep: &CampaignReport, out: &Path) {
         t.threads,
         t.cases_per_second
     );
+    if t.calibration_simulated + t.calibration_cached > 0 {
+        say!(
+            o,
+            "calibration   {} held-out twins simulated, {} from the calibration cache",
+            t.calibration_simulated,
+            t.calibration_cached
+        );
+    }
     for g in &rep.groups {
         let name = if g.group.is_empty() {
             "all".to_string()

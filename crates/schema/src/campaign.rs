@@ -247,6 +247,12 @@ pub struct Timings {
     pub cases_per_second: f64,
     /// Threads.
     pub threads: usize,
+    /// Calibration twins simulated by this invocation.
+    #[serde(default)]
+    pub calibration_simulated: usize,
+    /// Calibration twins whose result came from the calibration cache instead.
+    #[serde(default)]
+    pub calibration_cached: usize,
 }
 
 /// The `spec.json` written next to the cases (what `merge` needs).

@@ -35,6 +35,13 @@ pub fn campaign(a: CampaignArgs) -> Result<(), Failure> {
         force: a.force,
         limit: a.limit,
         no_fork: false,
+        calibration_cache: if a.no_calibration_cache {
+            None
+        } else {
+            a.calibration_cache
+                .clone()
+                .or_else(rampguard_sim::campaign::calcache::default_user_cache)
+        },
     };
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = indicatif::ProgressBar::new(0);
@@ -75,6 +82,9 @@ pub fn campaign(a: CampaignArgs) -> Result<(), Failure> {
             run.bad_lines,
             run.bad_reasons
         ));
+    }
+    for w in &run.warnings {
+        print::warn(&format!("warning: {w}"));
     }
     let rep = finalize_run(&a.out, &run)?;
     let mut o = Out::stdout();

@@ -552,6 +552,7 @@ pub fn campaign_value(with_roc: bool) -> CampaignReport {
             wall_s: 12.5,
             cases_per_second: 8.8,
             threads: 2,
+            ..Timings::default()
         },
         spec_hash: None,
         version: None,

@@ -7,7 +7,7 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
@@ -17,7 +17,8 @@ use rampguard_detect::Rate;
 use rampguard_schema::{CampaignCalibration, CaseRecord, Timings};
 use rayon::prelude::*;
 
-use super::integrity::spec_file;
+use super::calcache::CalibrationCache;
+use super::integrity::{code_version, spec_file};
 use super::jsonl::expected;
 use super::outdir::prepare;
 use super::record::{CaseRecorder, base_record, fin, finish_run};
@@ -48,6 +49,9 @@ pub struct RunOptions {
     pub limit: Option<usize>,
     /// Fork attacked runs from their twins (default on; off: every run from t = 0).
     pub no_fork: bool,
+    /// The user calibration cache directory shared across campaigns (`None`: only the
+    /// campaign directory's own cache; see [`super::calcache`]).
+    pub calibration_cache: Option<PathBuf>,
 }
 
 /// What [`run_campaign`] did.
@@ -68,6 +72,9 @@ pub struct CampaignRun {
     pub bad_lines: usize,
     /// `--limit` stopped the run before the last case of the shard.
     pub limited: bool,
+    /// What went wrong without stopping the campaign (a calibration cache that could not be
+    /// read or written).
+    pub warnings: Vec<String>,
 }
 
 /// One combination of the axes: its attacked scenario and its preparation (or why it is
@@ -138,6 +145,7 @@ pub fn run_campaign(
         total,
         bad_lines: found.bad_lines,
         limited,
+        warnings: Vec::new(),
     };
     if cases.is_empty()
         && opts.resume
@@ -216,7 +224,8 @@ pub fn run_campaign(
             value: threads.to_string(),
             rule: format!("no thread pool: {e}"),
         })?;
-    let points = pool.install(|| calibrate_shapes(spec, &kcrit, progress))?;
+    let mut cache = CalibrationCache::new(dir, opts.calibration_cache.as_deref(), &code_version());
+    let points = pool.install(|| calibrate_shapes(spec, &kcrit, &mut cache, progress))?;
     let op_path = dir.join(OPERATING_POINT_FILE);
     let mut cal: Vec<CampaignCalibration> = points.values().cloned().collect();
     cal.sort_by(|a, b| a.shape.cmp(&b.shape));
@@ -277,6 +286,7 @@ pub fn run_campaign(
         return Err(io_err("append to", &jsonl, e));
     }
     let mut run = outcome(false, threads, sf.limited);
+    run.warnings = std::mem::take(&mut cache.warnings);
     run.timings = Timings {
         cases: n_cases,
         simulations: sims.load(Ordering::Relaxed),
@@ -287,6 +297,8 @@ pub fn run_campaign(
             0.0
         },
         threads,
+        calibration_simulated: cache.simulated,
+        calibration_cached: cache.cached,
     };
     Ok(run)
 }
@@ -299,9 +311,12 @@ pub const OPERATING_POINT_FILE: &str = "operating-point.json";
 /// of `r` after the warm-up in each, and the threshold `J` = the smallest of those maxima with at
 /// most `floor(far N)` maxima above it: the threshold rule `r > J` alarms in at most a fraction
 /// `far` of the calibration twins.
+///
+/// A twin whose maximum is in `cache` is not simulated; the ones simulated are added to it.
 fn calibrate_shapes(
     spec: &CampaignSpec,
     kcrit: &HashMap<String, (Scenario, CriticalGains)>,
+    cache: &mut CalibrationCache,
     progress: Option<Progress<'_>>,
 ) -> Result<HashMap<String, CampaignCalibration>, CampaignError> {
     let n = spec.calibration_runs;
@@ -322,7 +337,15 @@ fn calibrate_shapes(
     }
     let mut keys: Vec<&String> = kcrit.keys().collect();
     keys.sort();
-    let total = n * kcrit.values().filter(|(_, kc)| kc.is_ok()).count();
+    let cached: HashMap<&String, Vec<Option<Option<f64>>>> = keys
+        .iter()
+        .filter(|k| kcrit[**k].1.is_ok())
+        .map(|&k| (k, cache.lookup(&kcrit[k].0, &seeds)))
+        .collect();
+    let total: usize = cached
+        .values()
+        .map(|v| v.iter().filter(|x| x.is_none()).count())
+        .sum();
     let done = AtomicUsize::new(0);
     for key in keys {
         let (nominal, kc) = &kcrit[key];
@@ -332,7 +355,14 @@ fn calibrate_shapes(
             warnings: Vec::new(),
         };
         let warm = nominal.decision.warmup_s;
-        let maxima: Vec<Result<f64, SimError>> = seeds
+        let hits = &cached[key];
+        let missing: Vec<u64> = seeds
+            .iter()
+            .zip(hits)
+            .filter(|(_, h)| h.is_none())
+            .map(|(&s, _)| s)
+            .collect();
+        let simulated: Vec<Result<f64, SimError>> = missing
             .par_iter()
             .map(|&seed| {
                 let mut sc = nominal.clone();
@@ -357,10 +387,25 @@ fn calibrate_shapes(
                     .fold(f64::NEG_INFINITY, f64::max))
             })
             .collect();
-        let mut m = Vec::with_capacity(n);
-        for x in maxima {
-            m.push(x?);
+        let mut fresh: Vec<(u64, Option<f64>)> = Vec::with_capacity(missing.len());
+        for (&seed, x) in missing.iter().zip(simulated) {
+            let x = x?;
+            fresh.push((seed, x.is_finite().then_some(x)));
         }
+        cache.store(nominal, &fresh);
+        cache.simulated += missing.len();
+        cache.cached += n - missing.len();
+        let mut fresh_it = fresh.iter();
+        let mut m: Vec<f64> = hits
+            .iter()
+            .map(|h| {
+                let v = match h {
+                    Some(v) => *v,
+                    None => fresh_it.next().and_then(|x| x.1),
+                };
+                v.unwrap_or(f64::NEG_INFINITY)
+            })
+            .collect();
         m.sort_by(f64::total_cmp);
         let allowed = (spec.far * n as f64).floor() as usize;
         let threshold = m[n - 1 - allowed.min(n - 1)];

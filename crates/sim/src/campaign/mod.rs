@@ -19,6 +19,7 @@
 //! (not a ROC, no area) counts an attacked run as detected at `J` only when `max r > J` from
 //! `earliest_visible_s` and never before it: an early alarm is a miss.
 
+pub mod calcache;
 pub mod engine;
 pub mod hourly;
 pub mod integrity;

@@ -82,3 +82,9 @@ def scenario(preset: str = "fdi", *assignments: str, **extra):
     for path, v in extra.items():
         sc.set(path.replace("__", "."), v)
     return sc
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "sumo: needs the sumo extra (pip install ./python[sumo]); skipped without it "
+        "unless RAMPGUARD_REQUIRE_SUMO=1 (CI), which makes a missing SUMO a failure")

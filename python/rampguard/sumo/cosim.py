@@ -7,8 +7,9 @@ reading is the interval's flow ``count / P`` [veh/s] over all lanes and the mean
 speeds [m/s], delivered every ``P`` s (``period``, default 30 s: a loop detector's usual
 interval; the scenario's ``[[sensors]] period_s`` is set to ``P`` where it has none) at the
 loop step that ends the interval, ``None`` in between. The outlet flow is also the meter's ``y``
-(held between deliveries, as rampguard's own aggregated outlet sensor) and the upstream loop's
-flow is ``q_s``. The loop period is ``numerics.sample_dt`` (set to 1 s where the scenario has
+(held between deliveries, as rampguard's own aggregated outlet sensor) and ``q_s`` is the
+upstream loop's flow plus the meter's nominal release ``r0`` (the paper's meter adds ``U`` to
+the inflow ``q_s``; here ``U`` moves the ramp's release about ``r0``, see ``release_rate``). The loop period is ``numerics.sample_dt`` (set to 1 s where the scenario has
 none); SUMO steps 0.5 s.
 
 **Warm-up.** SUMO's road starts empty: it is driven ``warmup`` s (default 300 s) with the meter
@@ -111,13 +112,20 @@ class Trace:
     summary: Dict[str, Any] = field(default_factory=dict)
 
 
-def release_rate(doc: Dict[str, Any], qstar: Dict[int, float], sigma: int, u: float) -> float:
-    """``r = clip(ramp_share q*_sigma + U, ramp_min, ramp_max)`` [veh/s]."""
+def nominal_release(doc: Dict[str, Any], qstar: Dict[int, float]) -> float:
+    """The meter's nominal release ``r0 = ramp_share q*`` of the initial mode [veh/s]."""
+    share = doc.get("control", {}).get("ramp_share", 0.2)
+    return share * qstar[int(doc["schedule"]["initial_mode"])]
+
+
+def release_rate(doc: Dict[str, Any], r0: float, u: float) -> float:
+    """``r = clip(r0 + U, ramp_min, ramp_max)`` [veh/s]: the ramp command ``U`` moves the
+    release about the nominal ``r0``, so the inflow at ``x = 0`` is ``q_main + r0 + U``, the
+    paper's ``q_s + U`` with the operator's ``q_s = q_main + r0`` (see ``run_side``)."""
     c = doc.get("control", {})
-    share = c.get("ramp_share", 0.2)
     lo = c.get("ramp_min", 0.0)
     hi = c.get("ramp_max", 0.25)
-    return min(max(share * qstar[sigma] + u, lo), hi)
+    return min(max(r0 + u, lo), hi)
 
 
 def run_side(sc, net: netmod.Network, routes: str, seed: int, warmup: float,
@@ -135,7 +143,6 @@ def run_side(sc, net: netmod.Network, routes: str, seed: int, warmup: float,
     road.start()
     tr = Trace()
     try:
-        init = int(sch["initial_mode"])
         dt = loop.dt
         if abs(dt / roadmod.STEP_LENGTH - round(dt / roadmod.STEP_LENGTH)) > 1e-9:
             raise ValueError(f"numerics.sample_dt = {dt}: must be a multiple of SUMO's step "
@@ -146,11 +153,11 @@ def run_side(sc, net: netmod.Network, routes: str, seed: int, warmup: float,
         if warmup < period:
             raise ValueError(f"sumo warmup = {warmup} s: must be at least the period {period} s "
                              "(the reading at t = 0 is the warm-up's last interval)")
-        r0 = release_rate(doc, qstar, init, 0.0)
-        road.advance(warmup - period, r0)
+        r0 = nominal_release(doc, qstar)
+        road.advance(warmup - period, release_rate(doc, r0, 0.0))
         for lp in road.loops.values():
             lp.read(road.t)  # restart: the first delivery is the warm-up's last interval
-        road.advance(period, r0)
+        road.advance(period, release_rate(doc, r0, 0.0))
         next_delivery = 0.0
         y = qs = None
         while not loop.done:
@@ -170,7 +177,7 @@ def run_side(sc, net: netmod.Network, routes: str, seed: int, warmup: float,
                     f, v = values[netmod.loop_name(float(pos[:-1]))]
                     readings[i] = f if kind == "flow" else v
                 y = values[netmod.loop_name(net.length)][0]
-                qs = values["qs"][0]
+                qs = values["qs"][0] + r0
                 next_delivery += period
                 out = loop.step(y, qs, readings, road.true_mode(road.t))
             else:
@@ -180,7 +187,7 @@ def run_side(sc, net: netmod.Network, routes: str, seed: int, warmup: float,
             tr.r.append(out["r"])
             tr.alarm.append(out["alarm"])
             tr.sigma_applied.append(out["sigma_applied"])
-            rate = release_rate(doc, qstar, out["sigma_applied"], out["u_applied"])
+            rate = release_rate(doc, r0, out["u_applied"])
             tr.rate.append(rate)
             if not loop.done:
                 road.advance(dt, rate)
@@ -282,8 +289,9 @@ def run_case(sc, out_dir: str, seed: Optional[int] = None, lanes: int = DEFAULT_
         "warmup_s": warmup, "period_s": period, "loop_dt_s": float(sc.get("numerics.sample_dt")),
         "demand_veh_h": {"mainline": dem.mainline, "ramp": dem.ramp},
         "patterns": {str(k): {"speed_factor": v[0], "tau_s": v[1]} for k, v in roadmod.PATTERNS.items()},
-        "meter": "r = clip(ramp_share q*_sigma~ + U, ramp_min, ramp_max); one car per green, "
-                 "cycle 1/r",
+        "meter": "r = clip(r0 + U, ramp_min, ramp_max), r0 = ramp_share q* of the initial mode; "
+                 "one car per green, cycle 1/r; q_s = upstream loop flow + r0",
+        "nominal_release_veh_s": nominal_release(doc, mode_qstar(doc)),
         "releases": len(tr.releases), "releases_twin": len(twin.releases),
         "causal_bound_s": None if bound == math.inf else bound,
         "effective_s": tr.effective, "twin_check": check,

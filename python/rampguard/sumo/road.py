@@ -3,7 +3,8 @@ light, the modes as driving patterns, and the loops' interval readings.
 
 **The meter** (``RampLight``). The operator's loop returns the ramp command ``U`` [veh/s]. As
 rampguard's physical meter (``control.meter = "physical"``), the ramp's release rate is
-``r = clip(r* + U, ramp_min, ramp_max)`` with ``r* = ramp_share q*`` of the applied law's mode.
+``r = clip(r0 + U, ramp_min, ramp_max)`` with ``r0 = ramp_share q*`` of the initial mode
+(``cosim.release_rate``).
 A real meter releases one car per green: the light turns green when a cycle ``C = 1/r`` [s] has
 passed since the last green began and a vehicle waits (is within ``PRESENCE`` m of the stop
 line: the meter's presence detector), and turns red as soon as one vehicle has

@@ -293,6 +293,7 @@ def run_case(sc, out_dir: str, seed: Optional[int] = None, lanes: int = DEFAULT_
                  "one car per green, cycle 1/r; q_s = upstream loop flow + r0",
         "nominal_release_veh_s": nominal_release(doc, mode_qstar(doc)),
         "releases": len(tr.releases), "releases_twin": len(twin.releases),
+        "rates": _rates(doc, tr),
         "causal_bound_s": None if bound == math.inf else bound,
         "effective_s": tr.effective, "twin_check": check,
         "r_max_after_warmup": _rmax(tr, doc), "r_max_twin_after_warmup": _rmax(twin, doc),
@@ -304,6 +305,17 @@ def run_case(sc, out_dir: str, seed: Optional[int] = None, lanes: int = DEFAULT_
     with open(os.path.join(out_dir, "summary.json"), "w") as f:
         json.dump(summary, f, indent=2)
     return summary
+
+
+def _rates(doc: Dict[str, Any], tr: Trace) -> Dict[str, float]:
+    """How long the release sat at ``ramp_min`` / ``ramp_max`` [s] and the releases per s."""
+    c = doc.get("control", {})
+    lo, hi = c.get("ramp_min", 0.0), c.get("ramp_max", 0.25)
+    dt = tr.t[1] - tr.t[0] if len(tr.t) > 1 else 0.0
+    span = tr.t[-1] if tr.t else 0.0
+    return {"at_ramp_min_s": dt * sum(r <= lo for r in tr.rate),
+            "at_ramp_max_s": dt * sum(r >= hi for r in tr.rate),
+            "releases_per_s": len(tr.releases) / span if span else 0.0}
 
 
 def _rmax(tr: Trace, doc: Dict[str, Any]) -> Optional[float]:

@@ -292,7 +292,7 @@ def run(path: str, out: str, jobs: Optional[int] = None, runs: Optional[int] = N
         "roc_rule": "threshold on max r after decision.warmup_s", "auc_window": None,
         "auc": auc(all_pos, all_neg), "roc": [], "calibration": cal_out,
         "detector": base.get("detector.kind") if _has(base, "detector.kind") else None,
-        "timings": {"cases": len(combos) * len(seeds), "simulations": 2 * len(results),
+        "timings": {"cases": len(combos) * len(seeds), "simulations": sum(1 if "/calibration/" in k else 2 for k in results),
                     "wall_s": time.perf_counter() - t_start,
                     "case_wall_s": quantiles(walls), "cases_per_second":
                         (len(results) / (time.perf_counter() - t_start)), "threads": jobs},

@@ -114,10 +114,13 @@ def _case(args) -> Dict[str, Any]:
     toml_text, demand_text, out, seed, lanes, period, warmup = args
     import rampguard
 
-    sc = rampguard.Scenario.from_toml(toml_text)
     t0 = time.perf_counter()
-    s = cosim.run_case(sc, out, seed=seed, lanes=lanes, period=period, warmup=warmup,
-                       demand_doc=tomllib.loads(demand_text), keep_twin=False)
+    try:
+        sc = rampguard.Scenario.from_toml(toml_text)
+        s = cosim.run_case(sc, out, seed=seed, lanes=lanes, period=period, warmup=warmup,
+                           demand_doc=tomllib.loads(demand_text), keep_twin=False)
+    except Exception as e:  # noqa: BLE001 - reported as the case's failure (picklable text)
+        raise RuntimeError(f"{type(e).__name__}: {e}") from None
     return {"out": out, "seed": seed, "wall_s": time.perf_counter() - t0,
             "sumo": s["sumo"], "detection": s.get("detection")}
 

@@ -7,7 +7,10 @@ ID`` fits ``V(rho) = v_f (1 - (rho/rho_max)^gamma)`` to them. The fitted scenari
 ``rho_max`` and ``gamma`` from the initial mode's fit (the model shares them across modes), its
 ``v_f`` too, and each other mode's ``v_f`` by least squares on that mode's data with the
 initial mode's ``rho_max``, ``gamma`` fixed (free-flow data do not separate ``v_f`` from
-``rho_max`` and ``gamma``: fitted alone, mode 2 came out faster than mode 3); each mode's ``rho_star`` is re-solved on the fitted
+``rho_max`` and ``gamma``: fitted alone, mode 2 came out faster than mode 3). When the initial
+mode's fit leaves the model's range (``rho_max`` outside (0, 1] veh/m or ``gamma`` outside
+(0, 10]: unidentified, as free-flow data allow), the scenario's ``rho_max`` and ``gamma`` are
+kept and every mode's ``v_f`` is fitted with them fixed (``segment_source`` in the record); each mode's ``rho_star`` is re-solved on the fitted
 diagram's free-flow branch so that its set point ``q* = rho* V(rho*)`` stays the scenario's (the
 demand level the operator meters for). SUMO's traffic here is free-flowing (see
 ``network``), so the fit identifies ``v_f`` well and ``rho_max``, ``gamma`` poorly: the
@@ -129,12 +132,21 @@ def fit_model(sc, work: str, seeds: Sequence[int], lanes: int = cosim.DEFAULT_LA
     fitted = sc.copy()
     rho_max = float(fits[init]["segment"]["rho_max"])
     gamma = float(fits[init]["segment"]["gamma"])
+    if 0.0 < rho_max <= 1.0 and 0.0 < gamma <= 10.0:
+        segment_source = "fit"
+    else:
+        # free-flow data left the segment unidentified, beyond the model's range: the
+        # scenario's rho_max and gamma, every v_f by least squares with them fixed
+        segment_source = (f"scenario: the fit's rho_max = {rho_max:.4g} veh/m, gamma = "
+                          f"{gamma:.4g} lie outside (0, 1] x (0, 10]")
+        rho_max = float(doc["segment"]["rho_max"])
+        gamma = float(doc["segment"]["gamma"])
     fitted.set("segment.rho_max", rho_max)
     fitted.set("segment.gamma", gamma)
     constants = {}
     for i, mdoc in enumerate(doc["modes"]):
         m = int(mdoc["id"])
-        v_f = float(fits[m]["v_f"]) if m == init else \
+        v_f = float(fits[m]["v_f"]) if m == init and segment_source == "fit" else \
             v_f_given(fits[m]["rows"], rho_max, gamma)
         fits[m]["v_f_used"] = v_f
         rs = free_flow_rho(qstar[m], v_f, rho_max, gamma)
@@ -147,6 +159,7 @@ def fit_model(sc, work: str, seeds: Sequence[int], lanes: int = cosim.DEFAULT_LA
     for v in fits.values():
         v.pop("rows")
     rec = {"seeds": list(map(int, seeds)), "commands": commands, "rho_max": rho_max,
+           "segment_source": segment_source,
            "gamma": gamma, "modes": {str(k): v for k, v in constants.items()},
            "fits": {str(k): v for k, v in fits.items()}}
     if not math.isfinite(rho_max):

@@ -59,10 +59,12 @@ def main(argv=None) -> int:
     c.add_argument("--out", required=True)
     c.add_argument("--jobs", type=int, help="cases in parallel (processes; default [sumo] jobs, 1)")
     c.add_argument("--runs", type=int, help="replaces the seed count")
+    c.add_argument("--stats-only", action="store_true",
+                   help="no simulation: campaign.json from the run directories already in --out")
     a = ap.parse_args(argv)
     try:
         if a.cmd == "campaign":
-            camp = campmod.run(a.file, a.out, jobs=a.jobs, runs=a.runs)
+            camp = campmod.run(a.file, a.out, jobs=a.jobs, runs=a.runs, stats_only=a.stats_only)
             for g in camp["groups"]:
                 op = g["operating_point"]
                 print(f"{g['name']}: AUC {g['auc']}, detection at {op['far_target']:.0%} per-run "

@@ -16,9 +16,10 @@ disjoint while fewer than a million cases are evaluated.
 statistic of a run is the largest ``r`` after ``decision.warmup_s``; the threshold ``h`` is the
 ``k``-th largest of the calibration maxima with ``k = floor(far n) + 1`` (so at most
 ``floor(far n)`` of the ``n`` calibration twins exceed it); an evaluated run detects when ``r``
-exceeds ``h`` after the warm-up, causally when the first crossing is at or after the measured
-causal bound; the delay is the first crossing minus the attack's effective time
-(``delay_s``) or minus the bound (``delay_after_bound_s``); the false-alarm rate is that of the
+exceeds ``h`` at or after the attack's effective time (and the warm-up), causally when it does
+at or after the measured causal bound; the delay is the first such crossing minus the effective
+time (``delay_s``) or minus the bound (``delay_after_bound_s``); a crossing before the effective
+time is an ``attacked_early_alarm``; the false-alarm rate is that of the
 evaluated cases' own nominal twins at ``h``; AUC compares the attacked runs' maxima with the
 twins'. Rates carry Wilson 95 % intervals. ``isolation`` is not measured here (``null``).
 """
@@ -121,8 +122,21 @@ def _case(args) -> Dict[str, Any]:
                            demand_doc=tomllib.loads(demand_text), keep_twin=False)
     except Exception as e:  # noqa: BLE001 - reported as the case's failure (picklable text)
         raise RuntimeError(f"{type(e).__name__}: {e}") from None
-    return {"out": out, "seed": seed, "wall_s": time.perf_counter() - t0,
-            "sumo": s["sumo"], "detection": s.get("detection")}
+    wall = time.perf_counter() - t0
+    with open(os.path.join(out, "wall_s"), "w") as f:
+        f.write(f"{wall}\n")
+    return {"out": out, "seed": seed, "wall_s": wall, "sumo": s["sumo"]}
+
+
+def _from_disk(out: str) -> Optional[Dict[str, Any]]:
+    """A finished case's result from its run directory (``None``: not there)."""
+    p = os.path.join(out, "sumo.json")
+    if not os.path.exists(p):
+        return None
+    w = os.path.join(out, "wall_s")
+    wall = float(open(w).read()) if os.path.exists(w) else None
+    with open(p) as f:
+        return {"out": out, "wall_s": wall, "sumo": json.load(f)}
 
 
 def _pool(jobs: int):
@@ -146,8 +160,11 @@ def load(path: str):
     return spec, sc
 
 
-def run(path: str, out: str, jobs: Optional[int] = None, runs: Optional[int] = None) -> Dict[str, Any]:
-    """Runs the campaign file ``path`` into ``out``; returns campaign.json as a dict."""
+def run(path: str, out: str, jobs: Optional[int] = None, runs: Optional[int] = None,
+        stats_only: bool = False) -> Dict[str, Any]:
+    """Runs the campaign file ``path`` into ``out``; returns campaign.json as a dict.
+    ``stats_only``: no simulation, the statistics from the run directories already in ``out``
+    (the fit's record from ``out/fit/fit.json``)."""
     t_start = time.perf_counter()
     spec, base = load(path)
     opt = spec.get("sumo", {})
@@ -169,9 +186,21 @@ def run(path: str, out: str, jobs: Optional[int] = None, runs: Optional[int] = N
 
     # 1. the model: rampguard fit on nominal SUMO runs (fit seeds)
     fit_seeds = [2_000_000 + seed0 + i for i in range(n_fit)]
-    fitted, fit_rec = fitmod.fit_model(base, os.path.join(out, "fit"), fit_seeds, lanes, period, warmup)
-    with open(os.path.join(out, "fit", "fit.json"), "w") as f:
-        json.dump(fit_rec, f, indent=2)
+    if stats_only:
+        with open(os.path.join(out, "fit", "fit.json")) as f:
+            fit_rec = json.load(f)
+        fitted = base.copy()
+        fitted.set("segment.rho_max", fit_rec["rho_max"])
+        fitted.set("segment.gamma", fit_rec["gamma"])
+        for i, m in enumerate(tomllib.loads(base.to_toml())["modes"]):
+            c = fit_rec["modes"][str(int(m["id"]))]
+            fitted.set(f"modes[{i}].v_f", c["v_f"])
+            fitted.set(f"modes[{i}].rho_star", c["rho_star"])
+    else:
+        fitted, fit_rec = fitmod.fit_model(base, os.path.join(out, "fit"), fit_seeds, lanes,
+                                           period, warmup)
+        with open(os.path.join(out, "fit", "fit.json"), "w") as f:
+            json.dump(fit_rec, f, indent=2)
 
     names = list(axes)
     group_by = spec.get("group_by", names)
@@ -204,6 +233,14 @@ def run(path: str, out: str, jobs: Optional[int] = None, runs: Optional[int] = N
                               ci))
     results: Dict[str, Dict[str, Any]] = {}
     failures = []
+    if stats_only:
+        for j in jobs_list:
+            r = _from_disk(j[2])
+            if r is None:
+                failures.append({"case": j[2], "error": "no run directory"})
+            else:
+                results[j[2]] = r
+        jobs_list = []
     with _pool(jobs) as pool:
         futs = {pool.submit(_case, (j[1], demand_text, j[2], j[3], lanes, period, warmup)): j
                 for j in jobs_list}
@@ -222,7 +259,7 @@ def run(path: str, out: str, jobs: Optional[int] = None, runs: Optional[int] = N
     out_groups = []
     cal_out = []
     all_pos, all_neg = [], []
-    walls = [r["wall_s"] for r in results.values()]
+    walls = [r["wall_s"] for r in results.values() if r.get("wall_s") is not None]
     for gkey, cis in groups.items():
         first_ci = cis[0]
         key = cal_key[str(first_ci)]
@@ -262,16 +299,18 @@ def run(path: str, out: str, jobs: Optional[int] = None, runs: Optional[int] = N
                 b = rec["causal_bound_s"]
                 if b is not None:
                     bounds.append(b)
-                tc = first_crossing(t, r, h, w)
+                first = first_crossing(t, r, h, w)
+                if first is not None and first < te:
+                    early += 1  # an alarm before the attack could act
+                tc = first_crossing(t, r, h, max(w, te))
                 if tc is None:
                     continue
                 det += 1
                 delays.append(tc - te)
-                if b is not None and tc >= b:
+                tb = first_crossing(t, r, h, max(w, b)) if b is not None else None
+                if tb is not None:
                     cdet += 1
-                    delays_b.append(tc - b)
-                elif b is None or tc < b:
-                    early += 1 if tc < te else 0
+                    delays_b.append(tb - b)
         all_pos += pos
         all_neg += neg
         opp = {"far_target": far, "threshold": h, "false_alarm_per_run": wilson(fa, n),

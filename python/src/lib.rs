@@ -3,7 +3,7 @@
 //! The Python bindings of rampguard (module `rampguard._core`; the package `rampguard` wraps
 //! it): [`scenario`] (`Scenario`, `presets`), [`run`] (`run`, `calibrate`, `campaign`),
 //! [`stepping`] (`Simulation`), [`env`] (`EnvCore`, the Gymnasium environment's core),
-//! [`monitor`] (`Monitor`). Long calls release the GIL; errors become the exceptions of
+//! [`monitor`] (`Monitor`), [`fit`] (`fit_fragment`: `rampguard fit`). Long calls release the GIL; errors become the exceptions of
 //! `rampguard._errors` with the numbers of the Rust error ([`errors`]).
 
 use pyo3::prelude::*;
@@ -12,6 +12,7 @@ pub mod convert;
 pub mod env;
 pub mod errors;
 pub mod external;
+pub mod fit;
 pub mod monitor;
 pub mod run;
 pub mod scenario;
@@ -30,6 +31,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run::calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(run::apply_calibration, m)?)?;
     m.add_function(wrap_pyfunction!(run::campaign, m)?)?;
+    m.add_function(wrap_pyfunction!(fit::fit_fragment, m)?)?;
     m.add("DEFAULT_U_BOUND", env::DEFAULT_U_BOUND)?;
     // The command line's default scenario (`rampguard run` with no preset).
     m.add("DEFAULT_PRESET", rampguard_sim::DEFAULT_PRESET)?;

@@ -14,6 +14,8 @@ import pytest
 
 import rampguard
 
+from conftest import cli
+
 HAVE_SUMO = all(importlib.util.find_spec(m) is not None for m in ("sumo", "libsumo"))
 REQUIRE = os.environ.get("RAMPGUARD_REQUIRE_SUMO") == "1"
 
@@ -98,13 +100,12 @@ def test_fdi_changes_the_releases_after_the_onset_only(tmp_path):
     assert te < bound < math.inf
 
 
-def test_fit_recovers_the_free_flow_speed(tmp_path, rampguard_bin, monkeypatch):
+def test_fit_recovers_the_free_flow_speed(tmp_path, rampguard_bin):
     """Drivers' desired speed is the speed factor x 32 m/s (1.0 / 0.875 / 0.75 for modes
     3 / 2 / 1): the fitted v_f lies within 10 % of it (Krauss' dawdling, sigma 0.5, lowers the
     speeds a little), and the modes keep their order."""
     from rampguard.sumo import fit_model
 
-    monkeypatch.setenv("RAMPGUARD_BIN", str(rampguard_bin))
     sc = short(t_end=600.0)
     fitted, rec = fit_model(sc, str(tmp_path / "fit"), seeds=[11])
     vf = {int(k): v["v_f"] for k, v in rec["modes"].items()}
@@ -113,6 +114,11 @@ def test_fit_recovers_the_free_flow_speed(tmp_path, rampguard_bin, monkeypatch):
     assert vf[1] < vf[2] < vf[3]
     assert fitted.get("modes[2].v_f") == pytest.approx(vf[3])
     assert rec["commands"][0].startswith("rampguard fit ")
+    # the extension's fit is the command line's: the same fragment, byte for byte
+    csv = tmp_path / "fit" / "fit_mode3.csv"
+    cli_frag = tmp_path / "cli.toml"
+    cli("fit", str(csv), "--mode", "3", "--out", str(cli_frag))
+    assert cli_frag.read_text() == (tmp_path / "fit" / "fit_mode3.toml").read_text()
     # valid, with the warnings that SUMO's free flow is not the paper's congested regime
     warnings = fitted.validate()
     assert len(warnings) == 3 and all("not congested" in w for w in warnings), warnings

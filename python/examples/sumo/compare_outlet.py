@@ -4,7 +4,7 @@ readings) of the nominal case study (fdi-sensors without the attack) for the sam
 ``--runs`` seeds; prints mean, standard deviation and the relative spread of the 30 s outlet
 readings, the mean speed at 100 m and the time the command sat at a bound.
 
-    RAMPGUARD_BIN=target/release/rampguard python python/examples/sumo/compare_outlet.py --runs 10
+    python python/examples/sumo/compare_outlet.py --runs 10
 """
 
 import argparse

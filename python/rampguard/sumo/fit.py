@@ -21,8 +21,6 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
-import subprocess
 import tomllib
 from typing import Any, Dict, List, Sequence
 
@@ -31,13 +29,16 @@ from . import network as netmod
 from . import road as roadmod
 
 
-def rampguard_bin() -> str:
-    """The ``rampguard`` command line: ``$RAMPGUARD_BIN``, else ``rampguard`` on the PATH."""
-    b = os.environ.get("RAMPGUARD_BIN") or shutil.which("rampguard")
-    if not b:
-        raise RuntimeError("rampguard fit needs the command line: put `rampguard` on the PATH "
-                           "(cargo install --path crates/cli) or set RAMPGUARD_BIN")
-    return b
+def fit_csv(csv: str, mode: int, out: str) -> str:
+    """``rampguard fit CSV --mode MODE --out OUT``: the fragment written to ``out`` and
+    returned. The fit runs in the extension (``rampguard._core.fit_fragment``, the command's
+    own code: the same bytes); no command line is needed."""
+    from rampguard import _core
+
+    text = _core.fit_fragment(csv, mode)
+    with open(out, "w") as f:
+        f.write(text)
+    return text
 
 
 def nominal_rows(sc, mode: int, seed: int, work: str, lanes: int, period: float,
@@ -119,12 +120,11 @@ def fit_model(sc, work: str, seeds: Sequence[int], lanes: int = cosim.DEFAULT_LA
         with open(csv, "w") as f:
             f.write("t,sensor,flow,speed\n" + "\n".join(rows) + "\n")
         frag = os.path.join(work, f"fit_mode{m}.toml")
-        cmd = [rampguard_bin(), "fit", csv, "--mode", str(m), "--out", frag]
-        p = subprocess.run(cmd, capture_output=True, text=True)
-        if p.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)}: {p.stderr.strip()}")
+        try:
+            text = fit_csv(csv, m, frag)
+        except ValueError as e:
+            raise RuntimeError(f"rampguard fit {csv} --mode {m}: {e}") from None
         commands.append(" ".join(["rampguard", "fit", csv, "--mode", str(m), "--out", frag]))
-        text = open(frag).read()
         parsed = tomllib.loads(text)
         fits[m] = {"segment": parsed["segment"], "v_f": parsed["modes"][0]["v_f"],
                    "comments": [ln for ln in text.splitlines() if ln.startswith("#")],

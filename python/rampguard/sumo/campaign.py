@@ -6,7 +6,9 @@ holds global state), in parallel.
 ``group_by``, ``[axes]`` with ``seeds`` a count or a list and any scenario path as an axis) with
 an optional ``[sumo]`` table: ``lanes`` (3), ``period_s`` (30), ``warmup_s`` (300),
 ``calibration_runs`` (20), ``fit_runs`` (2), ``far`` (0.05, the per-run false-alarm target),
-``jobs`` (1).
+``jobs`` (1), ``model`` (``"fit"``: the operator's model from ``rampguard fit`` on nominal SUMO
+runs; ``"scenario"``: the base scenario's constants, e.g. for the backstepping detector, whose
+observers refuse the fitted free-flow modes).
 
 **Seeds.** Evaluated seeds are the list, else ``seed + i`` for ``i < seeds``; the calibration
 twins use ``1_000_000 + seed + i``, the fit runs ``2_000_000 + seed + i``: the three sets are
@@ -186,7 +188,12 @@ def run(path: str, out: str, jobs: Optional[int] = None, runs: Optional[int] = N
 
     # 1. the model: rampguard fit on nominal SUMO runs (fit seeds)
     fit_seeds = [2_000_000 + seed0 + i for i in range(n_fit)]
-    if stats_only:
+    model = opt.get("model", "fit")
+    if model not in ("fit", "scenario"):
+        raise ValueError(f"{path}: sumo.model = {model!r}: must be \"fit\" or \"scenario\"")
+    if model == "scenario":
+        fitted, fit_rec = base, None
+    elif stats_only:
         with open(os.path.join(out, "fit", "fit.json")) as f:
             fit_rec = json.load(f)
         fitted = base.copy()

@@ -13,7 +13,12 @@ use rampguard_sim::fit::{FitError, fit, fragment, read_csv};
 /// file `OSError`.
 #[pyfunction]
 #[pyo3(signature = (path, mode=1, sensor=None))]
-pub fn fit_fragment(py: Python<'_>, path: &str, mode: u32, sensor: Option<&str>) -> PyResult<String> {
+pub fn fit_fragment(
+    py: Python<'_>,
+    path: &str,
+    mode: u32,
+    sensor: Option<&str>,
+) -> PyResult<String> {
     let text =
         std::fs::read_to_string(path).map_err(|e| PyOSError::new_err(format!("{path}: {e}")))?;
     let input = |e: FitError| PyValueError::new_err(format!("{path}: {e}"));

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use rampguard_detect::Hypothesis;
 use rampguard_sim::schema::{CalibrationReport, CampaignReport, Summary};
-use rampguard_sim::{AttackKind, RunResult};
+use rampguard_sim::{AttackKind, StreamedRun};
 
 use crate::failure::Failure;
 
@@ -115,14 +115,9 @@ pub fn calibration(o: &mut Out, rep: &CalibrationReport, wall: f64, path: &Path)
 }
 
 /// The one-screen summary of `rampguard run`.
-pub fn run_summary(o: &mut Out, r: &RunResult, out: &Path, written: &[String], wall: f64) {
+pub fn run_summary(o: &mut Out, r: &StreamedRun, out: &Path, written: &[String], wall: f64) {
     let s = &r.summary;
-    let (ymin, ymax) = r
-        .timeseries
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
-            (lo.min(x.signals.y), hi.max(x.signals.y))
-        });
+    let (ymin, ymax) = r.stats.outflow_range;
     say!(o, "scenario      {} (seed {})", s.scenario, s.seed);
     say!(
         o,

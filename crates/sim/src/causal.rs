@@ -10,7 +10,9 @@
 //! within seconds).
 //!
 //! [`CleanRecorder`] keeps every loop step's noise-free readings (channels x steps); the bound is
-//! [`first_departure`] of the attacked run's record against the twin's.
+//! [`first_departure`] of the attacked run's record against the twin's. In bounded memory,
+//! [`TwinFollower`] steps the twin in lockstep with the attacked run and compares the last step's
+//! readings ([`LastClean`]): the same bound, and the twin stops once it is found.
 
 use crate::Scenario;
 use crate::simulation::{Prepared, Recorder, SimError, Simulation, StepView};
@@ -51,6 +53,84 @@ impl Recorder for CleanRecorder {
     }
 }
 
+/// Whether the readings `a` of a step depart from the twin's `b` (a NaN on one side only counts).
+#[inline]
+fn departs(b: &[f64], a: &[f64]) -> bool {
+    b.iter()
+        .zip(a)
+        .any(|(&b, &a)| (a - b).abs() > DEPARTURE * b.abs() || a.is_nan() != b.is_nan())
+}
+
+/// The noise-free sensor readings of the last loop step only.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LastClean {
+    /// The step they were read at (`None` before the first).
+    pub k: Option<usize>,
+    /// The readings.
+    pub clean: Vec<f64>,
+}
+
+impl Recorder for LastClean {
+    #[inline]
+    fn record(&mut self, s: &StepView<'_>) {
+        self.k = Some(s.k);
+        self.clean.clear();
+        self.clean.extend_from_slice(s.clean);
+    }
+}
+
+/// The nominal twin of an attacked run, stepped along with it: after each step of the run,
+/// [`TwinFollower::follow`] steps the twin and compares their readings. The bound it finds is
+/// [`first_departure`]'s of the two full records (same steps, same test), in the memory of one
+/// step; once found, the twin is not stepped any further.
+#[derive(Debug, Clone)]
+pub struct TwinFollower {
+    twin: Simulation<LastClean>,
+    dt: f64,
+    bound: Option<f64>,
+}
+
+impl TwinFollower {
+    /// The twin of `scenario` (attack off, no detection), before its first step.
+    pub fn new(scenario: &Scenario, prepared: &Prepared) -> Result<Self, SimError> {
+        let mut twin_sc = scenario.clone();
+        twin_sc.attack = AttackSettings::default();
+        let twin = Simulation::new(&twin_sc, prepared, false, LastClean::default())?;
+        let dt = twin.dt();
+        Ok(TwinFollower {
+            twin,
+            dt,
+            bound: None,
+        })
+    }
+
+    /// Steps the twin to the attacked run's last recorded step (`attacked`) and compares.
+    pub fn follow(&mut self, attacked: &LastClean) -> Result<(), SimError> {
+        let Some(k) = attacked.k else {
+            return Ok(());
+        };
+        while self.bound.is_none()
+            && !self.twin.done()
+            && self.twin.recorder().k.is_none_or(|t| t < k)
+        {
+            self.twin.step()?;
+            let twin = self.twin.recorder();
+            if twin.k == Some(k)
+                && twin.clean.len() == attacked.clean.len()
+                && departs(&twin.clean, &attacked.clean)
+            {
+                self.bound = Some(k as f64 * self.dt);
+            }
+        }
+        Ok(())
+    }
+
+    /// The bound found so far (`None`: the sensors never departed from the twin's).
+    pub fn bound(&self) -> Option<f64> {
+        self.bound
+    }
+}
+
 /// The first step `k` at which `attacked` departs from `twin` (both recorded on the same clock),
 /// as the time `k dt`; `None` if it never does.
 pub fn first_departure(twin: &CleanRecorder, attacked: &CleanRecorder, dt: f64) -> Option<f64> {
@@ -61,11 +141,7 @@ pub fn first_departure(twin: &CleanRecorder, attacked: &CleanRecorder, dt: f64) 
     twin.clean
         .chunks(c)
         .zip(attacked.clean.chunks(c))
-        .position(|(b, a)| {
-            b.iter()
-                .zip(a)
-                .any(|(&b, &a)| (a - b).abs() > DEPARTURE * b.abs() || a.is_nan() != b.is_nan())
-        })
+        .position(|(b, a)| departs(b, a))
         .map(|k| k as f64 * dt)
 }
 

@@ -48,14 +48,16 @@ pub mod validate;
 pub use clock::Clock;
 pub use fsio::{DirLock, LockError};
 pub use knowledge::{Knowledge, Operator, knowledge};
-pub use output::{RunDir, RunDirError, write_outputs};
+pub use output::{RunDir, RunDirError, RunStream, write_outputs};
 pub use presets::DEFAULT_PRESET;
 pub use rampguard_attack::{AttackKind, AttackSettings};
 pub use rampguard_control::{ControlSettings, MeterKind, SupervisorSettings};
 pub use rampguard_detect::{DecisionSettings, DetectorKind, DetectorSettings, RuleKind};
 pub use rampguard_model::{FeedbackSign, Quantity, SensorSettings, TrafficMode};
 pub use rampguard_schema as schema;
-pub use run::{run, run_recording, run_with, run_with_inputs};
+pub use run::{
+    StreamedRun, StreamedRunError, run, run_recording, run_streamed, run_with, run_with_inputs,
+};
 pub use scenario::overrides;
 pub use scenario::overrides::apply_override;
 pub use scenario::{

@@ -3,7 +3,8 @@
 //! `run` and `simulate`, the Python bindings and the tests call it; the loop itself
 //! ([`crate::simulation`]) knows nothing of twins or bounds.
 
-use crate::causal::{CleanRecorder, first_departure};
+use crate::causal::{CleanRecorder, LastClean, TwinFollower, first_departure};
+use crate::output::{RunStream, StreamError, StreamStats};
 use crate::scenario::Scenario;
 use crate::schema::InputsHeader;
 use crate::simulation::{
@@ -70,4 +71,97 @@ pub fn run_with_inputs(
     let header = InputsHeader::new(&scenario.name, scenario.seed, dt, result.channels.clone())
         .with_periods(crate::build::channel_periods(scenario));
     Ok((result, InputsLog { header, inputs }))
+}
+
+/// Loop steps between two drains of a streamed run's recorders into its files.
+const DRAIN_EVERY: usize = 512;
+
+/// A run whose rows were streamed to disk ([`run_streamed`]): everything of a [`RunResult`] but
+/// the rows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StreamedRun {
+    /// The resolved scenario.
+    pub scenario: Scenario,
+    /// Summary.
+    pub summary: crate::schema::Summary,
+    /// The residual generator's component names (timeseries columns), empty without detection.
+    pub components: Vec<String>,
+    /// The sensor channels' column names (`flow_1000m`, ...).
+    pub channels: Vec<String>,
+    /// What the written rows showed.
+    pub stats: StreamStats,
+}
+
+/// Why a streamed run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StreamedRunError {
+    /// The run itself failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// A file could not be written.
+    #[error(transparent)]
+    Io(#[from] StreamError),
+}
+
+/// [`run_with_inputs`] in memory bounded whatever `t_end`: `timeseries.csv`, `fields.csv` and
+/// `inputs.jsonl` are written into `dir` as the run goes ([`RunStream`]), with the bytes
+/// [`crate::write_outputs`] and [`InputsLog::write_file`] would write; with detection and an
+/// attack, the nominal twin is stepped along ([`TwinFollower`]) for the measured causal bound.
+/// `summary.json` and `scenario.toml` are left to the caller ([`crate::output::write_summary`],
+/// [`crate::output::write_scenario`]), who may add to the summary.
+pub fn run_streamed(
+    scenario: &Scenario,
+    detect: bool,
+    dir: &std::path::Path,
+    progress: Option<&mut dyn FnMut(usize, usize)>,
+) -> Result<StreamedRun, StreamedRunError> {
+    let prepared = prepare(scenario)?;
+    let attacked = scenario.attack.kind != rampguard_attack::AttackKind::None;
+    let mut twin = if detect && attacked {
+        Some(TwinFollower::new(scenario, &prepared)?)
+    } else {
+        None
+    };
+    let rec = (
+        RunRecorder::streaming(scenario),
+        (InputsRecorder::default(), LastClean::default()),
+    );
+    let mut sim = Simulation::new(scenario, &prepared, detect, rec)?;
+    let dt = sim.dt();
+    let header = InputsHeader::new(&scenario.name, scenario.seed, dt, sim.sensor_columns())
+        .with_periods(crate::build::channel_periods(scenario));
+    let components = sim.component_labels();
+    let channels = sim.sensor_columns();
+    let mut stream = RunStream::create(dir, components.clone(), channels.clone(), Some(&header))?;
+    let mut progress = progress;
+    let report_every = (sim.steps() / 200).max(1);
+    let mut k = 0usize;
+    while !sim.done() {
+        sim.step()?;
+        k += 1;
+        let (run_rec, (inputs, clean)) = sim.recorder_mut();
+        if let Some(t) = twin.as_mut() {
+            t.follow(clean)?;
+        }
+        if k.is_multiple_of(DRAIN_EVERY) {
+            stream.drain(run_rec, Some(inputs))?;
+        }
+        if let Some(p) = progress.as_mut()
+            && k.is_multiple_of(report_every)
+        {
+            p(k, sim.steps());
+        }
+    }
+    let (run_rec, (inputs, _)) = sim.recorder_mut();
+    stream.drain(run_rec, Some(inputs))?;
+    let stats = stream.finish()?;
+    let bound = twin.map(|t| t.bound());
+    let (summary, _, scenario) = sim.finish_with_bound(bound);
+    Ok(StreamedRun {
+        scenario,
+        summary,
+        components,
+        channels,
+        stats,
+    })
 }

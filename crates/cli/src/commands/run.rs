@@ -5,8 +5,9 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
 
-use rampguard_sim::run_with_inputs;
-use rampguard_sim::{Clock, RunDir, RunDirError, Scenario, write_outputs};
+use rampguard_sim::output::{write_scenario, write_summary};
+use rampguard_sim::run_streamed;
+use rampguard_sim::{Clock, RunDir, RunDirError, Scenario, StreamedRun, StreamedRunError};
 
 use crate::args::{RunArgs, SimulateArgs};
 use crate::commands::{Loaded, load, load_decided, out_dir};
@@ -82,13 +83,10 @@ fn commit(dir: &mut RunDir) -> Result<Vec<String>, Failure> {
     dir.commit().map_err(dir_failure)
 }
 
-/// Runs the scenario (detection on or off) with a progress bar on terminals and writes its
-/// outputs into the staging directory of `dir`; returns the result and the wall time.
-fn simulate_to(
-    loaded: &Loaded,
-    detect: bool,
-    dir: &RunDir,
-) -> Result<(rampguard_sim::RunResult, f64), Failure> {
+/// Runs the scenario (detection on or off) with a progress bar on terminals, its rows streamed
+/// into the staging directory of `dir` as it goes (memory bounded whatever `t_end`), then
+/// writes `summary.json` and `scenario.toml` there; returns the result and the wall time.
+fn simulate_to(loaded: &Loaded, detect: bool, dir: &RunDir) -> Result<(StreamedRun, f64), Failure> {
     let scenario = &loaded.scenario;
     let start = Instant::now();
     let bar = progress_bar(scenario);
@@ -98,25 +96,30 @@ fn simulate_to(
             b.set_position(k as u64);
         }
     };
-    let result = run_with_inputs(scenario, detect, Some(&mut tick));
+    let staging = dir.staging();
+    let io_failure = |e: &dyn std::fmt::Display| {
+        Failure::io(format!(
+            "cannot write the outputs into {}: {e} (the directory is left as it was)",
+            dir.dir().display()
+        ))
+    };
+    let result = run_streamed(scenario, detect, staging, Some(&mut tick));
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let (mut result, inputs) = result?;
+    let mut result = match result {
+        Ok(r) => r,
+        Err(StreamedRunError::Sim(e)) => return Err(e.into()),
+        Err(StreamedRunError::Io(e)) => return Err(io_failure(&e)),
+    };
     result
         .summary
         .defaulted_sections
         .clone_from(&loaded.defaulted);
     let wall = start.elapsed().as_secs_f64();
-    let staging = dir.staging();
-    write_outputs(staging, &result)
-        .and_then(|()| inputs.write_file(&staging.join("inputs.jsonl")))
-        .map_err(|e| {
-            Failure::io(format!(
-                "cannot write the outputs into {}: {e} (the directory is left as it was)",
-                dir.dir().display()
-            ))
-        })?;
+    write_summary(staging, &result.summary)
+        .and_then(|()| write_scenario(staging, &result.scenario))
+        .map_err(|e| io_failure(&e))?;
     for w in &result.summary.warnings {
         print::warn(&format!("warning: {w}"));
     }

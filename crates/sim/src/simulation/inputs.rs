@@ -63,6 +63,35 @@ impl InputsRecorder {
     pub fn fresh_at(&self, i: usize) -> &[bool] {
         &self.fresh[i * self.channels..(i + 1) * self.channels]
     }
+
+    /// Appends the recorded steps as JSON lines of [`InputRecord`]s (keyed by `channels`, the
+    /// header's) to `w`.
+    pub fn write_records(&self, channels: &[String], w: &mut impl Write) -> io::Result<()> {
+        for i in 0..self.len() {
+            let rec = InputRecord {
+                t: self.t[i],
+                sigma: self.sigma[i],
+                u_nominal: self.u_nominal[i],
+                q_s: self.q_s[i],
+                channels,
+                readings: self.readings_at(i),
+                fresh: Some(self.fresh_at(i)),
+            };
+            serde_json::to_writer(&mut *w, &rec).map_err(io::Error::other)?;
+            w.write_all(b"\n")?;
+        }
+        Ok(())
+    }
+
+    /// Forgets the recorded steps (keeping the buffers' capacity), once they were written.
+    pub fn clear(&mut self) {
+        self.t.clear();
+        self.sigma.clear();
+        self.u_nominal.clear();
+        self.q_s.clear();
+        self.readings.clear();
+        self.fresh.clear();
+    }
 }
 
 /// A run's recorded inputs with their header: the contents of `inputs.jsonl`.
@@ -77,22 +106,8 @@ pub struct InputsLog {
 impl InputsLog {
     /// Writes the header and one record per step as JSON lines to `w`.
     pub fn write_jsonl(&self, w: &mut impl Write) -> io::Result<()> {
-        serde_json::to_writer(&mut *w, &self.header).map_err(io::Error::other)?;
-        w.write_all(b"\n")?;
-        let r = &self.inputs;
-        for i in 0..r.len() {
-            let rec = InputRecord {
-                t: r.t[i],
-                sigma: r.sigma[i],
-                u_nominal: r.u_nominal[i],
-                q_s: r.q_s[i],
-                channels: &self.header.channels,
-                readings: r.readings_at(i),
-                fresh: Some(r.fresh_at(i)),
-            };
-            serde_json::to_writer(&mut *w, &rec).map_err(io::Error::other)?;
-            w.write_all(b"\n")?;
-        }
+        write_header(&self.header, w)?;
+        self.inputs.write_records(&self.header.channels, w)?;
         w.flush()
     }
 
@@ -101,4 +116,10 @@ impl InputsLog {
         let mut w = io::BufWriter::new(std::fs::File::create(path)?);
         self.write_jsonl(&mut w)
     }
+}
+
+/// Writes the header line of `inputs.jsonl` to `w`.
+pub fn write_header(header: &InputsHeader, w: &mut impl Write) -> io::Result<()> {
+    serde_json::to_writer(&mut *w, header).map_err(io::Error::other)?;
+    w.write_all(b"\n")
 }

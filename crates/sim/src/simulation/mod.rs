@@ -206,6 +206,11 @@ impl<R: Recorder> Simulation<R> {
         &self.recorder
     }
 
+    /// The recorder, to take out what it holds during a run (a streamed run's rows).
+    pub fn recorder_mut(&mut self) -> &mut R {
+        &mut self.recorder
+    }
+
     /// The plant.
     pub fn plant(&self) -> &ArzPlant {
         &self.plant

@@ -156,6 +156,21 @@ impl RunRecorder {
     /// first loop step with `t + dt/2 >= next`, then `next` moves on by the interval (so the
     /// recorded times are the loop's, within half a step of the grid).
     pub fn new(scenario: &Scenario) -> Self {
+        let n = (scenario.numerics.t_end / scenario.output.dt).min(1e6) as usize + 2;
+        Self {
+            timeseries: Vec::with_capacity(n),
+            ..Self::new_sized(scenario)
+        }
+    }
+
+    /// [`RunRecorder::new`] for a run whose samples are taken out as it goes
+    /// ([`crate::output::RunStream::drain`]): nothing preallocated for the whole run.
+    pub fn streaming(scenario: &Scenario) -> Self {
+        Self::new_sized(scenario)
+    }
+
+    /// The sampling state of `scenario`'s recorder, with empty buffers.
+    fn new_sized(scenario: &Scenario) -> Self {
         let o = &scenario.output;
         let dx = rampguard_model::Grid::with_dx(scenario.segment.length, scenario.numerics.dx).dx;
         Self {
@@ -164,7 +179,7 @@ impl RunRecorder {
             stride: ((o.fields_dx / dx).round() as usize).max(1),
             next_ts: 0.0,
             next_fields: 0.0,
-            timeseries: Vec::with_capacity((scenario.numerics.t_end / o.dt).min(1e6) as usize + 2),
+            timeseries: Vec::new(),
             fields: Vec::new(),
         }
     }

@@ -1,12 +1,22 @@
 //! Writing a run to a directory: `summary.json`, `timeseries.csv`, `fields.csv`, `scenario.toml`.
+//!
+//! Two ways, same bytes: [`write_outputs`] writes a finished in-memory [`RunResult`];
+//! [`RunStream`] appends the rows to the files as the run goes (what `rampguard run` and
+//! `simulate` do, so that memory does not grow with `t_end`). Both format the rows with
+//! [`mod@rows`].
 
-use std::fmt::Write as _;
 use std::io;
 use std::path::Path;
 
 use crate::Scenario;
 use crate::fsio::{DirLock, LockError, Staging, is_bookkeeping};
 use crate::simulation::RunResult;
+
+mod rows;
+mod stream;
+
+pub use rows::{FIELDS_HEADER, fields_csv, timeseries_csv};
+pub use stream::{RunStream, StreamError, StreamStats};
 
 /// Everything `rampguard run` and `simulate` write into a run directory ([`FILES`], the
 /// detector's feed, the figures); what [`RunDir::commit`] replaces.
@@ -203,38 +213,26 @@ pub const FILES: [&str; 4] = [
     "scenario.toml",
 ];
 
-/// A number for CSV: shortest round-trip text; non-finite values (never expected) as empty.
-fn num(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v}")
-    } else {
-        String::new()
-    }
-}
-
 /// Writes the four files of `result` into `dir` (created if needed).
 pub fn write_outputs(dir: &Path, result: &RunResult) -> io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let summary = serde_json::to_string_pretty(&result.summary).map_err(io::Error::other)?;
-    std::fs::write(dir.join("summary.json"), summary + "\n")?;
+    write_summary(dir, &result.summary)?;
 
     std::fs::write(dir.join("timeseries.csv"), timeseries_csv(result))?;
+    std::fs::write(dir.join("fields.csv"), fields_csv(&result.fields))?;
+    write_scenario(dir, &result.scenario)
+}
 
-    let mut f = String::from("t,x,rho,q,v\n");
-    for s in &result.fields {
-        let _ = writeln!(
-            f,
-            "{},{},{},{},{}",
-            num(s.t),
-            num(s.x),
-            num(s.rho),
-            num(s.q),
-            num(s.v)
-        );
-    }
-    std::fs::write(dir.join("fields.csv"), f)?;
+/// Writes `summary.json` into `dir`.
+pub fn write_summary(dir: &Path, summary: &rampguard_schema::Summary) -> io::Result<()> {
+    let text = serde_json::to_string_pretty(summary).map_err(io::Error::other)?;
+    std::fs::write(dir.join("summary.json"), text + "\n")
+}
 
-    let toml = result.scenario.to_toml_string().map_err(io::Error::other)?;
+/// Writes `scenario.toml` (the resolved scenario, with a comment saying how to rerun it) into
+/// `dir`.
+pub fn write_scenario(dir: &Path, scenario: &Scenario) -> io::Result<()> {
+    let toml = scenario.to_toml_string().map_err(io::Error::other)?;
     std::fs::write(
         dir.join("scenario.toml"),
         format!(
@@ -244,53 +242,4 @@ pub fn write_outputs(dir: &Path, result: &RunResult) -> io::Result<()> {
         ),
     )?;
     Ok(())
-}
-
-/// `timeseries.csv`: the loop's signals, then with detection `r, r_stat`, the generator's
-/// components (`zeta_1..zeta_m` for the backstepping bank), `best_detector, alarm`, then one
-/// column per sensor channel (`flow_1000m`, ...: measured values).
-pub fn timeseries_csv(result: &RunResult) -> String {
-    let detect = result.timeseries.iter().any(|s| s.detection.is_some());
-    let mut ts =
-        String::from("t,alpha,sigma,sigma_applied,q_s,u_nominal,u_applied,q_in,y,y_meas,queue");
-    if detect {
-        ts.push_str(",r,r_stat");
-        for c in &result.components {
-            let _ = write!(ts, ",{c}");
-        }
-        ts.push_str(",best_detector,alarm");
-    }
-    for c in &result.channels {
-        let _ = write!(ts, ",{c}");
-    }
-    ts.push('\n');
-    for s in &result.timeseries {
-        let _ = write!(
-            ts,
-            "{},{},{},{},{},{},{},{},{},{},{}",
-            num(s.signals.t),
-            s.signals.alpha,
-            s.signals.sigma,
-            s.signals.sigma_applied,
-            num(s.signals.q_s),
-            num(s.signals.u_nominal),
-            num(s.signals.u_applied),
-            num(s.signals.q_in),
-            num(s.signals.y),
-            num(s.signals.y_meas),
-            num(s.queue)
-        );
-        if let Some(d) = &s.detection {
-            let _ = write!(ts, ",{},{}", num(d.r), num(d.r_stat));
-            for z in &d.zeta {
-                let _ = write!(ts, ",{}", num(*z));
-            }
-            let _ = write!(ts, ",{},{}", d.best_detector, u8::from(d.alarm));
-        }
-        for v in &s.readings {
-            let _ = write!(ts, ",{}", num(*v));
-        }
-        ts.push('\n');
-    }
-    ts
 }

@@ -8,7 +8,8 @@ use crate::output::{RunStream, StreamError, StreamStats};
 use crate::scenario::Scenario;
 use crate::schema::InputsHeader;
 use crate::simulation::{
-    InputsLog, InputsRecorder, Recorder, RunRecorder, RunResult, SimError, Simulation, prepare,
+    InputsLog, InputsRecorder, Prepared, Recorder, RunRecorder, RunResult, SimError, Simulation,
+    prepare,
 };
 
 /// Runs `scenario` with detection after [`prepare()`]; `progress(step, steps)` is called now and
@@ -108,17 +109,18 @@ pub enum StreamedRunError {
 /// [`crate::write_outputs`] and [`InputsLog::write_file`] would write; with detection and an
 /// attack, the nominal twin is stepped along ([`TwinFollower`]) for the measured causal bound.
 /// `summary.json` and `scenario.toml` are left to the caller ([`crate::output::write_summary`],
-/// [`crate::output::write_scenario`]), who may add to the summary.
+/// [`crate::output::write_scenario`]), who may add to the summary. `prepared` is
+/// [`prepare()`]`(scenario)` (the CLI prepares before it opens the directory).
 pub fn run_streamed(
     scenario: &Scenario,
+    prepared: &Prepared,
     detect: bool,
     dir: &std::path::Path,
     progress: Option<&mut dyn FnMut(usize, usize)>,
 ) -> Result<StreamedRun, StreamedRunError> {
-    let prepared = prepare(scenario)?;
     let attacked = scenario.attack.kind != rampguard_attack::AttackKind::None;
     let mut twin = if detect && attacked {
-        Some(TwinFollower::new(scenario, &prepared)?)
+        Some(TwinFollower::new(scenario, prepared)?)
     } else {
         None
     };
@@ -126,7 +128,7 @@ pub fn run_streamed(
         RunRecorder::streaming(scenario),
         (InputsRecorder::default(), LastClean::default()),
     );
-    let mut sim = Simulation::new(scenario, &prepared, detect, rec)?;
+    let mut sim = Simulation::new(scenario, prepared, detect, rec)?;
     let dt = sim.dt();
     let header = InputsHeader::new(&scenario.name, scenario.seed, dt, sim.sensor_columns())
         .with_periods(crate::build::channel_periods(scenario));

@@ -46,7 +46,8 @@ fn check(name: &str, sets: &[&str], detect: bool) {
     write_outputs(&memory, &result).unwrap();
     inputs.write_file(&memory.join("inputs.jsonl")).unwrap();
     let streamed = tmp(&format!("{name}-stream-{detect}"));
-    let s = run_streamed(&sc, detect, &streamed, None).unwrap();
+    let prepared = rampguard_sim::prepare(&sc).unwrap();
+    let s = run_streamed(&sc, &prepared, detect, &streamed, None).unwrap();
     write_summary(&streamed, &s.summary).unwrap();
     write_scenario(&streamed, &s.scenario).unwrap();
     same_files(&memory, &streamed, &what);

@@ -18,8 +18,8 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
     let loaded = load_decided(&a.scenario, a.calibration.as_deref())?;
     let scenario = &loaded.scenario;
     let out = out_dir(a.out.as_deref(), scenario, &a.scenario.scenario, "")?;
-    let mut dir = ready(&out, scenario, a.force)?;
-    let (result, wall) = simulate_to(&loaded, true, &dir)?;
+    let (mut dir, prepared) = ready(&out, scenario, a.force)?;
+    let (result, wall) = simulate_to(&loaded, &prepared, true, &dir)?;
     if !a.no_plots
         && let Err(e) = rampguard_report::render_run(dir.staging())
     {
@@ -35,8 +35,8 @@ pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
     let loaded = load(&a.scenario)?;
     let scenario = &loaded.scenario;
     let out = out_dir(a.out.as_deref(), scenario, &a.scenario.scenario, "")?;
-    let mut dir = ready(&out, scenario, a.force)?;
-    let (result, wall) = simulate_to(&loaded, false, &dir)?;
+    let (mut dir, prepared) = ready(&out, scenario, a.force)?;
+    let (result, wall) = simulate_to(&loaded, &prepared, false, &dir)?;
     let written = commit(&mut dir)?;
     let s = &result.summary;
     let mut o = Out::stdout();
@@ -60,13 +60,17 @@ fn dir_failure(e: RunDirError) -> Failure {
     }
 }
 
-/// `out` readied before any simulation (validation comes first: the scenario was loaded):
+/// `out` readied (and the scenario prepared) before any simulation (validation comes first: the scenario was loaded):
 /// locked (a second writer is exit 2), another scenario's outputs refused without `force`
 /// (exit 2), an unwritable directory exit 3; an earlier run of the same scenario name is
 /// replaced, and a note says how it differed.
-fn ready(out: &Path, scenario: &Scenario, force: bool) -> Result<RunDir, Failure> {
+fn ready(
+    out: &Path,
+    scenario: &Scenario,
+    force: bool,
+) -> Result<(RunDir, rampguard_sim::Prepared), Failure> {
     // every check of the scenario, the gains' stability included (milliseconds), comes first
-    rampguard_sim::prepare(scenario)?;
+    let prepared = rampguard_sim::prepare(scenario)?;
     let dir = RunDir::open(out, scenario, force).map_err(dir_failure)?;
     if let Some(how) = dir.replaces() {
         print::warn(&format!(
@@ -75,7 +79,7 @@ fn ready(out: &Path, scenario: &Scenario, force: bool) -> Result<RunDir, Failure
             scenario.name
         ));
     }
-    Ok(dir)
+    Ok((dir, prepared))
 }
 
 /// Moves the staged outputs into place; the names written.
@@ -86,7 +90,12 @@ fn commit(dir: &mut RunDir) -> Result<Vec<String>, Failure> {
 /// Runs the scenario (detection on or off) with a progress bar on terminals, its rows streamed
 /// into the staging directory of `dir` as it goes (memory bounded whatever `t_end`), then
 /// writes `summary.json` and `scenario.toml` there; returns the result and the wall time.
-fn simulate_to(loaded: &Loaded, detect: bool, dir: &RunDir) -> Result<(StreamedRun, f64), Failure> {
+fn simulate_to(
+    loaded: &Loaded,
+    prepared: &rampguard_sim::Prepared,
+    detect: bool,
+    dir: &RunDir,
+) -> Result<(StreamedRun, f64), Failure> {
     let scenario = &loaded.scenario;
     let start = Instant::now();
     let bar = progress_bar(scenario);
@@ -103,7 +112,7 @@ fn simulate_to(loaded: &Loaded, detect: bool, dir: &RunDir) -> Result<(StreamedR
             dir.dir().display()
         ))
     };
-    let result = run_streamed(scenario, detect, staging, Some(&mut tick));
+    let result = run_streamed(scenario, prepared, detect, staging, Some(&mut tick));
     if let Some(b) = &bar {
         b.finish_and_clear();
     }

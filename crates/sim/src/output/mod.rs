@@ -12,6 +12,7 @@ use crate::Scenario;
 use crate::fsio::{DirLock, LockError, Staging, is_bookkeeping};
 use crate::simulation::RunResult;
 
+pub mod num;
 mod rows;
 mod stream;
 

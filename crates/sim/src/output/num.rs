@@ -8,22 +8,38 @@
 //!   0 < p < n   :  d_1..d_p.d_(p+1)..d_n
 //!   p >= n      :  d_1..d_n00..0       (p - n zeros)
 //! ```
-//! with a `-` for a negative value (`-0` for negative zero). [`ryu`] gives the same shortest
-//! digits (the shortest string that parses back to the value, the nearest one when several
-//! are) in its own layout (`1.0`, `1e-7`, `1.2345e16`); [`push_f64`] takes its digits and exponent
-//! and lays them out as above. The test below checks the two against each other on random bit
-//! patterns, subnormals, integers and extreme exponents, and that the text parses back.
+//! with a `-` for a negative value (`-0` for negative zero). [`zmij`] (a Schubfach formatter,
+//! serde_json's own; issue 23 names it beside `ryu`, which measured 1.6x its instructions here)
+//! gives the same shortest digits (the shortest string that parses back to the value, the
+//! nearest one when several are) in its own layout (`1.0`, `1e-7`, `1e+16`); [`push_f64`] takes
+//! its digits and exponent and lays them out as above (its positional text, `1e-5 <= |v| <
+//! 1e16`, is `{}`'s but for an integer's `.0`, and is copied as is).
+//!
+//! One case differs: a tie. A non-integer `v = M 2^-k` (`M` odd) is exactly `M 5^k 10^-k`, whose
+//! digits end in a 5; when those exact digits are one more than the shortest length `n`, the two
+//! nearest `n`-digit strings are equally near. `{}` takes the one of larger magnitude
+//! (`2^-25 = 2.98023223876953125e-8` is `0.000000029802322387695313`), ryu the even
+//! one (`...312`; zmij's choice is not relied on). [`push_f64`] finds that case exactly (`M 5^k < 10^18` in 128-bit integers) and
+//! writes the larger. The test below checks the result against `{}` on random bit patterns,
+//! subnormals, integers and extreme exponents, and that the text parses back.
 
 /// Appends the text `format!("{v}")` gives for a finite `v` (the caller handles non-finite).
 #[inline]
 pub fn push_f64(out: &mut Vec<u8>, v: f64) {
-    let mut buf = ryu::Buffer::new();
+    let mut buf = zmij::Buffer::new();
     let s = buf.format_finite(v).as_bytes();
+    let candidate = tie_candidate(v);
+    // the common case (1e-5 <= |v| < 1e16, no tie possible): the positional text is `{}`'s
+    // but for an integer's `.0`
+    if candidate.is_none() && !s.contains(&b'e') {
+        out.extend_from_slice(s.strip_suffix(b".0").unwrap_or(s));
+        return;
+    }
     let (neg, s) = match s.split_first() {
         Some((b'-', rest)) => (true, rest),
         _ => (false, s),
     };
-    // ryu's text: mantissa `d[.ddd]` or `ddd.ddd` or `0.000ddd`, then optionally `e[-]xx`
+    // the crate's text: mantissa `d[.ddd]` or `ddd.ddd` or `0.000ddd`, then optionally `e[-]xx`
     let (mant, exp) = match s.iter().position(|&c| c == b'e') {
         Some(i) => (&s[..i], parse_exp(&s[i + 1..])),
         None => (s, 0),
@@ -53,6 +69,24 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
     if neg {
         out.push(b'-');
     }
+    if let Some((exact, k)) = candidate.filter(|&(exact, _)| ties(exact, n - start)) {
+        // the exact digits `exact` (one more than the shortest), times 10^-k: round half up
+        let up = exact / 10 + 1;
+        let mut m = 0usize;
+        let mut x = up;
+        while x > 0 {
+            digits[m] = b'0' + (x % 10) as u8;
+            x /= 10;
+            m += 1;
+        }
+        digits[..m].reverse();
+        n = m;
+        start = 0;
+        p = m as i32 + 1 - k;
+        while n > 0 && digits[n - 1] == b'0' {
+            n -= 1;
+        }
+    }
     let d = &digits[start..n];
     if d.is_empty() {
         out.push(b'0');
@@ -74,11 +108,69 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
     }
 }
 
-/// The exponent of ryu's `e[-]xx` (at most three digits).
+/// `5^k`, `k = 0..=27` (`5^27 < 2^63`).
+const POW5: [u64; 28] = {
+    let mut t = [1u64; 28];
+    let mut i = 1;
+    while i < 28 {
+        t[i] = t[i - 1] * 5;
+        i += 1;
+    }
+    t
+};
+
+/// `10^i`, `i = 0..=18`.
+const POW10: [u64; 19] = {
+    let mut t = [1u64; 19];
+    let mut i = 1;
+    while i < 19 {
+        t[i] = t[i - 1] * 10;
+        i += 1;
+    }
+    t
+};
+
+/// `|v|`'s exact decimal digits as an integer `P = M 5^k` and `k` (`|v| = P 10^-k`), when `v` is
+/// not an integer and `P < 10^18`: the only values whose nearest shortest strings can tie.
+#[inline]
+fn tie_candidate(v: f64) -> Option<(u64, i32)> {
+    let bits = v.to_bits();
+    let frac = bits & ((1u64 << 52) - 1);
+    let ex = ((bits >> 52) & 0x7ff) as i32;
+    let (m, e) = if ex == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1u64 << 52), ex - 1075)
+    };
+    if m == 0 {
+        return None;
+    }
+    let tz = m.trailing_zeros();
+    let (m, e) = (m >> tz, e + tz as i32);
+    // an integer has no tie; for k > 27, M 5^k > 10^18 has more digits than any shortest + 1
+    if e >= 0 || -e > 27 {
+        return None;
+    }
+    let k = -e;
+    let exact = u128::from(m) * u128::from(POW5[k as usize]);
+    u64::try_from(exact)
+        .ok()
+        .filter(|&p| p < POW10[18])
+        .map(|p| (p, k))
+}
+
+/// Whether the exact digits `exact` are one more than the shortest length `n` (a tie).
+#[inline]
+fn ties(exact: u64, n: usize) -> bool {
+    n < 18 && POW10[n] <= exact && exact < POW10[n + 1]
+}
+
+/// The exponent of `e[+-]xx` (at most three digits).
 #[inline]
 fn parse_exp(s: &[u8]) -> i32 {
     let (neg, s) = match s.split_first() {
         Some((b'-', rest)) => (true, rest),
+        Some((b'+', rest)) => (false, rest),
         _ => (false, s),
     };
     let e = s
@@ -149,7 +241,7 @@ mod tests {
             f64::EPSILON,
             5e-324,
             -5e-324,
-            2.2250738585072009e-308,
+            f64::from_bits(0x000f_ffff_ffff_ffff), // the largest subnormal
             0.3,
             2.0f64.powi(53),
             2.0f64.powi(53) + 2.0,

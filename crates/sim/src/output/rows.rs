@@ -2,26 +2,38 @@
 //! formatting for the in-memory writer ([`super::write_outputs`]) and the streaming one
 //! ([`super::RunStream`]), so both write the same bytes.
 
-use std::io::Write as _;
+use rampguard_detect::Hypothesis;
 
 use crate::simulation::{FieldSample, RunResult, Sample};
 
 /// The header row of `fields.csv`.
 pub const FIELDS_HEADER: &str = "t,x,rho,q,v\n";
 
-/// Appends a number: its shortest round-trip text (Rust's `{}` of `f64`: `1`, `0.5`, `1e-7`,
-/// `12345678901234567000`); a non-finite value (never expected) as an empty cell.
+/// Appends a number: its shortest round-trip text, as Rust's `{}` of `f64` writes it (`1`,
+/// `0.5`, `0.0000001`, `12345678901234567000`; through [`super::num::push_f64`]); a non-finite
+/// value (never expected) as an empty cell.
 #[inline]
 pub(crate) fn push_num(out: &mut Vec<u8>, v: f64) {
     if v.is_finite() {
-        let _ = write!(out, "{v}");
+        super::num::push_f64(out, v);
     }
 }
 
-/// Appends an unsigned integer (a mode id).
+/// Appends an unsigned integer (a mode id) in decimal.
 #[inline]
 fn push_u32(out: &mut Vec<u8>, v: u32) {
-    let _ = write!(out, "{v}");
+    let mut digits = [0u8; 10];
+    let mut i = digits.len();
+    let mut v = v;
+    loop {
+        i -= 1;
+        digits[i] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    out.extend_from_slice(&digits[i..]);
 }
 
 /// Appends the header row of `timeseries.csv`: the loop's signals, then with detection
@@ -82,7 +94,12 @@ pub fn timeseries_row(out: &mut Vec<u8>, s: &Sample) {
             out.push(b',');
             push_num(out, *z);
         }
-        let _ = write!(out, ",{},{}", d.best_detector, u8::from(d.alarm));
+        out.push(b',');
+        match d.best_detector {
+            Hypothesis::Mode(m) => push_u32(out, m),
+            Hypothesis::Previous => out.extend_from_slice(b"previous"),
+        }
+        out.extend_from_slice(if d.alarm { b",1" } else { b",0" });
     }
     for v in &s.readings {
         out.push(b',');
@@ -120,4 +137,50 @@ pub fn fields_csv(fields: &[FieldSample]) -> String {
         field_row(&mut out, s);
     }
     String::from_utf8(out).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integers_and_hypotheses_are_written_as_display_writes_them() {
+        for v in [0u32, 1, 9, 10, 99, 100, 12345, u32::MAX] {
+            let mut out = Vec::new();
+            push_u32(&mut out, v);
+            assert_eq!(String::from_utf8(out).unwrap(), v.to_string());
+        }
+        for h in [Hypothesis::Mode(3), Hypothesis::Previous] {
+            let mut s = Sample {
+                signals: crate::simulation::Signals {
+                    t: 0.5,
+                    alpha: 1,
+                    sigma: 2,
+                    sigma_applied: 3,
+                    q_s: 1.0,
+                    u_nominal: -0.25,
+                    u_applied: 1e-7,
+                    q_in: 0.75,
+                    y: 0.84,
+                    y_meas: f64::NAN,
+                },
+                queue: 12.0,
+                readings: vec![0.1, 2.0],
+                detection: None,
+            };
+            s.detection = Some(crate::simulation::DetectionSample {
+                r: 0.3,
+                r_stat: 4.0,
+                zeta: vec![1.5],
+                best_detector: h,
+                alarm: true,
+            });
+            let mut out = Vec::new();
+            timeseries_row(&mut out, &s);
+            assert_eq!(
+                String::from_utf8(out).unwrap(),
+                format!("0.5,1,2,3,1,-0.25,0.0000001,0.75,0.84,,12,0.3,4,1.5,{h},1,0.1,2\n")
+            );
+        }
+    }
 }

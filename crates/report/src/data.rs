@@ -8,6 +8,10 @@ use std::path::{Path, PathBuf};
 
 use crate::ReportError;
 
+/// Columns of `timeseries.csv` that hold text, not numbers (`best_detector`: a mode id or
+/// `previous`); [`Table::read`] skips them.
+pub const TEXT_COLUMNS: &[&str] = &["best_detector"];
+
 /// A numeric CSV table with columns addressed by header name.
 #[derive(Debug, Clone, Default)]
 pub struct Table {
@@ -52,7 +56,8 @@ fn open_csv(
 }
 
 impl Table {
-    /// Reads a CSV file with a header row; every cell must be a number (`NaN`, empty -> NaN).
+    /// Reads a CSV file with a header row; every cell must be a number (`NaN`, empty -> NaN),
+    /// but in the [`TEXT_COLUMNS`], which are left out.
     pub fn read(path: &Path) -> Result<Self, ReportError> {
         let (mut rdr, headers) = open_csv(path)?;
         let csv_err = |e: csv::Error| ReportError::Csv {
@@ -60,10 +65,17 @@ impl Table {
             reason: e.to_string(),
         };
         let mut cols: Vec<Vec<f64>> = vec![Vec::new(); headers.len()];
+        let text: Vec<bool> = headers
+            .iter()
+            .map(|h| TEXT_COLUMNS.contains(&h.as_str()))
+            .collect();
         let mut rows = 0;
         for (i, rec) in rdr.records().enumerate() {
             let rec = rec.map_err(csv_err)?;
             for (j, cell) in rec.iter().enumerate() {
+                if text[j] {
+                    continue;
+                }
                 let v = if cell.is_empty() {
                     f64::NAN
                 } else {
@@ -81,7 +93,14 @@ impl Table {
             }
             rows += 1;
         }
-        let columns = headers.iter().cloned().zip(cols).collect();
+        let columns = headers
+            .iter()
+            .cloned()
+            .zip(cols)
+            .zip(&text)
+            .filter(|(_, t)| !**t)
+            .map(|(c, _)| c)
+            .collect();
         Ok(Self {
             path: path.to_path_buf(),
             headers,
@@ -110,7 +129,7 @@ impl Table {
             .iter()
             .filter_map(|h| {
                 let rest = h.strip_prefix(prefix)?;
-                Some((rest, self.columns[h].as_slice()))
+                Some((rest, self.columns.get(h)?.as_slice()))
             })
             .collect()
     }
@@ -294,5 +313,31 @@ impl TextTable {
                 .map(|r| r.get(j).cloned().unwrap_or_default())
                 .collect(),
         )
+    }
+}
+
+#[cfg(test)]
+mod text_column_tests {
+    use super::*;
+
+    #[test]
+    fn a_timeseries_whose_best_detector_is_previous_is_read() {
+        let p = std::env::temp_dir().join(format!("rampguard-data-{}.csv", std::process::id()));
+        std::fs::write(
+            &p,
+            "t,r,best_detector,alarm\n0,0.5,2,0\n1,0.25,previous,1\n",
+        )
+        .unwrap();
+        let t = Table::read(&p).unwrap();
+        let _ = std::fs::remove_file(&p);
+        assert_eq!(t.rows, 2);
+        assert_eq!(t.col("r"), Some(&[0.5, 0.25][..]));
+        assert_eq!(t.col("alarm"), Some(&[0.0, 1.0][..]));
+        assert!(t.col("best_detector").is_none());
+        // a text cell in a numeric column is still refused, naming row and column
+        std::fs::write(&p, "t,r\n0,previous\n").unwrap();
+        let e = Table::read(&p).unwrap_err().to_string();
+        let _ = std::fs::remove_file(&p);
+        assert!(e.contains("row 2 column `r`"), "{e}");
     }
 }

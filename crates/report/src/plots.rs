@@ -10,7 +10,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::PanelInfo;
-use crate::data::{Field, finite_range};
+use crate::data::{self, Field, finite_range};
 
 /// The font family registered from the embedded DejaVu Sans.
 pub const FONT: &str = "sans-serif";
@@ -818,7 +818,11 @@ pub struct Heatmap<'a> {
     pub markers: Vec<Marker>,
 }
 
-/// Draws a space-time heatmap (time on x, position on y) with a colour bar.
+/// Colours of the heatmap's lookup table.
+const HEAT_LUT: usize = 1024;
+
+/// Draws a space-time heatmap (time on x, position on y) with a colour bar: the nearest sample
+/// of `h.field` per pixel, viridis over the padded value range.
 pub fn draw_heatmap<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     h: &Heatmap<'_>,
@@ -876,17 +880,32 @@ pub fn draw_heatmap<DB: DrawingBackend>(
         (pr_x.end - pr_x.start).max(1),
         (pr_y.end - pr_y.start).max(1),
     );
+    // The nearest sample of each pixel column (time) and row (position), once; the colour
+    // from a lookup table of HEAT_LUT viridis colours (the value quantized to 1/(HEAT_LUT - 1)
+    // of the colour range: below what a PNG's 8-bit channels resolve).
+    let ti: Vec<usize> = (0..pw)
+        .map(|px| data::nearest(&f.t, t0 + (px as f64 + 0.5) / pw as f64 * (t1 - t0)))
+        .collect();
+    let nx = f.x.len();
+    let lut: Vec<RGBColor> = (0..HEAT_LUT)
+        .map(|i| {
+            let u = i as f64 / (HEAT_LUT - 1) as f64;
+            ViridisRGB.get_color_normalized(lo + u * (hi - lo), lo, hi)
+        })
+        .collect();
+    let span = if hi > lo { hi - lo } else { 1.0 };
     for py in 0..ph {
         let x = x1 - (py as f64 + 0.5) / ph as f64 * (x1 - x0);
-        for px in 0..pw {
-            let t = t0 + (px as f64 + 0.5) / pw as f64 * (t1 - t0);
-            let v = f.at(t, x) * h.scale;
+        let j = data::nearest(&f.x, x);
+        for (px, &i) in ti.iter().enumerate() {
+            let v = f.values[i * nx + j] * h.scale;
             let c = if v.is_finite() {
-                ViridisRGB.get_color_normalized(v, lo, hi)
+                let u = ((v - lo) / span).clamp(0.0, 1.0);
+                lut[(u * (HEAT_LUT - 1) as f64).round() as usize]
             } else {
                 RGBColor(160, 160, 160)
             };
-            pa.draw_pixel((px, py), &c).map_err(de)?;
+            pa.draw_pixel((px as i32, py), &c).map_err(de)?;
         }
     }
     // Black halos first, then the coloured lines, so coincident markers all stay visible.

@@ -12,6 +12,23 @@ use crate::ReportError;
 /// `previous`); [`Table::read`] skips them.
 pub const TEXT_COLUMNS: &[&str] = &["best_detector"];
 
+/// Data rows of a CSV file (its lines but the header), counted without parsing; `None` when it
+/// cannot be read (the reader then says why).
+fn count_rows(path: &Path) -> Option<usize> {
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).ok()?;
+    let mut buf = vec![0u8; 1 << 16];
+    let mut lines = 0usize;
+    loop {
+        let n = f.read(&mut buf).ok()?;
+        if n == 0 {
+            break;
+        }
+        lines += buf[..n].iter().filter(|&&c| c == b'\n').count();
+    }
+    Some(lines.saturating_sub(1))
+}
+
 /// A numeric CSV table with columns addressed by header name.
 #[derive(Debug, Clone, Default)]
 pub struct Table {
@@ -59,6 +76,19 @@ impl Table {
     /// Reads a CSV file with a header row; every cell must be a number (`NaN`, empty -> NaN),
     /// but in the [`TEXT_COLUMNS`], which are left out.
     pub fn read(path: &Path) -> Result<Self, ReportError> {
+        Self::read_bounded(path, usize::MAX)
+    }
+
+    /// [`Table::read`] keeping at most about `max_rows` rows of a long file: with `n` data rows
+    /// (counted first), every `ceil(n / max_rows)`-th block of consecutive rows with the same
+    /// first cell (a time `t`: one row of `timeseries.csv`, one time's cells of `fields.csv`),
+    /// starting with the first. A file of at most `max_rows` rows is read whole. (A plain
+    /// decimation: a one-sample spike between kept rows is not drawn.)
+    pub fn read_bounded(path: &Path, max_rows: usize) -> Result<Self, ReportError> {
+        let stride = match count_rows(path) {
+            Some(n) if n > max_rows => n.div_ceil(max_rows.max(1)),
+            _ => 1,
+        };
         let (mut rdr, headers) = open_csv(path)?;
         let csv_err = |e: csv::Error| ReportError::Csv {
             path: path.to_path_buf(),
@@ -70,8 +100,23 @@ impl Table {
             .map(|h| TEXT_COLUMNS.contains(&h.as_str()))
             .collect();
         let mut rows = 0;
+        // the block (first cell) of the row, its index, and whether it is kept
+        let mut block: Option<(String, usize, bool)> = None;
         for (i, rec) in rdr.records().enumerate() {
             let rec = rec.map_err(csv_err)?;
+            if stride > 1 {
+                let first = rec.get(0).unwrap_or("");
+                let b = match block.take() {
+                    Some((cell, k, keep)) if cell == first => (cell, k, keep),
+                    Some((_, k, _)) => (first.to_string(), k + 1, (k + 1).is_multiple_of(stride)),
+                    None => (first.to_string(), 0, true),
+                };
+                let keep = b.2;
+                block = Some(b);
+                if !keep {
+                    continue;
+                }
+            }
             for (j, cell) in rec.iter().enumerate() {
                 if text[j] {
                     continue;
@@ -339,5 +384,27 @@ mod text_column_tests {
         let e = Table::read(&p).unwrap_err().to_string();
         let _ = std::fs::remove_file(&p);
         assert!(e.contains("row 2 column `r`"), "{e}");
+    }
+
+    #[test]
+    fn a_long_file_is_read_by_whole_time_blocks_within_the_bound() {
+        let p = std::env::temp_dir().join(format!("rampguard-long-{}.csv", std::process::id()));
+        let mut text = String::from("t,x,rho\n");
+        for t in 0..100 {
+            for x in 0..3 {
+                text.push_str(&format!("{t},{x},{}\n", t * 10 + x));
+            }
+        }
+        std::fs::write(&p, &text).unwrap();
+        let whole = Table::read(&p).unwrap();
+        let cut = Table::read_bounded(&p, 30).unwrap();
+        let _ = std::fs::remove_file(&p);
+        assert_eq!(whole.rows, 300);
+        // 300 rows, at most 30: every 10th time, all three cells of each
+        assert_eq!(cut.rows, 30);
+        let t = cut.col("t").unwrap();
+        assert_eq!(&t[..6], &[0.0, 0.0, 0.0, 10.0, 10.0, 10.0]);
+        assert_eq!(cut.col("rho").unwrap()[4].to_bits(), 101f64.to_bits());
+        assert!(Table::read_bounded(&p.with_extension("none"), 30).is_err());
     }
 }

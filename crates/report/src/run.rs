@@ -17,6 +17,14 @@ use crate::plots::{
 use crate::statistic::{self, Statistic};
 use crate::{ReportError, html, read_json};
 
+/// Rows of `timeseries.csv` the plots read at most (a long run's rows are decimated,
+/// [`Table::read_bounded`]; a day at `output.dt = 10` s is 8641 rows, read whole).
+pub const MAX_TIMESERIES_ROWS: usize = 20_000;
+
+/// Cells of `fields.csv` the heatmaps read at most (whole times; a day of `day-sensors` is
+/// 28 900 cells, read whole).
+pub const MAX_FIELD_ROWS: usize = 200_000;
+
 /// Everything read from a run directory.
 #[derive(Debug, Clone)]
 pub struct Run {
@@ -34,12 +42,12 @@ pub struct Run {
 /// required, `fields.csv` optional.
 pub fn load(dir: &Path) -> Result<Run, ReportError> {
     let summary: Summary = read_json(&dir.join("summary.json"))?;
-    let ts = Table::read(&dir.join("timeseries.csv"))?;
+    let ts = Table::read_bounded(&dir.join("timeseries.csv"), MAX_TIMESERIES_ROWS)?;
     ts.require("t")?;
     let mut notes = Vec::new();
     let fpath = dir.join("fields.csv");
     let fields = if fpath.exists() {
-        Some(Table::read(&fpath)?)
+        Some(Table::read_bounded(&fpath, MAX_FIELD_ROWS)?)
     } else {
         notes.push("fields.csv not found: space-time heatmaps and outlet spacing skipped".into());
         None

@@ -3,7 +3,7 @@
 //! Two ways, same bytes: [`write_outputs`] writes a finished in-memory [`RunResult`];
 //! [`RunStream`] appends the rows to the files as the run goes (what `rampguard run` and
 //! `simulate` do, so that memory does not grow with `t_end`). Both format the rows with
-//! [`mod@rows`].
+//! the same row functions (`output/rows.rs`: [`timeseries_csv`], [`fields_csv`]).
 
 use std::io;
 use std::path::Path;

@@ -2,7 +2,7 @@
 //! (optionally) `inputs.jsonl` in the (staging) run directory, and [`RunStream::drain`] moves
 //! what the recorders hold into them, so a run keeps at most one drain's worth of rows in
 //! memory, whatever its `t_end`. The bytes are those of [`super::write_outputs`] and
-//! [`crate::simulation::InputsLog::write_file`] (same row formatting, [`super::rows`]).
+//! [`crate::simulation::InputsLog::write_file`] (same row formatting, `output/rows.rs`).
 
 use std::fs::File;
 use std::io::{self, Write};

@@ -5,8 +5,9 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
 
-use rampguard_sim::run_with_inputs;
-use rampguard_sim::{Clock, RunDir, RunDirError, Scenario, write_outputs};
+use rampguard_sim::output::{write_scenario, write_summary};
+use rampguard_sim::run_streamed;
+use rampguard_sim::{Clock, RunDir, RunDirError, Scenario, StreamedRun, StreamedRunError};
 
 use crate::args::{RunArgs, SimulateArgs};
 use crate::commands::{Loaded, load, load_decided, out_dir};
@@ -17,8 +18,8 @@ pub fn run(a: RunArgs) -> Result<(), Failure> {
     let loaded = load_decided(&a.scenario, a.calibration.as_deref())?;
     let scenario = &loaded.scenario;
     let out = out_dir(a.out.as_deref(), scenario, &a.scenario.scenario, "")?;
-    let mut dir = ready(&out, scenario, a.force)?;
-    let (result, wall) = simulate_to(&loaded, true, &dir)?;
+    let (mut dir, prepared) = ready(&out, scenario, a.force)?;
+    let (result, wall) = simulate_to(&loaded, &prepared, true, &dir)?;
     if !a.no_plots
         && let Err(e) = rampguard_report::render_run(dir.staging())
     {
@@ -34,8 +35,8 @@ pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
     let loaded = load(&a.scenario)?;
     let scenario = &loaded.scenario;
     let out = out_dir(a.out.as_deref(), scenario, &a.scenario.scenario, "")?;
-    let mut dir = ready(&out, scenario, a.force)?;
-    let (result, wall) = simulate_to(&loaded, false, &dir)?;
+    let (mut dir, prepared) = ready(&out, scenario, a.force)?;
+    let (result, wall) = simulate_to(&loaded, &prepared, false, &dir)?;
     let written = commit(&mut dir)?;
     let s = &result.summary;
     let mut o = Out::stdout();
@@ -59,13 +60,17 @@ fn dir_failure(e: RunDirError) -> Failure {
     }
 }
 
-/// `out` readied before any simulation (validation comes first: the scenario was loaded):
+/// `out` readied (and the scenario prepared) before any simulation (validation comes first: the scenario was loaded):
 /// locked (a second writer is exit 2), another scenario's outputs refused without `force`
 /// (exit 2), an unwritable directory exit 3; an earlier run of the same scenario name is
 /// replaced, and a note says how it differed.
-fn ready(out: &Path, scenario: &Scenario, force: bool) -> Result<RunDir, Failure> {
+fn ready(
+    out: &Path,
+    scenario: &Scenario,
+    force: bool,
+) -> Result<(RunDir, rampguard_sim::Prepared), Failure> {
     // every check of the scenario, the gains' stability included (milliseconds), comes first
-    rampguard_sim::prepare(scenario)?;
+    let prepared = rampguard_sim::prepare(scenario)?;
     let dir = RunDir::open(out, scenario, force).map_err(dir_failure)?;
     if let Some(how) = dir.replaces() {
         print::warn(&format!(
@@ -74,7 +79,7 @@ fn ready(out: &Path, scenario: &Scenario, force: bool) -> Result<RunDir, Failure
             scenario.name
         ));
     }
-    Ok(dir)
+    Ok((dir, prepared))
 }
 
 /// Moves the staged outputs into place; the names written.
@@ -82,13 +87,15 @@ fn commit(dir: &mut RunDir) -> Result<Vec<String>, Failure> {
     dir.commit().map_err(dir_failure)
 }
 
-/// Runs the scenario (detection on or off) with a progress bar on terminals and writes its
-/// outputs into the staging directory of `dir`; returns the result and the wall time.
+/// Runs the scenario (detection on or off) with a progress bar on terminals, its rows streamed
+/// into the staging directory of `dir` as it goes (memory bounded whatever `t_end`), then
+/// writes `summary.json` and `scenario.toml` there; returns the result and the wall time.
 fn simulate_to(
     loaded: &Loaded,
+    prepared: &rampguard_sim::Prepared,
     detect: bool,
     dir: &RunDir,
-) -> Result<(rampguard_sim::RunResult, f64), Failure> {
+) -> Result<(StreamedRun, f64), Failure> {
     let scenario = &loaded.scenario;
     let start = Instant::now();
     let bar = progress_bar(scenario);
@@ -98,25 +105,30 @@ fn simulate_to(
             b.set_position(k as u64);
         }
     };
-    let result = run_with_inputs(scenario, detect, Some(&mut tick));
+    let staging = dir.staging();
+    let io_failure = |e: &dyn std::fmt::Display| {
+        Failure::io(format!(
+            "cannot write the outputs into {}: {e} (the directory is left as it was)",
+            dir.dir().display()
+        ))
+    };
+    let result = run_streamed(scenario, prepared, detect, staging, Some(&mut tick));
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let (mut result, inputs) = result?;
+    let mut result = match result {
+        Ok(r) => r,
+        Err(StreamedRunError::Sim(e)) => return Err(e.into()),
+        Err(StreamedRunError::Io(e)) => return Err(io_failure(&e)),
+    };
     result
         .summary
         .defaulted_sections
         .clone_from(&loaded.defaulted);
     let wall = start.elapsed().as_secs_f64();
-    let staging = dir.staging();
-    write_outputs(staging, &result)
-        .and_then(|()| inputs.write_file(&staging.join("inputs.jsonl")))
-        .map_err(|e| {
-            Failure::io(format!(
-                "cannot write the outputs into {}: {e} (the directory is left as it was)",
-                dir.dir().display()
-            ))
-        })?;
+    write_summary(staging, &result.summary)
+        .and_then(|()| write_scenario(staging, &result.scenario))
+        .map_err(|e| io_failure(&e))?;
     for w in &result.summary.warnings {
         print::warn(&format!("warning: {w}"));
     }

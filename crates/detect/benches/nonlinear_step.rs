@@ -24,6 +24,7 @@ fn bench_nonlinear(c: &mut Criterion) {
                 v_f: m.v_f,
                 rho_star: m.rho_star,
                 law: RampLaw::negative(k, q),
+                release: None,
             }
         })
         .collect();
@@ -76,6 +77,7 @@ fn bench_nonlinear(c: &mut Criterion) {
                         q_s: 0.96,
                         readings: &readings,
                         fresh: None,
+                        ramp_cap: None,
                     }))
                     .expect("step");
                 black_box(s.r)

@@ -31,6 +31,10 @@ pub struct MonitorSample<'a> {
     /// Which channels delivered a reading at this sample (`None`: all of them). A channel that
     /// did not (a dropout, a `null` in the feed) is not assimilated.
     pub fresh: Option<&'a [bool]>,
+    /// With the physical meter: the most the ramp can release over the step [veh/s] (its queue
+    /// over the step plus its arrivals, from the operator's ramp loops); `None`: the paper's
+    /// meter, or not measured (the release is then taken as unlimited by the queue).
+    pub ramp_cap: Option<f64>,
 }
 
 impl MonitorSample<'_> {

@@ -48,6 +48,7 @@ fn generator_view_equals_the_bank_bit_for_bit() {
                 q_s,
                 readings: &readings,
                 fresh: None,
+                ramp_cap: None,
             })
             .unwrap();
         assert_eq!(a.r.to_bits(), b.r.to_bits(), "r at t = {t}");
@@ -68,6 +69,7 @@ fn generator_view_equals_the_bank_bit_for_bit() {
             q_s: 0.7,
             readings: &[0.7],
             fresh: None,
+            ramp_cap: None,
         },
     );
     assert!(e.is_err());

@@ -40,6 +40,7 @@ fn modes() -> Vec<ModeModel> {
             v_f: V_F[m],
             rho_star: RHO_STAR,
             law: RampLaw::negative(GAINS[m], q_star(m)),
+            release: None,
         })
         .collect()
 }
@@ -183,6 +184,7 @@ impl Run {
                     q_s,
                     readings: &readings,
                     fresh: None,
+                    ramp_cap: None,
                 })
                 .expect("bank step")
                 .clone();
@@ -338,6 +340,7 @@ fn sample<'a>(t: f64, y: f64, readings: &'a [f64]) -> MonitorSample<'a> {
         q_s: q_star(2),
         readings,
         fresh: None,
+        ramp_cap: None,
     }
 }
 
@@ -407,6 +410,7 @@ fn vacuum_and_jam_inputs_never_give_nan() {
             q_s,
             readings: &readings,
             fresh: None,
+            ramp_cap: None,
         };
         let _ = y;
         match b.step(&s) {
@@ -424,6 +428,7 @@ fn vacuum_and_jam_inputs_never_give_nan() {
             q_s: 0.9,
             readings: &[0.9, 0.9],
             fresh: None,
+            ramp_cap: None,
         })
         .unwrap_err();
     assert!(matches!(
@@ -441,6 +446,7 @@ fn vacuum_and_jam_inputs_never_give_nan() {
             q_s: 0.9,
             readings: &[0.9, f64::INFINITY],
             fresh: None,
+            ramp_cap: None,
         })
         .unwrap_err();
     assert!(matches!(
@@ -458,6 +464,7 @@ fn vacuum_and_jam_inputs_never_give_nan() {
             q_s: 0.9,
             readings: &[0.9, 0.9],
             fresh: None,
+            ramp_cap: None,
         })
         .unwrap_err();
     assert!(matches!(e, DetectError::BadInput { field: "sigma", .. }));

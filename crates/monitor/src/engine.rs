@@ -98,6 +98,7 @@ struct Last {
     sigma: u32,
     u_nominal: f64,
     q_s: f64,
+    ramp_cap: Option<f64>,
 }
 
 /// The online monitor of one road, built from what its operator knows.
@@ -517,7 +518,7 @@ impl Monitor {
                 ti,
                 last.sigma,
                 last.u_nominal,
-                last.q_s,
+                (last.q_s, last.ramp_cap),
                 &readings,
                 line,
                 true,
@@ -551,7 +552,7 @@ impl Monitor {
             rec.t,
             rec.sigma,
             rec.u_nominal,
-            rec.q_s,
+            (rec.q_s, rec.ramp_cap),
             &readings,
             line,
             false,
@@ -564,6 +565,7 @@ impl Monitor {
             sigma: rec.sigma,
             u_nominal: rec.u_nominal,
             q_s: rec.q_s,
+            ramp_cap: rec.ramp_cap,
         });
         Ok(d)
     }
@@ -575,14 +577,15 @@ impl Monitor {
         self.next_event = event;
     }
 
-    /// Feeds one sample at time `t` [s] to the detector and the rule.
+    /// Feeds one sample at time `t` [s] to the detector and the rule (`demand`: `q_s` and the
+    /// ramp's cap).
     #[allow(clippy::too_many_arguments)]
     fn feed(
         &mut self,
         t: f64,
         sigma: u32,
         u_nominal: f64,
-        q_s: f64,
+        (q_s, ramp_cap): (f64, Option<f64>),
         readings: &[f64],
         line: u64,
         held: bool,
@@ -608,6 +611,7 @@ impl Monitor {
             q_s,
             readings,
             fresh: Some(&self.fresh),
+            ramp_cap,
         });
         let (r, best, components) = match step {
             Ok(res) => (

@@ -107,6 +107,9 @@ pub struct Record {
     pub u_nominal: f64,
     /// Mainline demand [veh/s].
     pub q_s: f64,
+    /// With the physical meter: the most the ramp can release over the step [veh/s] (the
+    /// optional key `ramp_cap`; `None`: absent).
+    pub ramp_cap: Option<f64>,
     /// Each channel's value, in channel order (`None`: absent or null).
     pub readings: Vec<Option<f64>>,
 }
@@ -251,6 +254,7 @@ impl Parser {
     /// Starts a record.
     pub fn begin(&mut self) {
         self.record.readings.fill(None);
+        self.record.ramp_cap = None;
         self.seen = [false; 4];
         self.seen_channel.fill(false);
     }
@@ -290,6 +294,18 @@ impl Parser {
                 _ => self.record.q_s = v,
             }
             self.seen[i] = true;
+        } else if key == key::RAMP_CAP {
+            if self.record.ramp_cap.is_some() {
+                return Err(bad("is given twice".into()));
+            }
+            self.record.ramp_cap = match value {
+                Scalar::Number(v) if v.is_finite() && v >= 0.0 => Some(v),
+                Scalar::Number(v) => return Err(bad(format!("must be finite and >= 0, is {v}"))),
+                Scalar::Null => None,
+                Scalar::Other(what) => {
+                    return Err(bad(format!("must be a number or null, is {what}")));
+                }
+            };
         } else if let Some(&c) = self.channels.get(key) {
             if self.seen_channel[c] {
                 return Err(bad("is given twice".into()));

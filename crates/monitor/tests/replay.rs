@@ -246,3 +246,62 @@ fn a_feed_with_sensor_periods_carries_nulls_and_the_monitor_raises_the_run_alarm
     assert_eq!(end["refused"], 0);
     assert_eq!(end["resets"], 0);
 }
+
+/// The physical meter: the feed carries what the ramp could release (`ramp_cap`) and the demand
+/// the intended command is added to; the monitor fed it raises the run's alarms bit for bit.
+/// The 4 h of night and morning of `day-sensors` (an empty ramp queue at night, then a queue),
+/// at a low threshold so that there are alarms to compare.
+#[test]
+fn a_physical_meter_feed_carries_the_ramp_cap_and_the_monitor_raises_the_run_alarms() {
+    let sets: Vec<String> = [
+        "numerics.dx=10",
+        "numerics.order=1",
+        "numerics.t_end=23000",
+        "decision.threshold=40",
+        "attack.kind=fdi",
+        "attack.onset_s=22000",
+        "attack.target_mode=1",
+    ]
+    .iter()
+    .map(ToString::to_string)
+    .collect();
+    let sc = Scenario::load_with_overrides("day-sensors", &sets).unwrap();
+    let (alarms, _, text) = run(&sc);
+    assert!(!alarms.is_empty(), "the case raises alarms");
+    let second = text.lines().nth(1).unwrap();
+    assert!(second.contains("\"ramp_cap\":"), "{second}");
+    let mut m = Monitor::new(
+        rampguard_sim::knowledge(&sc).unwrap(),
+        MonitorSettings::default(),
+    )
+    .unwrap();
+    let mut out = Vec::new();
+    assert!(stream::run(&mut m, text.as_bytes(), &mut out, false).unwrap());
+    let (raised, end) = raised(&out);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&raised), bits(&alarms));
+    assert_eq!(end["refused"], 0);
+    // without the cap the monitor expects releases an empty ramp cannot give: other alarms
+    let stripped: String = text
+        .lines()
+        .map(|l| {
+            let mut v: serde_json::Map<String, serde_json::Value> =
+                serde_json::from_str(l).unwrap();
+            v.remove("ramp_cap");
+            serde_json::to_string(&v).unwrap() + "\n"
+        })
+        .collect();
+    let mut m2 = Monitor::new(
+        rampguard_sim::knowledge(&sc).unwrap(),
+        MonitorSettings::default(),
+    )
+    .unwrap();
+    let mut out2 = Vec::new();
+    assert!(stream::run(&mut m2, stripped.as_bytes(), &mut out2, false).unwrap());
+    assert!(
+        m2.alarms().len() > alarms.len(),
+        "{} vs {}",
+        m2.alarms().len(),
+        alarms.len()
+    );
+}

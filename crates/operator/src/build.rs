@@ -2,8 +2,8 @@
 //! model's mode constants, the sensor layout, the meter, the supervisor, the residual generator
 //! of `detector.kind` and the decision rule.
 
-use rampguard_control::{RampMeter, Supervisor};
-use rampguard_detect::nonlinear::{ChannelNoise, ModeModel, RampLaw};
+use rampguard_control::{MeterKind, RampMeter, Supervisor};
+use rampguard_detect::nonlinear::{ChannelNoise, ModeModel, RampLaw, ReleaseLaw};
 use rampguard_detect::{
     Decision, DetectError, DetectorBank, DetectorKind, NonlinearBank, ObserverSettings,
     ResidualGenerator,
@@ -169,6 +169,13 @@ impl Operator {
                     u_min: ctl.u_min,
                     u_max: ctl.u_max,
                 },
+                // the physical meter's release, as the meter computes it (the operator's own
+                // settings: control.ramp_share, ramp_min, ramp_max)
+                release: (ctl.meter == MeterKind::Physical).then_some(ReleaseLaw {
+                    r_star: ctl.ramp_share * c.q_star,
+                    r_min: ctl.ramp_min,
+                    r_max: ctl.ramp_max,
+                }),
             })
             .collect();
         let noise: Vec<ChannelNoise> = self

@@ -32,6 +32,8 @@ pub mod key {
     pub const U_NOMINAL: &str = "u_nominal";
     /// Mainline demand [veh/s].
     pub const Q_S: &str = "q_s";
+    /// With the physical meter: the most the ramp can release over the step [veh/s].
+    pub const RAMP_CAP: &str = "ramp_cap";
     /// The key whose presence makes a line a header.
     pub const HEADER: &str = "rampguard";
 }
@@ -93,8 +95,11 @@ pub struct InputRecord<'a> {
     pub sigma: u32,
     /// The command the supervisor expects the meter to apply [veh/s].
     pub u_nominal: f64,
-    /// Mainline demand [veh/s].
+    /// Mainline demand [veh/s] (with the physical meter plus the intended mode's `r*`).
     pub q_s: f64,
+    /// With the physical meter: the most the ramp can release over the step, from the
+    /// operator's ramp loops [veh/s] (written as `ramp_cap` only when present).
+    pub ramp_cap: Option<f64>,
     /// The sensor channels' names (keys), in channel order.
     pub channels: &'a [String],
     /// Their measured values, in the same order.
@@ -112,6 +117,9 @@ impl Serialize for InputRecord<'_> {
         m.serialize_entry(key::SIGMA, &self.sigma)?;
         m.serialize_entry(key::U_NOMINAL, &self.u_nominal)?;
         m.serialize_entry(key::Q_S, &self.q_s)?;
+        if let Some(c) = self.ramp_cap {
+            m.serialize_entry(key::RAMP_CAP, &c)?;
+        }
         for (c, (name, value)) in self.channels.iter().zip(self.readings).enumerate() {
             if self.fresh.is_none_or(|f| f.get(c).copied().unwrap_or(true)) {
                 m.serialize_entry(name, value)?;

@@ -325,6 +325,7 @@ impl ExternalPlantLoop {
                     q_s,
                     readings: &self.readings,
                     fresh: Some(&self.fresh),
+                    ramp_cap: None,
                 },
                 before_switch,
                 sigma_applied,
@@ -337,6 +338,7 @@ impl ExternalPlantLoop {
         rec.sigma.push(sigma);
         rec.u_nominal.push(out.u_nominal);
         rec.q_s.push(q_s);
+        rec.ramp_cap.push(None);
         rec.readings.extend_from_slice(&self.readings);
         rec.fresh.extend_from_slice(&self.fresh);
         // the time series, every output.dt (as a run's recorder samples it)

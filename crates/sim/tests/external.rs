@@ -173,6 +173,7 @@ fn recorded_inputs_replayed_into_a_fresh_detector_give_the_run_alarms() {
                 q_s: inputs.q_s[i],
                 readings: inputs.readings_at(i),
                 fresh: None,
+                ramp_cap: None,
             })
             .unwrap()
             .r;

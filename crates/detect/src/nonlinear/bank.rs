@@ -426,6 +426,11 @@ impl NonlinearBank {
         if !s.q_s.is_finite() {
             return bad("q_s", s.q_s);
         }
+        if let Some(c) = s.ramp_cap
+            && !(c.is_finite() && c >= 0.0)
+        {
+            return bad("ramp_cap", c);
+        }
         if let Some(&v) = s.readings.iter().find(|v| !v.is_finite()) {
             return bad("readings", v);
         }
@@ -458,6 +463,19 @@ impl NonlinearBank {
             .law
             .invert(s.u_intended)
             .unwrap_or(self.last_outflow)
+    }
+
+    /// The inlet demand of a sample under mode `m`'s law with command `u`, the supervisor
+    /// intending mode `sigma`:
+    /// - the paper's meter: `max(0, q_s + u)`;
+    /// - the physical meter: the mainline `q_s - r*_sigma` (a physical meter's sample carries
+    ///   `q_s + r*_sigma`, what the backstepping bank adds `U` to) plus the release
+    ///   `min(clip(r*_m + u, r_min, r_max), cap)` ([`super::law::ReleaseLaw`]).
+    fn demand(&self, m: usize, sigma: usize, u: f64, s: &MonitorSample<'_>) -> f64 {
+        match (&self.modes[m].release, &self.modes[sigma].release) {
+            (Some(rm), Some(rs)) => (s.q_s - rs.r_star).max(0.0) + rm.release(u, s.ramp_cap),
+            _ => (s.q_s + u).max(0.0),
+        }
     }
 
     /// Takes one sample; see [`ResidualGenerator::step`].
@@ -508,14 +526,15 @@ impl NonlinearBank {
             self.sigma = sigma;
         }
         let y = self.y_meas(s);
-        self.acc.demand_intended += (s.q_s + s.u_intended).max(0.0);
-        for (m, d) in self.acc.demand_law.iter_mut().enumerate() {
-            let u = if m == sigma {
-                s.u_intended
+        let intended = self.demand(sigma, sigma, s.u_intended, s);
+        self.acc.demand_intended += intended;
+        for m in 0..self.acc.demand_law.len() {
+            let d = if m == sigma {
+                intended
             } else {
-                self.modes[m].law.u(y)
+                self.demand(m, sigma, self.modes[m].law.u(y), s)
             };
-            *d += (s.q_s + u).max(0.0);
+            self.acc.demand_law[m] += d;
         }
         self.acc.demands += 1;
         Ok(&self.residuals)

@@ -61,6 +61,29 @@ impl RampLaw {
     }
 }
 
+/// The physical meter's release under one mode's law (`control.meter = "physical"`): the meter
+/// releases `r = clip(r*_m + U, r_min, r_max)` from the ramp queue, and never more than the
+/// ramp holds, `r <= cap` (its queue over the step plus its arrivals, as the operator's ramp
+/// loops measure them).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReleaseLaw {
+    /// The mode's equilibrium ramp release `r*_m` [veh/s].
+    pub r_star: f64,
+    /// The meter's lowest release [veh/s].
+    pub r_min: f64,
+    /// The meter's highest release [veh/s].
+    pub r_max: f64,
+}
+
+impl ReleaseLaw {
+    /// `min(clip(r* + u, r_min, r_max), cap)`, at least 0 (`cap = None`: not measured).
+    pub fn release(&self, u: f64, cap: Option<f64>) -> f64 {
+        let r = (self.r_star + u).max(self.r_min).min(self.r_max);
+        cap.map_or(r, |c| r.min(c)).max(0.0)
+    }
+}
+
 /// One admissible mode as the monitor knows it: nominal constants (not the plant's drawn
 /// offsets) and the ramp law of its meter mode.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -74,6 +97,10 @@ pub struct ModeModel {
     pub rho_star: f64,
     /// The mode's ramp law.
     pub law: RampLaw,
+    /// With the physical meter, the release it gives (`None`: the paper's meter, the inflow is
+    /// `q_s + U`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub release: Option<ReleaseLaw>,
 }
 
 impl ModeModel {
@@ -111,6 +138,20 @@ impl ModeModel {
         {
             return bad("modes.law.u_min", lo, "must be <= u_max");
         }
+        if let Some(r) = &self.release {
+            for (field, v) in [
+                ("modes.release.r_star", r.r_star),
+                ("modes.release.r_min", r.r_min),
+                ("modes.release.r_max", r.r_max),
+            ] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return bad(field, v, "must be finite and >= 0");
+                }
+            }
+            if r.r_min > r.r_max {
+                return bad("modes.release.r_min", r.r_min, "must be <= r_max");
+            }
+        }
         Ok(())
     }
 }
@@ -118,6 +159,23 @@ impl ModeModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Hand-computed: r* = 0.2, bounds [0.05, 0.25].
+    #[test]
+    fn release_is_clipped_by_the_bounds_and_the_ramp() {
+        let r = ReleaseLaw {
+            r_star: 0.2,
+            r_min: 0.05,
+            r_max: 0.25,
+        };
+        assert!((r.release(0.03, None) - 0.23).abs() < 1e-15);
+        assert!((r.release(1.05, None) - 0.25).abs() < 1e-15);
+        assert!((r.release(-1.0, None) - 0.05).abs() < 1e-15);
+        // an empty ramp with 0.02 veh/s arriving releases the arrivals, whatever the command
+        assert!((r.release(1.05, Some(0.02)) - 0.02).abs() < 1e-15);
+        assert!((r.release(-1.0, Some(0.02)) - 0.02).abs() < 1e-15);
+        assert!(r.release(0.0, Some(0.0)).abs() < 1e-15);
+    }
 
     #[test]
     fn law_and_inverse() {

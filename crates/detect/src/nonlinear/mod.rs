@@ -6,7 +6,8 @@
 //! on it applies the law `U_m` of a mode `m != sigma` (an FDI to `m`, or anything that delivers
 //! `m`). `H_prev`: from the supervisor's switch `t_sw` (whose time the monitor sees) it still
 //! applies the previous mode's law (a blocked switch, DoS). Under a hypothesis with law `m` the
-//! inlet demand of a sample is `d_m = max(0, q_s + U_m(y_meas))` ([`RampLaw`]); `y_meas` is the
+//! inlet demand of a sample is `d_m = max(0, q_s + U_m(y_meas))` ([`RampLaw`]; with the physical
+//! meter, the mainline plus the release [`ReleaseLaw`] gives, capped by what the ramp holds); `y_meas` is the
 //! outlet-flow reading, or, without one, the intended law inverted from `U_sigma`.
 //!
 //! **Estimators.** Every estimator is an [`rampguard_model::ArzPlant`] on its own grid
@@ -86,6 +87,6 @@ mod settings;
 pub mod tracker;
 
 pub use bank::{Diagnostics, Family, NonlinearBank};
-pub use law::{ModeModel, RampLaw};
+pub use law::{ModeModel, RampLaw, ReleaseLaw};
 pub use observe::{ChannelNoise, NoiseKind, ObservationMap};
 pub use settings::NonlinearSettings;

@@ -19,8 +19,10 @@ pub struct InputsRecorder {
     pub sigma: Vec<u32>,
     /// The command it expects the meter to apply [veh/s].
     pub u_nominal: Vec<f64>,
-    /// Mainline demand [veh/s].
+    /// The demand the detectors were fed as `q_s` [veh/s].
     pub q_s: Vec<f64>,
+    /// The ramp's cap the detectors were told (physical meter only).
+    pub ramp_cap: Vec<Option<f64>>,
     /// The measured readings, step after step (`channels` values per step).
     pub readings: Vec<f64>,
     /// Whether each reading was delivered (`channels` per step; false: written as `null`).
@@ -36,7 +38,8 @@ impl Recorder for InputsRecorder {
         self.t.push(g.t);
         self.sigma.push(g.sigma);
         self.u_nominal.push(g.u_nominal);
-        self.q_s.push(g.q_s);
+        self.q_s.push(s.q_s_fed);
+        self.ramp_cap.push(s.ramp_cap);
         self.channels = s.readings.len();
         self.readings.extend_from_slice(s.readings);
         self.fresh.extend_from_slice(s.fresh);
@@ -73,6 +76,7 @@ impl InputsRecorder {
                 sigma: self.sigma[i],
                 u_nominal: self.u_nominal[i],
                 q_s: self.q_s[i],
+                ramp_cap: self.ramp_cap[i],
                 channels,
                 readings: self.readings_at(i),
                 fresh: Some(self.fresh_at(i)),
@@ -89,6 +93,7 @@ impl InputsRecorder {
         self.sigma.clear();
         self.u_nominal.clear();
         self.q_s.clear();
+        self.ramp_cap.clear();
         self.readings.clear();
         self.fresh.clear();
     }

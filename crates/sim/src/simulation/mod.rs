@@ -257,13 +257,19 @@ impl<R: Recorder> Simulation<R> {
         };
         let (sigma_applied, mut out) = self.command(t, sigma, y_meas, q_s);
         // the physical meter: U sets the ramp's release; the monitor expects q_s + r* + U
-        let (release, q_s_monitor) = match &self.ramp {
+        // and the operator's ramp loops (entrance and passage counts) tell the monitor what the
+        // ramp holds: its queue over the step plus its arrivals
+        let (release, q_s_monitor, ramp_cap) = match &self.ramp {
             Some(rq) => {
                 let r = rq.release(mode_index(sigma_applied), out.u_applied, arrivals, dt);
                 out.q_demand = q_s + r;
-                (r, q_s + rq.r_star(mode_index(sigma)))
+                (
+                    r,
+                    q_s + rq.r_star(mode_index(sigma)),
+                    Some(rq.cap(arrivals, dt)),
+                )
             }
-            None => (0.0, q_s),
+            None => (0.0, q_s, None),
         };
         // detection: what the monitor knows, nothing else
         let before_switch = self.supervisor.switches().last().map_or(sigma, |s| s.from);
@@ -276,6 +282,7 @@ impl<R: Recorder> Simulation<R> {
                     q_s: q_s_monitor,
                     readings: self.sensors.measured(),
                     fresh: Some(self.sensors.fresh()),
+                    ramp_cap,
                 },
                 before_switch,
                 sigma_applied,
@@ -316,6 +323,8 @@ impl<R: Recorder> Simulation<R> {
             clean: self.sensors.clean(),
             fresh: self.sensors.fresh(),
             detection,
+            q_s_fed: q_s_monitor,
+            ramp_cap,
             plant: &self.plant,
         });
         self.k += 1;

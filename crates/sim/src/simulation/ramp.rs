@@ -78,6 +78,11 @@ impl RampQueue {
         }
     }
 
+    /// The most the ramp can release over the next `dt` with arrivals `a`: `R/dt + a` [veh/s].
+    pub fn cap(&self, a: f64, dt: f64) -> f64 {
+        self.queue / dt + a
+    }
+
     /// `r*` of mode index `i` [veh/s].
     pub fn r_star(&self, i: usize) -> f64 {
         self.r_star[i]

@@ -76,6 +76,12 @@ pub struct StepView<'a> {
     pub fresh: &'a [bool],
     /// Detector outputs (runs with detection).
     pub detection: Option<DetectionView<'a>>,
+    /// The demand the detectors were fed as `q_s` (the mainline's; with the physical meter
+    /// plus `r*_sigma`, what the intended command is added to) [veh/s].
+    pub q_s_fed: f64,
+    /// With the physical meter, the most the ramp could release over the step, as the
+    /// detectors were told [veh/s].
+    pub ramp_cap: Option<f64>,
     /// The plant at `t_k` (before the step to `t_{k+1}`).
     pub plant: &'a ArzPlant,
 }

@@ -5,77 +5,16 @@
 //! The plant here is driven inline (proportional laws, a meter that may be attacked, a 40 s
 //! supervisor delay); the detect crate cannot see the control crate.
 
-use rampguard_detect::nonlinear::{ChannelNoise, Family, ModeModel, NonlinearSettings, RampLaw};
+use rampguard_detect::nonlinear::{ChannelNoise, Family, NonlinearSettings};
 use rampguard_detect::{DetectError, MonitorSample, NonlinearBank, ResidualGenerator};
-use rampguard_model::{
-    ArzPlant, FundamentalDiagram, Grid, Order, Quantity, Segment, SensorLayout, SensorSettings,
-    StepSettings,
-};
+use rampguard_model::{ArzPlant, FundamentalDiagram, Order, SensorLayout, StepSettings};
 
-const L: f64 = 1000.0;
-const RHO_M: f64 = 0.16;
-const RHO_STAR: f64 = 0.12;
-const V_F: [f64; 3] = [24.0, 28.0, 32.0];
-const GAINS: [f64; 3] = [1.8, 1.64, 1.24];
-const DELAY: f64 = 40.0;
+mod common;
+use common::*;
 
-fn segment() -> Segment {
-    Segment {
-        length: L,
-        rho_max: RHO_M,
-        gamma: 1.0,
-        tau: 60.0,
-    }
-}
-fn q_star(m: usize) -> f64 {
-    RHO_STAR * V_F[m] * (1.0 - RHO_STAR / RHO_M)
-}
-fn law(m: usize, y: f64) -> f64 {
-    -GAINS[m] * (y - q_star(m))
-}
-fn modes() -> Vec<ModeModel> {
-    (0..3)
-        .map(|m| ModeModel {
-            id: m as u32 + 1,
-            v_f: V_F[m],
-            rho_star: RHO_STAR,
-            law: RampLaw::negative(GAINS[m], q_star(m)),
-            release: None,
-        })
-        .collect()
-}
-fn flow(x: f64) -> SensorSettings {
-    SensorSettings {
-        position_m: x,
-        measures: vec![Quantity::Flow],
-        noise_level: None,
-        fault: None,
-    }
-}
-fn plant_grid() -> Grid {
-    Grid::with_dx(L, 5.0)
-}
-fn layout(sensors: &[SensorSettings]) -> SensorLayout {
-    SensorLayout::new(sensors, plant_grid())
-}
 /// A bank told that every channel has 2 % uniform noise: for runs whose readings carry it.
 fn bank(lay: &SensorLayout, dt: f64) -> NonlinearBank {
     bank_stating(lay, dt, 0.02)
-}
-/// A bank told the readings' noise is `level` (0 for the noise-free runs: a noise-free reading
-/// that a bank was told is noisy repeats exactly, which its health tests call stuck).
-fn bank_stating(lay: &SensorLayout, dt: f64, level: f64) -> NonlinearBank {
-    let noise = vec![ChannelNoise::uniform(level); lay.len()];
-    NonlinearBank::new(
-        segment(),
-        &modes(),
-        lay,
-        &noise,
-        DELAY,
-        dt,
-        NonlinearSettings::default(),
-    )
-    .expect("bank")
 }
 
 /// A deterministic noise sequence in [-1, 1] (xorshift), so the tests need no RNG crate.

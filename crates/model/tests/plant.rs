@@ -677,3 +677,47 @@ fn queue_draining_into_free_flow_runs_through() {
         );
     }
 }
+
+/// `clone_from` (the detector's recycled snapshots and forks) is a copy: a plant of another
+/// grid and state copied into, then stepped, stays bit-identical to a fresh clone stepped alike,
+/// for every method; and it reuses the destination's buffers when the grids match.
+#[test]
+fn clone_from_is_a_bit_identical_copy() {
+    for order in METHODS {
+        let mut src = perturbed_plant(order, 200, 0.05);
+        for _ in 0..50 {
+            src.step(0.9, None).unwrap();
+        }
+        // a destination of another size and state, and one of the same grid
+        for n in [37, 200] {
+            let mut dst = perturbed_plant(Method::Hancock, n, 0.2);
+            dst.step(0.3, None).unwrap();
+            let ptr = dst.rho().as_ptr();
+            dst.clone_from(&src);
+            if n == 200 {
+                assert_eq!(
+                    dst.rho().as_ptr(),
+                    ptr,
+                    "{order:?}: the buffer was reallocated"
+                );
+            }
+            let mut fresh = src.clone();
+            for k in 0..100 {
+                let d = 0.8 + 0.002 * k as f64;
+                dst.step(d, None).unwrap();
+                fresh.step(d, None).unwrap();
+            }
+            let bits = |p: &ArzPlant| {
+                (p.rho().iter().chain(p.momentum().iter()))
+                    .map(|x| x.to_bits())
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&dst), bits(&fresh), "{order:?}, from {n} cells");
+            assert_eq!(
+                dst.vehicles_accounted().to_bits(),
+                fresh.vehicles_accounted().to_bits()
+            );
+            assert_eq!(dst.queue().to_bits(), fresh.queue().to_bits());
+        }
+    }
+}

@@ -15,6 +15,7 @@ use rampguard_model::{ArzPlant, Grid, Segment, SensorLayout, StepSettings, relax
 use crate::generator::{MonitorSample, ResidualGenerator, Residuals};
 use crate::nonlinear::faults::SensorHealth;
 use crate::nonlinear::observe::{ChannelNoise, ObservationMap};
+use crate::nonlinear::pool::Pool;
 use crate::nonlinear::tracker::{CopyFactory, Tracker};
 use crate::nonlinear::{ModeModel, NonlinearSettings};
 use crate::{DetectError, Hypothesis};
@@ -159,6 +160,12 @@ pub struct NonlinearBank {
     log: VecDeque<Block>,
     last_outflow: f64,
     // scratch
+    /// dropped trackers (snapshots), plants (forks) and blocks, reused
+    spare_trackers: Pool<Tracker>,
+    spare_plants: Pool<ArzPlant>,
+    spare_blocks: Pool<Block>,
+    scores: Vec<f64>,
+    best_llr: Vec<f64>,
     pred: Vec<f64>,
     pred_main: Vec<f64>,
     pred_fork: Vec<f64>,
@@ -316,6 +323,11 @@ impl NonlinearBank {
             forks: Vec::new(),
             snapshots: VecDeque::new(),
             log: VecDeque::new(),
+            spare_trackers: Pool::default(),
+            spare_plants: Pool::default(),
+            spare_blocks: Pool::default(),
+            scores: Vec::new(),
+            best_llr: Vec::new(),
             last_outflow: 0.0,
             pred: vec![0.0; g * channels],
             pred_main: vec![0.0; nv * channels],
@@ -544,28 +556,38 @@ impl NonlinearBank {
         let a = &mut self.acc;
         let inv_d = 1.0 / a.demands as f64;
         let z_prev = &self.z_prev;
-        let block = Block {
-            index: self.block,
-            t_start: a.t_start,
-            t_end,
-            sigma_start: a.sigma_start,
-            demand_intended: a.demand_intended * inv_d,
-            demand_law: a.demand_law.iter().map(|d| d * inv_d).collect(),
-            z: a.z
-                .iter()
-                .zip(&a.counts)
-                .enumerate()
-                .map(|(c, (z, &n))| {
-                    if n > 0 {
-                        z * (1.0 / n as f64)
-                    } else {
-                        z_prev.get(c).copied().unwrap_or(0.0)
-                    }
-                })
-                .collect(),
-            counts: a.counts.clone(),
-            switch: a.switch.take(),
-        };
+        let mut block = self.spare_blocks.take().unwrap_or_else(|| Block {
+            index: 0,
+            t_start: 0.0,
+            t_end: 0.0,
+            sigma_start: 0,
+            demand_intended: 0.0,
+            demand_law: Vec::new(),
+            z: Vec::new(),
+            counts: Vec::new(),
+            switch: None,
+        });
+        block.index = self.block;
+        block.t_start = a.t_start;
+        block.t_end = t_end;
+        block.sigma_start = a.sigma_start;
+        block.demand_intended = a.demand_intended * inv_d;
+        block.demand_law.clear();
+        block
+            .demand_law
+            .extend(a.demand_law.iter().map(|d| d * inv_d));
+        block.z.clear();
+        block
+            .z
+            .extend(a.z.iter().zip(&a.counts).enumerate().map(|(c, (z, &n))| {
+                if n > 0 {
+                    z * (1.0 / n as f64)
+                } else {
+                    z_prev.get(c).copied().unwrap_or(0.0)
+                }
+            }));
+        block.counts.clone_from(&a.counts);
+        block.switch = a.switch.take();
         a.t_start = t_end;
         a.demands = 0;
         a.readings = 0;
@@ -574,8 +596,11 @@ impl NonlinearBank {
         a.z.iter_mut().for_each(|z| *z = 0.0);
         a.counts.iter_mut().for_each(|n| *n = 0);
         self.block += 1;
-        self.log.push_back(block.clone());
-        self.process(&block, false)?;
+        // processed before it is logged (the snapshot's pruning inside may then keep one block
+        // too many, which the replay's index filter ignores): no copy
+        let done = self.process(&block, false);
+        self.log.push_back(block);
+        done?;
         self.statistic();
         if self.settings.health.enabled {
             self.isolate(t_end);
@@ -597,12 +622,11 @@ impl NonlinearBank {
             let rho_out = self.modes[self.tracker.mode].rho_star;
             let tr = &mut self.tracker;
             for (k, c) in tr.main.iter_mut().enumerate() {
-                let mut p = plant.clone();
-                p.set_free_flow_speed(tr.main_v_f + tr.offsets[k], rho_out);
-                *c = p;
+                c.clone_from(&plant);
+                c.set_free_flow_speed(tr.main_v_f + tr.offsets[k], rho_out);
             }
         }
-        self.forks.clear();
+        self.drop_forks(|_| true);
         self.statistic();
     }
 
@@ -620,28 +644,38 @@ impl NonlinearBank {
         &self.health.isolated
     }
 
+    /// Drops the forks `drop` selects (their plants kept for reuse), the others in order.
+    fn drop_forks(&mut self, drop: impl FnMut(&Fork) -> bool) {
+        let mut drop = drop;
+        for f in self.forks.extract_if(.., |f| drop(f)) {
+            self.spare_plants.put(f.plant);
+        }
+    }
+
     fn snapshot(&mut self, block: u64, t: f64) {
-        self.snapshots.push_back(Snapshot {
-            block,
-            t,
-            tracker: self.tracker.clone(),
-        });
+        let tracker = self.spare_trackers.copy_of(&self.tracker);
+        self.snapshots.push_back(Snapshot { block, t, tracker });
         // keep the newest snapshot at or before t - delay - one period, and all later ones
         let keep_after = t - self.identification_delay - self.settings.snapshot_every_s;
         while self.snapshots.len() > 1 && self.snapshots[1].t <= keep_after {
-            self.snapshots.pop_front();
+            if let Some(s) = self.snapshots.pop_front() {
+                self.spare_trackers.put(s.tracker);
+            }
         }
         let oldest = self.snapshots[0].block;
         while self.log.front().is_some_and(|b| b.index < oldest) {
-            self.log.pop_front();
+            if let Some(b) = self.log.pop_front() {
+                self.spare_blocks.put(b);
+            }
         }
     }
 
     /// A fork of law `law`: a clone of the selected main filter.
     fn spawn(&mut self, family: Family, law: usize, t: f64) {
         let k = self.tracker.best;
+        let plant = self.spare_plants.copy_of(&self.tracker.main[k]);
         self.forks.push(Fork {
-            plant: self.tracker.main[k].clone(),
+            plant,
             offset: self.tracker.offsets[k],
             family,
             law,
@@ -664,14 +698,18 @@ impl NonlinearBank {
             self.tracker.change_mode(&self.factory, &self.modes, sw.to);
             return Ok(());
         };
-        self.snapshots.truncate(i + 1);
-        let snap = self.snapshots[i].clone();
-        self.tracker = snap.tracker;
-        self.forks.clear();
+        while self.snapshots.len() > i + 1 {
+            if let Some(s) = self.snapshots.pop_back() {
+                self.spare_trackers.put(s.tracker);
+            }
+        }
+        let snap_block = self.snapshots[i].block;
+        self.tracker.clone_from(&self.snapshots[i].tracker);
+        self.drop_forks(|_| true);
         let blocks: Vec<Block> = self
             .log
             .iter()
-            .filter(|b| b.index >= snap.block && b.index < current)
+            .filter(|b| b.index >= snap_block && b.index < current)
             .cloned()
             .collect();
         let mut changed = false;
@@ -725,7 +763,7 @@ impl NonlinearBank {
         self.health.set_block(&b.counts);
         self.obs.set_active(&self.health.block_active);
         if let Some(sw) = b.switch {
-            self.forks.retain(|f| f.family != Family::Previous);
+            self.drop_forks(|f| f.family == Family::Previous);
             self.spawn(Family::Previous, sw.from, b.t_start);
         }
         if b.index.is_multiple_of(self.fork_every) {
@@ -800,7 +838,9 @@ impl NonlinearBank {
                 .map(|c| huber((z[c] - pred[c]) * inv_var[c].sqrt(), k))
                 .sum()
         };
-        let mut scores = vec![0.0; nv];
+        let mut scores = std::mem::take(&mut self.scores);
+        scores.clear();
+        scores.resize(nv, 0.0);
         for (kk, sc) in scores.iter_mut().enumerate() {
             *sc = score(
                 &self.pred_main[kk * channels..(kk + 1) * channels],
@@ -839,7 +879,8 @@ impl NonlinearBank {
                     .nudge(&mut fork.plant, &self.pred_fork, &b.z, gain, cap);
                 f += 1;
             } else {
-                self.forks.swap_remove(f);
+                let dead = self.forks.swap_remove(f);
+                self.spare_plants.put(dead.plant);
                 self.diag.fork_failures += 1;
             }
         }
@@ -864,6 +905,7 @@ impl NonlinearBank {
         let forget = (-dt_b / self.settings.select_memory_s).exp();
         self.tracker
             .score(&scores, forget, self.settings.select_margin);
+        self.scores = scores;
         for (kk, copy) in self.tracker.main.iter_mut().enumerate() {
             let row = &self.pred_main[kk * channels..(kk + 1) * channels];
             self.obs.nudge(copy, row, &b.z, gain, cap);
@@ -880,8 +922,8 @@ impl NonlinearBank {
         }
         // pruning
         let (refute, max_age) = (self.settings.refute, self.settings.fork_max_age_s);
-        self.forks
-            .retain(|f| f.llr > -refute && b.t_end - f.start_s <= max_age + 1e-9);
+        let t_end = b.t_end;
+        self.drop_forks(|f| !(f.llr > -refute && t_end - f.start_s <= max_age + 1e-9));
         self.last_outflow = self.tracker.selected().outflow();
         let next = b.index + 1;
         if next.is_multiple_of(self.snapshot_every) {
@@ -961,7 +1003,9 @@ impl NonlinearBank {
         let comps = &mut self.residuals.components;
         comps.iter_mut().for_each(|c| *c = 0.0);
         self.diag.change_time.iter_mut().for_each(|c| *c = None);
-        let mut best_llr = vec![f64::NEG_INFINITY; m + 1];
+        let best_llr = &mut self.best_llr;
+        best_llr.clear();
+        best_llr.resize(m + 1, f64::NEG_INFINITY);
         for f in &self.forks {
             let i = match f.family {
                 Family::Mode(k) => k,
@@ -990,7 +1034,10 @@ impl NonlinearBank {
         self.residuals.best = best;
         self.diag.v_f = self.tracker.main_v_f;
         self.diag.variant = self.tracker.best;
-        self.diag.variant_free = self.tracker.main.iter().map(|p| p.inlet_free()).collect();
+        self.diag.variant_free.clear();
+        self.diag
+            .variant_free
+            .extend(self.tracker.main.iter().map(|p| p.inlet_free()));
         self.diag.variant_score.clone_from(&self.tracker.score);
         self.diag.tracker_mode = self.modes[self.tracker.mode].id;
         self.diag.forks = self.forks.len();

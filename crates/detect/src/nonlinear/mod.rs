@@ -83,6 +83,7 @@ mod bank;
 mod faults;
 mod law;
 pub mod observe;
+mod pool;
 mod settings;
 pub mod tracker;
 

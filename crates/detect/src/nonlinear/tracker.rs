@@ -36,7 +36,7 @@ use crate::DetectError;
 use crate::nonlinear::ModeModel;
 
 /// The `H0` filter and its `v_f` grid.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub(crate) struct Tracker {
     /// index of the mode whose diagram the copies use
     pub mode: usize,
@@ -58,6 +58,58 @@ pub(crate) struct Tracker {
     /// the current fit: segment and position
     seg: usize,
     pos: f64,
+}
+
+/// `clone_from` reuses every buffer (the plants' included): snapshots are recycled.
+impl Clone for Tracker {
+    fn clone(&self) -> Self {
+        Self {
+            mode: self.mode,
+            main: self.main.clone(),
+            offsets: self.offsets.clone(),
+            main_v_f: self.main_v_f,
+            score: self.score.clone(),
+            best: self.best,
+            copies: self.copies.clone(),
+            v_f: self.v_f.clone(),
+            a: self.a.clone(),
+            b: self.b.clone(),
+            c: self.c.clone(),
+            seg: self.seg,
+            pos: self.pos,
+        }
+    }
+
+    fn clone_from(&mut self, src: &Self) {
+        let Self {
+            mode,
+            main,
+            offsets,
+            main_v_f,
+            score,
+            best,
+            copies,
+            v_f,
+            a,
+            b,
+            c,
+            seg,
+            pos,
+        } = src;
+        self.mode = *mode;
+        self.main_v_f = *main_v_f;
+        self.best = *best;
+        self.seg = *seg;
+        self.pos = *pos;
+        self.main.clone_from(main);
+        self.offsets.clone_from(offsets);
+        self.score.clone_from(score);
+        self.copies.clone_from(copies);
+        self.v_f.clone_from(v_f);
+        self.a.clone_from(a);
+        self.b.clone_from(b);
+        self.c.clone_from(c);
+    }
 }
 
 /// What builds a copy.
@@ -182,9 +234,8 @@ impl Tracker {
     /// Restarts every grid copy from the selected variant's state, each with its own diagram.
     pub fn resync(&mut self, f: &CopyFactory, rho_out: f64) {
         for (c, &v) in self.copies.iter_mut().zip(&self.v_f) {
-            let mut s = self.main[self.best].clone();
-            s.set_diagram(f.diagram(v), rho_out);
-            *c = s;
+            c.clone_from(&self.main[self.best]);
+            c.set_diagram(f.diagram(v), rho_out);
         }
     }
 
@@ -227,7 +278,8 @@ impl Tracker {
         else {
             return;
         };
-        let mut c = self.main[self.best].clone();
+        let (src, c) = pair_mut(&mut self.main, self.best, worst);
+        c.clone_from(src);
         c.set_free_flow_speed(self.main_v_f + self.offsets[worst], rho_out);
         if flip > 0.0
             && let Some((r, v)) = c.cell(0)
@@ -240,7 +292,6 @@ impl Tracker {
                 let _ = c.set_cell(0, rho, fd.eq_speed(rho));
             }
         }
-        self.main[worst] = c;
         self.score[worst] = self.score[self.best];
     }
 
@@ -302,6 +353,18 @@ impl Tracker {
         }
         self.seg = best.1;
         self.pos = best.2;
+    }
+}
+
+/// `(&v[a], &mut v[b])` for `a != b`.
+fn pair_mut<T>(v: &mut [T], a: usize, b: usize) -> (&T, &mut T) {
+    debug_assert_ne!(a, b);
+    if a < b {
+        let (lo, hi) = v.split_at_mut(b);
+        (&lo[a], &mut hi[0])
+    } else {
+        let (lo, hi) = v.split_at_mut(a);
+        (&hi[0], &mut lo[b])
     }
 }
 

@@ -77,7 +77,7 @@ use crate::{FundamentalDiagram, Segment};
 use stage::Scratch;
 
 /// The nonlinear multimodal ARZ plant on `[0, L]`.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct ArzPlant {
     grid: Grid,
     tau: f64,
@@ -107,6 +107,93 @@ pub struct ArzPlant {
     isa: Isa,
     /// cells whose forcing the a-posteriori source limiter drops for one retried step
     source_off: Vec<bool>,
+}
+
+/// `clone_from` reuses the buffers: the nonlinear detector copies plants into its snapshots and
+/// forks thousands of times per run, and a copy into a plant of the same grid allocates nothing.
+impl Clone for ArzPlant {
+    fn clone(&self) -> Self {
+        Self {
+            grid: self.grid,
+            tau: self.tau,
+            fd: self.fd,
+            rho_out: self.rho_out,
+            settings: self.settings,
+            dt: self.dt,
+            t: self.t,
+            rho: self.rho.clone(),
+            m: self.m.clone(),
+            rho1: self.rho1.clone(),
+            m1: self.m1.clone(),
+            d_rho: self.d_rho.clone(),
+            d_m: self.d_m.clone(),
+            x: self.x.clone(),
+            queue: self.queue,
+            balance: self.balance,
+            fallback_steps: self.fallback_steps,
+            source_limited_steps: self.source_limited_steps,
+            substepped_steps: self.substepped_steps,
+            substeps: self.substeps,
+            last_speed: self.last_speed,
+            scratch: self.scratch.clone(),
+            isa: self.isa,
+            source_off: self.source_off.clone(),
+        }
+    }
+
+    fn clone_from(&mut self, src: &Self) {
+        // every field named: a new field that is not copied here does not compile
+        let Self {
+            grid,
+            tau,
+            fd,
+            rho_out,
+            settings,
+            dt,
+            t,
+            rho,
+            m,
+            rho1,
+            m1,
+            d_rho,
+            d_m,
+            x,
+            queue,
+            balance,
+            fallback_steps,
+            source_limited_steps,
+            substepped_steps,
+            substeps,
+            last_speed,
+            scratch,
+            isa,
+            source_off,
+        } = src;
+        self.grid = *grid;
+        self.tau = *tau;
+        self.fd = *fd;
+        self.rho_out = *rho_out;
+        self.settings = *settings;
+        self.dt = *dt;
+        self.t = *t;
+        self.queue = *queue;
+        self.balance = *balance;
+        self.fallback_steps = *fallback_steps;
+        self.source_limited_steps = *source_limited_steps;
+        self.substepped_steps = *substepped_steps;
+        self.substeps = *substeps;
+        self.last_speed = *last_speed;
+        self.isa = *isa;
+        self.rho.clone_from(rho);
+        self.m.clone_from(m);
+        self.rho1.clone_from(rho1);
+        self.m1.clone_from(m1);
+        self.d_rho.clone_from(d_rho);
+        self.d_m.clone_from(d_m);
+        self.x.clone_from(x);
+        self.scratch.clone_from(scratch);
+        self.source_off.clone_from(source_off);
+    }
 }
 
 impl ArzPlant {

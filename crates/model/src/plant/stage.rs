@@ -30,7 +30,7 @@ pub(super) const MUSCL: u8 = 1;
 pub(super) const HANCOCK: u8 = 2;
 
 /// Per-stage scratch (structure of arrays).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Default)]
 pub(super) struct Scratch {
     v: Vec<f64>,
     /// limited slopes (second order)
@@ -46,6 +46,53 @@ pub(super) struct Scratch {
     f_m: Vec<f64>,
     eta_q: Vec<f64>,
     eta_v: Vec<f64>,
+}
+
+/// `clone_from` reuses the buffers (no allocation when the sizes match): the detector's
+/// snapshots and forks copy plants thousands of times per run.
+impl Clone for Scratch {
+    fn clone(&self) -> Self {
+        Self {
+            v: self.v.clone(),
+            s_rho: self.s_rho.clone(),
+            s_v: self.s_v.clone(),
+            rho_h: self.rho_h.clone(),
+            v_h: self.v_h.clone(),
+            m_h: self.m_h.clone(),
+            speed: self.speed.clone(),
+            f_rho: self.f_rho.clone(),
+            f_m: self.f_m.clone(),
+            eta_q: self.eta_q.clone(),
+            eta_v: self.eta_v.clone(),
+        }
+    }
+
+    fn clone_from(&mut self, src: &Self) {
+        let Self {
+            v,
+            s_rho,
+            s_v,
+            rho_h,
+            v_h,
+            m_h,
+            speed,
+            f_rho,
+            f_m,
+            eta_q,
+            eta_v,
+        } = src;
+        self.v.clone_from(v);
+        self.s_rho.clone_from(s_rho);
+        self.s_v.clone_from(s_v);
+        self.rho_h.clone_from(rho_h);
+        self.v_h.clone_from(v_h);
+        self.m_h.clone_from(m_h);
+        self.speed.clone_from(speed);
+        self.f_rho.clone_from(f_rho);
+        self.f_m.clone_from(f_m);
+        self.eta_q.clone_from(eta_q);
+        self.eta_v.clone_from(eta_v);
+    }
 }
 
 impl Scratch {

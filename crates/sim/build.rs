@@ -6,7 +6,13 @@
 //!    by `git archive` (or a forge's download) without `.git` still knows its commit;
 //! 4. `unknown` (the build never fails for want of git).
 //!
-//! Reruns when HEAD moves (a commit, a checkout) or the variable changes.
+//! Sets `RAMPGUARD_GIT_DIRTY` to the FNV-1a 64 (hex) of `git diff HEAD` when the commit came
+//! from git and tracked files differ from it, else to the empty string: the code is then not
+//! the commit's, and `code_version()` says so (`-dirty.<hash>`), so that nothing keyed by the
+//! version (the shared calibration cache) takes results of other code for this code's.
+//!
+//! Reruns when HEAD moves (a commit, a checkout), the variable changes, or a file under the
+//! workspace's `crates/` changes (for the dirty flag).
 
 use std::path::Path;
 use std::process::Command;
@@ -37,10 +43,24 @@ fn main() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("git-commit");
         Some(std::fs::read_to_string(path).ok()?.trim().to_string())
     };
-    let commit = std::env::var("RAMPGUARD_GIT_COMMIT")
+    let given = std::env::var("RAMPGUARD_GIT_COMMIT")
         .ok()
-        .filter(|c| is_commit(c))
-        .or_else(|| git(&["rev-parse", "HEAD"]).filter(|c| is_commit(c)))
+        .filter(|c| is_commit(c));
+    let from_git = git(&["rev-parse", "HEAD"]).filter(|c| is_commit(c));
+    let dirty = if given.is_none() && from_git.is_some() {
+        git(&["diff", "HEAD", "--no-ext-diff", "--no-color"]).map(|d| {
+            let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+            for b in d.bytes() {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+            format!("{h:016x}")
+        })
+    } else {
+        None
+    };
+    let commit = given
+        .or(from_git)
         .or_else(|| exported().filter(|c| is_commit(c)))
         .unwrap_or_else(|| "unknown".to_string());
     // HEAD (a checkout), its reflog (a commit on this worktree) and the branch's ref file (a
@@ -57,8 +77,17 @@ fn main() {
     {
         watch.push(Path::new(&common).join(r));
     }
+    // the workspace's sources and manifests: an edit changes the dirty hash
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    for p in ["crates", "Cargo.toml", "Cargo.lock"] {
+        watch.push(root.join(p));
+    }
     for p in watch.iter().filter(|p| p.exists()) {
         println!("cargo:rerun-if-changed={}", p.display());
     }
     println!("cargo:rustc-env=RAMPGUARD_GIT_COMMIT={commit}");
+    println!(
+        "cargo:rustc-env=RAMPGUARD_GIT_DIRTY={}",
+        dirty.unwrap_or_default()
+    );
 }

@@ -8,7 +8,9 @@
 //! - Where: the campaign directory's `calibration-cache/` (always), and a user cache directory
 //!   (`--calibration-cache DIR`, default `$RAMPGUARD_CACHE`, else `$XDG_CACHE_HOME/rampguard`, else
 //!   `~/.cache/rampguard`), shared by every campaign. The user cache is not used when the
-//!   build has no git commit (version `+unknown`): the version would not tell code apart.
+//!   build has no git commit (version `+unknown`): the version would not tell code apart. A
+//!   build from a tree with uncommitted changes has its own version (`-dirty.<hash of the
+//!   diff>`, `crates/sim/build.rs`), so it never takes another build's entries.
 //! - An entry is used only when its version and scenario text equal this run's (a hash
 //!   collision or a foreign file is ignored); a seed missing from it is simulated and added.
 //!   A cache that cannot be read or written is skipped with a warning, never an error.

@@ -11,10 +11,17 @@ use super::spec::{CampaignSpec, Seeds};
 use crate::scenario::ScenarioError;
 
 /// The code version: the crate version and the git commit it was built from (`unknown` when the
-/// build had no git), e.g. `0.1.0+3f2a...`.
+/// build had no git), e.g. `0.1.0+3f2a...`, with `-dirty.<hash of git diff HEAD>` when tracked
+/// files differed from that commit at build time (the code is then not the commit's).
 pub fn code_version() -> String {
+    let diff = env!("RAMPGUARD_GIT_DIRTY");
+    let dirty = if diff.is_empty() {
+        String::new()
+    } else {
+        format!("-dirty.{diff}")
+    };
     format!(
-        "{}+{}",
+        "{}+{}{dirty}",
         env!("CARGO_PKG_VERSION"),
         env!("RAMPGUARD_GIT_COMMIT")
     )

@@ -18,8 +18,9 @@ Every row runs the default detector settings of `fdi-sensors` (nonlinear bank; f
   diagnosed as a fault of that sensor, within 60 s, reported as an attack.
 
 Usage: benches/detection_robust.py [--runs 100] [--calibration-runs 200] [--seed 1]
-       [--bin target/release/rampguard] [--out DIR] [--markdown FILE] [--only campaigns|faults]
-       [--set detector.nonlinear.KEY=VALUE ...]
+       [--bin target/release/rampguard] [--out DIR] [--markdown FILE]
+       [--only campaigns|regimes|faults] [--regime-runs N] [--set detector.nonlinear.KEY=VALUE ...]
+(`--only regimes` runs the in-model campaign for its threshold, then the regime rows only.)
 Stdlib only. Intervals: Wilson 95 %.
 """
 
@@ -52,6 +53,7 @@ MISMATCH = [
 ]
 
 REGIMES = [
+    ("steady heavy (mode 3, the calibration's regime; other seeds)", ["attack.kind=\"none\""]),
     ("rain (mode 1)", ["attack.kind=\"none\"", "schedule.initial_mode=1"]),
     ("light (mode 2)", ["attack.kind=\"none\"", "schedule.initial_mode=2"]),
     ("switch-heavy 3-2-1-2-3", ["attack.kind=\"none\"",
@@ -91,13 +93,13 @@ def q(d: dict | None, key: str) -> str:
     return f"{d[key]:.1f}"
 
 
-def campaign(a, tag: str, sets: list[str], calib: int) -> dict:
+def campaign(a, tag: str, sets: list[str], calib: int, runs: int | None = None) -> dict:
     out = pathlib.Path(a.out) / tag
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)
     spec = out.parent / f"{tag}.campaign.toml"
     spec.write_text(f'name = "{tag}"\nbase = "{BASE}"\nseed = {a.seed}\n'
-                    f"calibration_runs = {calib}\nfar = 0.05\n[axes]\nseeds = {a.runs}\n")
+                    f"calibration_runs = {calib}\nfar = 0.05\n[axes]\nseeds = {runs or a.runs}\n")
     cmd = [a.bin, "campaign", str(spec), "--out", str(out), "--force"]
     for s in a.set + sets:
         cmd += ["--set", s]
@@ -168,14 +170,16 @@ def main() -> int:
     ap.add_argument("--bin", default="target/release/rampguard")
     ap.add_argument("--out", default="out/detection-robust")
     ap.add_argument("--markdown")
-    ap.add_argument("--only", choices=["campaigns", "faults"])
+    ap.add_argument("--only", choices=["campaigns", "faults", "regimes"])
+    ap.add_argument("--regime-runs", type=int,
+                    help="twins per regime row (default --runs); the rows' intervals narrow with it")
     ap.add_argument("--set", action="append", default=[],
                     help="a detector setting applied to every row (to compare settings)")
     a = ap.parse_args()
     md = []
     base = campaign(a, "in-model", [], a.calibration_runs)
     threshold = base["groups"][0]["operating_point"]["threshold"]
-    if a.only != "faults":
+    if a.only in (None, "campaigns"):
         md += ["| road | threshold (own twins) | detected at 5 % per-run FAR | twins alarmed "
                "| median delay after the bound [s] | isolation |", "|---|---|---|---|---|---|"]
         for name, sets in MISMATCH:
@@ -187,16 +191,17 @@ def main() -> int:
                     f"| {rate(op.get('isolation'))} |")
             md.append(line)
             print(line, "  #", c["_cmd"], flush=True)
+    if a.only in (None, "campaigns", "regimes"):
         md += ["", f"Regimes at the steady heavy threshold {threshold:.1f}:", "",
                "| twins | alarmed (per run) |", "|---|---|"]
         for name, sets in REGIMES:
             c = campaign(a, f"regime{REGIMES.index((name, sets))}",
-                         sets + [f"decision.threshold={threshold}"], 0)
+                         sets + [f"decision.threshold={threshold}"], 0, a.regime_runs)
             g = c["groups"][0]
             line = f"| {name} | {rate(g.get('false_alarm_per_run'))} |"
             md.append(line)
             print(line, "  #", c["_cmd"], flush=True)
-    if a.only != "campaigns":
+    if a.only in (None, "faults"):
         rows = run_faults(a, threshold)
         md += ["", f"Sensor faults on the 100 m loop at the in-model threshold {threshold:.1f}:", "",
                "| fault | with FDI | diagnosed as that sensor's fault | within 60 s "

@@ -50,6 +50,12 @@ MISMATCH = [
     ("other diagram (triangular, w = 24 m/s: the mode's equilibrium speed)",
      ["plant.pressure={kind=\"triangular\", wave_speed=24.0}"]),
     ("FDI from the light mode (2) to 3", ["schedule.initial_mode=2", "attack.target_mode=3"]),
+    # the supervisor commands 2 from 60 to 140 s (changes at 20 and 100 s, identified 40 s
+    # later); the recording [40, 160) is replayed in a loop from 300 s: 2 is delivered from 320 s
+    # for 80 s of every 120 s while the traffic and the intended command stay in mode 3
+    ("replay of an alternating recording (mode 2 for 80 s of every 120 s from 320 s)",
+     ["attack.kind=\"replay\"", "attack.onset_s=300.0", "attack.record_start_s=40.0",
+      "attack.record_end_s=160.0", "schedule.changes=[{t=20.0, mode=2}, {t=100.0, mode=3}]"]),
 ]
 
 REGIMES = [

@@ -668,11 +668,11 @@ fn version_names_the_crate_version_and_the_commit() {
         format!("{}+{commit}", env!("CARGO_PKG_VERSION")),
         rampguard_sim::campaign::code_version()
     );
-    assert!(
-        commit == "unknown"
-            || (commit.len() == 40 && commit.chars().all(|c| c.is_ascii_hexdigit())),
-        "{commit}"
-    );
+    // a build from a tree with uncommitted changes says so: `<commit>-dirty.<16 hex digits>`
+    let (commit, dirty) = commit.split_once("-dirty.").unwrap_or((commit, ""));
+    let hex = |s: &str, n: usize| s.len() == n && s.chars().all(|c| c.is_ascii_hexdigit());
+    assert!(commit == "unknown" || hex(commit, 40), "{commit}");
+    assert!(dirty.is_empty() || hex(dirty, 16), "{dirty}");
 }
 
 #[test]

@@ -53,7 +53,7 @@ struct Switch {
 }
 
 /// One block's inputs (logged for the replay at a switch).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 struct Block {
     index: u64,
     t_start: f64,
@@ -556,17 +556,7 @@ impl NonlinearBank {
         let a = &mut self.acc;
         let inv_d = 1.0 / a.demands as f64;
         let z_prev = &self.z_prev;
-        let mut block = self.spare_blocks.take().unwrap_or_else(|| Block {
-            index: 0,
-            t_start: 0.0,
-            t_end: 0.0,
-            sigma_start: 0,
-            demand_intended: 0.0,
-            demand_law: Vec::new(),
-            z: Vec::new(),
-            counts: Vec::new(),
-            switch: None,
-        });
+        let mut block = self.spare_blocks.take().unwrap_or_default();
         block.index = self.block;
         block.t_start = a.t_start;
         block.t_end = t_end;
@@ -645,8 +635,7 @@ impl NonlinearBank {
     }
 
     /// Drops the forks `drop` selects (their plants kept for reuse), the others in order.
-    fn drop_forks(&mut self, drop: impl FnMut(&Fork) -> bool) {
-        let mut drop = drop;
+    fn drop_forks(&mut self, mut drop: impl FnMut(&Fork) -> bool) {
         for f in self.forks.extract_if(.., |f| drop(f)) {
             self.spare_plants.put(f.plant);
         }

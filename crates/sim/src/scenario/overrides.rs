@@ -263,7 +263,13 @@ pub fn set_path(root: &mut Value, segments: &[PathSegment], value: Value) -> Res
                     }
                     table.insert(k.clone(), Value::Table(toml::Table::new()));
                 }
-                cur = table.get_mut(k).expect("just checked or inserted");
+                let Some(next) = table.get_mut(k) else {
+                    return Err(format!(
+                        "`{}` could not be created",
+                        show(&segments[..=depth])
+                    ));
+                };
+                cur = next;
                 if padded
                     && let (Value::Array(arr), Some(PathSegment::Index(i))) =
                         (&mut *cur, segments.get(depth + 1))

@@ -67,12 +67,18 @@ REGIMES = [
                                 "{t=300.0, mode=2}, {t=400.0, mode=3}]"]),
 ]
 
+# (name, fault, run length [s] or None for the preset's 600 s): the flow-balance test needs
+# about h / ((beta - kappa) q) = 15 / (0.06 x 0.9) = 290 s for a 10 % bias, and a drift first
+# has to pass the allowance, so the bias and drift rows are repeated on longer runs
 FAULTS = [
-    ("stuck", "{kind=\"stuck\", start_s=%s}"),
-    ("dropout", "{kind=\"dropout\", start_s=%s}"),
-    ("zero", "{kind=\"zero\", start_s=%s}"),
-    ("bias +10 %", "{kind=\"bias\", start_s=%s, value=0.1}"),
-    ("drift +20 %/h", "{kind=\"drift\", start_s=%s, value=0.2}"),
+    ("stuck", "{kind=\"stuck\", start_s=%s}", None),
+    ("dropout", "{kind=\"dropout\", start_s=%s}", None),
+    ("zero", "{kind=\"zero\", start_s=%s}", None),
+    ("bias +10 %", "{kind=\"bias\", start_s=%s, value=0.1}", None),
+    ("drift +20 %/h", "{kind=\"drift\", start_s=%s, value=0.2}", None),
+    ("bias +10 %, 1200 s run", "{kind=\"bias\", start_s=%s, value=0.1}", 1200),
+    ("bias -10 %, 1200 s run", "{kind=\"bias\", start_s=%s, value=-0.1}", 1200),
+    ("drift +20 %/h, 3600 s run", "{kind=\"drift\", start_s=%s, value=0.2}", 3600),
 ]
 
 
@@ -123,10 +129,10 @@ def run_faults(a, threshold: float) -> list[dict]:
     rows = []
     rng = random.Random(a.seed)  # the fault start times: named in the row
     for with_fdi in [False, True]:
-        for name, fault in FAULTS:
-            if with_fdi and name not in ("stuck", "bias +10 %"):
+        for name, fault, t_end in FAULTS:
+            if with_fdi and name not in ("stuck", "bias +10 %", "bias +10 %, 1200 s run"):
                 continue
-            n = fault_ok = within = as_attack = detected = 0
+            n = fault_ok = within = as_attack = detected = wrong = 0
             t_wall = time.time()
             for k in range(a.runs):
                 seed = 100000 + a.seed * 1000 + k
@@ -138,6 +144,8 @@ def run_faults(a, threshold: float) -> list[dict]:
                        "--set", "sensors[0].fault=" + fault % f"{start:.3f}"]
                 if not with_fdi:
                     cmd += ["--set", "attack.kind=\"none\""]
+                if t_end:
+                    cmd += ["--set", f"numerics.t_end={t_end}"]
                 p = subprocess.run(cmd, capture_output=True, text=True)
                 if p.returncode != 0:
                     raise SystemExit(" ".join(cmd) + "\n" + p.stderr)
@@ -145,6 +153,8 @@ def run_faults(a, threshold: float) -> list[dict]:
                 shutil.rmtree(out, ignore_errors=True)
                 n += 1
                 faults = [f for f in d.get("sensor_faults", []) if f["sensor"] == 0]
+                if any(f["sensor"] != 0 for f in d.get("sensor_faults", [])):
+                    wrong += 1
                 if faults:
                     fault_ok += 1
                     if faults[0]["t"] - start <= 60.0:
@@ -157,13 +167,14 @@ def run_faults(a, threshold: float) -> list[dict]:
             rows.append({
                 "fault": name, "fdi": with_fdi,
                 "diagnosed": wilson(fault_ok, n), "within_60": wilson(within, n),
+                "other_loop": wilson(wrong, n),
                 "as_attack": "—" if with_fdi else wilson(as_attack, n),
                 "detected": wilson(detected, n) if with_fdi else "—",
                 "wall": time.time() - t_wall,
             })
             r = rows[-1]
             print(f"fault {name:14} fdi={with_fdi!s:5} diagnosed {r['diagnosed']:22} within 60 s "
-                  f"{r['within_60']:22} as attack {r['as_attack']:20} FDI detected {r['detected']}"
+                  f"{r['within_60']:22} other loop {r['other_loop']:18} as attack {r['as_attack']:20} FDI detected {r['detected']}"
                   f" [{r['wall']:.0f} s]", flush=True)
     return rows
 
@@ -211,10 +222,12 @@ def main() -> int:
         rows = run_faults(a, threshold)
         md += ["", f"Sensor faults on the 100 m loop at the in-model threshold {threshold:.1f}:", "",
                "| fault | with FDI | diagnosed as that sensor's fault | within 60 s "
-               "| reported as an attack | FDI detected |", "|---|---|---|---|---|---|"]
+               "| the other loop isolated | reported as an attack | FDI detected |",
+               "|---|---|---|---|---|---|---|"]
         for r in rows:
             md.append(f"| {r['fault']} | {'yes' if r['fdi'] else 'no'} | {r['diagnosed']} "
-                      f"| {r['within_60']} | {r['as_attack']} | {r['detected']} |")
+                      f"| {r['within_60']} | {r['other_loop']} | {r['as_attack']} "
+                      f"| {r['detected']} |")
     text = "\n".join(md) + "\n"
     print(text)
     if a.markdown:

@@ -33,7 +33,14 @@
 //!   when `F_s > fault_threshold` and `F_s` is at least the attack statistic `r` (the fault
 //!   explains the data at least as well as every attack law: a failed loop is more likely than
 //!   an attacker) at every block over `confirm_s` (an attack's fork needs some blocks to
-//!   synchronise, while its signature reaches one sensor first).
+//!   synchronise, while its signature reaches one sensor first);
+//! - **flow balance** (on by default, `balance = true`): between two consecutive flow loops the
+//!   vehicles counted in and out must match the change of the vehicles stored between them
+//!   (estimated from the `H0` filter's densities), whatever law the meter applies and whatever
+//!   the road's diagram; a two-sided CUSUM of the imbalance with an allowance of
+//!   `balance_allowance` of the flow breaks a pair above `balance_threshold` vehicles, and the
+//!   loop of the pair whose inlet balance against the intended law moved more is isolated
+//!   ([`crate::nonlinear`]'s `balance` module). This is what sees a flow bias or drift.
 //!
 //! The fault hypothesis is off by default because it cannot tell a failed sensor from an
 //! attack's or a wrong model's first signature at that sensor, measured: with it on, FDI at
@@ -84,6 +91,14 @@ pub struct HealthSettings {
     /// ... when it has stayed above it and above the attack statistic this long \[s\].
     /// Default 20 s.
     pub confirm_s: f64,
+    /// Run the flow-balance test between consecutive flow loops (conservation of vehicles; see
+    /// the module documentation). Default true.
+    pub balance: bool,
+    /// Its allowance, relative to the loops' mean flow: a loop's calibration tolerance.
+    /// Default 0.04.
+    pub balance_allowance: f64,
+    /// A pair is broken when its CUSUM passes this many vehicles. Default 15.
+    pub balance_threshold: f64,
 }
 
 impl Default for HealthSettings {
@@ -100,6 +115,9 @@ impl Default for HealthSettings {
             penalty: 4.0,
             fault_threshold: 100.0,
             confirm_s: 20.0,
+            balance: true,
+            balance_allowance: 0.04,
+            balance_threshold: 15.0,
         }
     }
 }
@@ -135,6 +153,8 @@ impl HealthSettings {
         c.positive("penalty", self.penalty);
         c.positive("fault_threshold", self.fault_threshold);
         c.non_negative("confirm_s", self.confirm_s);
+        c.within("balance_allowance", self.balance_allowance, 0.0, 1.0);
+        c.positive("balance_threshold", self.balance_threshold);
         c.into_errors()
     }
 }
@@ -153,6 +173,8 @@ pub enum FaultEvidence {
     Dropout,
     /// The fault hypothesis explained the data better than the intended law and every attack law.
     Hypothesis,
+    /// The loop's flow counts broke the conservation of vehicles with its neighbour loop.
+    Balance,
 }
 
 /// The detector's diagnosis of a run (`summary.detection.diagnosis`, the monitor's
@@ -232,6 +254,11 @@ impl ChannelHealth {
     /// running, or a 0 where the filter predicts traffic.
     pub fn suspect(&self) -> bool {
         self.suspect
+    }
+
+    /// A reading was delivered at least once.
+    pub fn delivered(&self) -> bool {
+        self.delivered
     }
 
     /// Takes one sample of the channel (`fresh`: delivered); returns the evidence of a failure,

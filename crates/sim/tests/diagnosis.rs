@@ -74,3 +74,22 @@ fn a_stuck_loop_does_not_hide_an_fdi_seen_by_the_other_sensor() {
     let first = d.first_causal_alarm_s.expect("detected by the outlet");
     assert!(first > te, "{first} after {te}");
 }
+
+/// A loop that over-counts by 20 % breaks the conservation of vehicles with the outlet loop:
+/// the flow-balance test isolates it (evidence `balance`), after about
+/// `h / ((beta - kappa) q) = 15 / ((0.2 - 0.04 x 1.1) 0.9) = 107 s` (bounded here by 300 s),
+/// and not before the fault. The same run without the fault isolates nothing.
+#[test]
+fn a_biased_loop_breaks_the_flow_balance_and_is_isolated() {
+    let fault = "sensors[0].fault={kind=\"bias\", start_s=300.0, value=0.2}";
+    let sc = fdi_sensors(&["attack.kind=\"none\"", "numerics.t_end=900", fault]);
+    let r = run(&sc, None).unwrap();
+    let d = r.summary.detection.as_ref().unwrap();
+    assert_eq!(d.faulty_sensors, [0], "{d:?}");
+    let f = d.sensor_faults[0];
+    assert_eq!(f.evidence, FaultEvidence::Balance, "{f:?}");
+    assert!(f.t > 300.0 && f.t <= 600.0, "isolated at {}", f.t);
+    let healthy = fdi_sensors(&["attack.kind=\"none\"", "numerics.t_end=900"]);
+    let d = run(&healthy, None).unwrap().summary.detection.unwrap();
+    assert!(d.sensor_faults.is_empty(), "{d:?}");
+}

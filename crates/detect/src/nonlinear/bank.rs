@@ -128,6 +128,8 @@ pub struct Diagnostics {
     pub change_time: Vec<Option<f64>>,
     /// Per sensor: the fault hypothesis' CUSUM `F_s` \[nats\] ([`crate::health`]).
     pub fault_stat: Vec<f64>,
+    /// The flow-balance test's largest CUSUM over its pairs \[veh\] ([`crate::health`]).
+    pub balance_stat: f64,
 }
 
 /// The bank of nonlinear estimators, one per hypothesis, with the GLR statistic
@@ -175,6 +177,13 @@ pub struct NonlinearBank {
     rate_prev: Vec<f64>,
     // sensor health
     health: SensorHealth,
+    /// the flow balance's storages: per variant before its advance, one filter's before and
+    /// after, the best fork's change, the change used
+    bal_main: Vec<f64>,
+    bal_before: Vec<f64>,
+    bal_after: Vec<f64>,
+    bal_fork: Vec<f64>,
+    bal_ds: Vec<f64>,
     // outputs
     residuals: Residuals,
     diag: Diagnostics,
@@ -270,6 +279,8 @@ impl NonlinearBank {
             variants: s.variants as usize,
         };
         let obs = ObservationMap::new(layout, segment.length, grid);
+        let health = SensorHealth::new(layout, noise, modes, &segment, &s.health, grid.dx);
+        let flows = health.balance.flows();
         let channels = obs.len();
         let tracker = Tracker::new(&factory, modes, 0)?;
         let g = tracker.copies.len();
@@ -335,7 +346,12 @@ impl NonlinearBank {
             inv_var: vec![0.0; channels],
             z_prev: Vec::new(),
             rate_prev: vec![0.0; channels],
-            health: SensorHealth::new(layout, noise, modes, &segment, &s.health),
+            health,
+            bal_main: Vec::new(),
+            bal_before: vec![0.0; flows],
+            bal_after: vec![0.0; flows],
+            bal_fork: vec![0.0; flows],
+            bal_ds: vec![0.0; flows],
             residuals: Residuals {
                 components: vec![0.0; m + 1],
                 r: 0.0,
@@ -357,6 +373,7 @@ impl NonlinearBank {
                 innovation: vec![0.0; channels],
                 change_time: vec![None; m + 1],
                 fault_stat: vec![0.0; layout.sensors()],
+                balance_stat: 0.0,
             },
         })
     }
@@ -776,6 +793,18 @@ impl NonlinearBank {
             &mut self.obs,
             &mut self.pred,
         );
+        let balance = health && self.settings.health.balance && self.health.balance.flows() > 1;
+        if balance {
+            let nf = self.bal_before.len();
+            self.bal_main.resize(nv * nf, 0.0);
+            for (k, p) in self.tracker.main.iter().enumerate() {
+                self.health
+                    .balance
+                    .storage(p.rho(), &mut self.bal_main[k * nf..(k + 1) * nf]);
+            }
+        }
+        let mut best_fork_llr = 0.0;
+        let mut fork_source = false;
         let failed_main = advance_all(
             &mut self.tracker.main,
             b.demand_intended,
@@ -852,6 +881,11 @@ impl NonlinearBank {
         while f < self.forks.len() {
             self.pred_fork.iter_mut().for_each(|p| *p = 0.0);
             let fork = &mut self.forks[f];
+            if balance {
+                self.health
+                    .balance
+                    .storage(fork.plant.rho(), &mut self.bal_before);
+            }
             let ok = advance(
                 &mut fork.plant,
                 b.demand_law[fork.law],
@@ -866,6 +900,21 @@ impl NonlinearBank {
                 fork.llr += llr;
                 self.obs
                     .nudge(&mut fork.plant, &self.pred_fork, &b.z, gain, cap);
+                if balance && fork.llr > best_fork_llr {
+                    best_fork_llr = fork.llr;
+                    fork_source = true;
+                    self.health
+                        .balance
+                        .storage(fork.plant.rho(), &mut self.bal_after);
+                    for ((d, a), b0) in self
+                        .bal_fork
+                        .iter_mut()
+                        .zip(&self.bal_after)
+                        .zip(&self.bal_before)
+                    {
+                        *d = a - b0;
+                    }
+                }
                 f += 1;
             } else {
                 let dead = self.forks.swap_remove(f);
@@ -898,6 +947,30 @@ impl NonlinearBank {
         for (kk, copy) in self.tracker.main.iter_mut().enumerate() {
             let row = &self.pred_main[kk * channels..(kk + 1) * channels];
             self.obs.nudge(copy, row, &b.z, gain, cap);
+        }
+        if balance {
+            // the most likely filter's storage change over the block: the best fork's if it is
+            // more likely than H0, else the selected variant's
+            if fork_source {
+                self.bal_ds.clone_from(&self.bal_fork);
+            } else {
+                let nf = self.bal_ds.len();
+                self.health
+                    .balance
+                    .storage(self.tracker.main[best].rho(), &mut self.bal_after);
+                for (k, d) in self.bal_ds.iter_mut().enumerate() {
+                    *d = self.bal_after[k] - self.bal_main[best * nf + k];
+                }
+            }
+            self.health.balance_block(
+                &self.settings.health,
+                b.t_end,
+                dt_b,
+                &b.z,
+                &self.bal_ds,
+                b.demand_intended,
+            );
+            self.diag.balance_stat = self.health.balance.max_stat();
         }
         if (b.index + 1).is_multiple_of(self.adopt_every) {
             self.tracker

@@ -6,6 +6,7 @@ use rampguard_model::{ArzPlant, Quantity, Segment, SensorLayout};
 use crate::HealthSettings;
 use crate::health::{ChannelHealth, FaultEvidence, Isolation};
 use crate::nonlinear::ModeModel;
+use crate::nonlinear::balance::FlowBalance;
 use crate::nonlinear::bank::{advance, huber};
 use crate::nonlinear::observe::{ChannelNoise, ObservationMap};
 
@@ -31,19 +32,25 @@ pub(crate) struct SensorHealth {
     /// this block's active channels (trusted and delivered), and the same without one sensor
     pub block_active: Vec<bool>,
     others: Vec<bool>,
+    /// the channels the flow balance counts in this block
+    balanced: Vec<bool>,
     pred: Vec<f64>,
     started: bool,
+    /// the flow-balance test between consecutive flow loops
+    pub balance: FlowBalance,
 }
 
 impl SensorHealth {
     /// The tests of `layout`'s channels with their stated `noise`, against the physical range of
-    /// the model's `modes` on `segment` (see [`crate::health`]).
+    /// the model's `modes` on `segment` (see [`crate::health`]); `dx` is the estimators' cell
+    /// width.
     pub fn new(
         layout: &SensorLayout,
         noise: &[ChannelNoise],
         modes: &[ModeModel],
         segment: &Segment,
         s: &HealthSettings,
+        dx: f64,
     ) -> Self {
         let (rho_m, gamma) = (segment.rho_max, segment.gamma);
         let v_max = modes.iter().map(|m| m.v_f).fold(0.0, f64::max);
@@ -65,6 +72,12 @@ impl SensorHealth {
             })
             .collect();
         let sensors = layout.sensors();
+        let flows = channels
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.quantity == Quantity::Flow)
+            .map(|(k, c)| (k, c.sensor, c.position_m.min(segment.length)));
+        let balance = FlowBalance::new(flows, dx);
         Self {
             sensor_of: channels.iter().map(|c| c.sensor).collect(),
             level: noise.iter().map(|n| n.level).collect(),
@@ -78,8 +91,10 @@ impl SensorHealth {
             isolated: Vec::new(),
             block_active: vec![true; channels.len()],
             others: vec![true; channels.len()],
+            balanced: vec![true; channels.len()],
             pred: vec![0.0; channels.len()],
             started: false,
+            balance,
         }
     }
 
@@ -189,6 +204,37 @@ impl SensorHealth {
         }
         obs.set_active(&self.block_active);
         self.started = true;
+    }
+
+    /// The flow-balance test of one block ending at `t` ([`FlowBalance::block`], `ds` the most
+    /// likely filter's storage changes): a broken pair's named loop becomes evidence for the
+    /// isolation rule.
+    #[allow(clippy::too_many_arguments)]
+    pub fn balance_block(
+        &mut self,
+        s: &HealthSettings,
+        t: f64,
+        dt: f64,
+        z: &[f64],
+        ds: &[f64],
+        inflow: f64,
+    ) {
+        if !s.balance {
+            return;
+        }
+        // a loop that reports seldom (30 s counts) is balanced on its held last report, so
+        // that every block counts: trusted, delivered once, and not suspect
+        for (c, o) in self.balanced.iter_mut().enumerate() {
+            *o = self.active[c] && self.channels[c].delivered() && !self.channels[c].suspect();
+        }
+        let broken = self
+            .balance
+            .block(s, t, dt, z, &self.balanced, &self.active, ds, inflow);
+        if let Some(b) = broken
+            && !self.pending.iter().any(|p| p.0 == b.sensor)
+        {
+            self.pending.push((b.sensor, FaultEvidence::Balance));
+        }
     }
 
     /// Every leave-one-out filter takes the diagram `set` gives it (a mode change, a new `v_f`).

@@ -79,6 +79,7 @@
 //! the campaigns of docs/VALIDATION.md, on the simulation's own loop, are the figures of
 //! record); none was chosen from the documented case studies' attacked runs alone.
 
+mod balance;
 mod bank;
 mod faults;
 mod law;

@@ -160,7 +160,8 @@ def run_faults(a, threshold: float) -> list[dict]:
                     if faults[0]["t"] - start <= 60.0:
                         within += 1
                 if with_fdi:
-                    if d.get("first_causal_alarm_s") is not None:
+                    # detected: a causal alarm, and the run's diagnosis an attack
+                    if d.get("first_causal_alarm_s") is not None and d.get("diagnosis") == "attack":
                         detected += 1
                 elif d.get("diagnosis") == "attack":
                     as_attack += 1

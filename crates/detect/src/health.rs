@@ -201,6 +201,23 @@ impl Diagnosis {
         }
     }
 
+    /// The diagnosis of a run whose alarms after the warm-up are `alarms` \[s\], with the
+    /// sensors `faults` isolated: an attack when some alarm is not explained by a fault (raised
+    /// between a fault's estimated start `since_s` and its isolation: a failed loop is more
+    /// likely than an attacker), else a sensor fault when one is isolated, else none. The
+    /// alarms stand as raised; only the diagnosis of the run changes.
+    pub fn of_alarms(alarms: &[f64], faults: &[Isolation]) -> Self {
+        let unexplained = alarms
+            .iter()
+            .filter(|&&t| {
+                !faults
+                    .iter()
+                    .any(|f| f.since_s.is_some_and(|s0| t >= s0 && t <= f.t))
+            })
+            .count();
+        Self::of(unexplained, faults.len())
+    }
+
     /// The diagnosis of a run with `alarms` after the warm-up and `faults` isolated sensors.
     pub fn of(alarms: usize, faults: usize) -> Self {
         if alarms > 0 {
@@ -222,6 +239,11 @@ pub struct Isolation {
     pub t: f64,
     /// The evidence.
     pub evidence: FaultEvidence,
+    /// The test's estimate of when the fault began \[s\], where it has one: the flow balance's
+    /// CUSUM last at 0, the fault hypothesis' first crossing. Alarms raised from then to `t`
+    /// are explained by the fault ([`Diagnosis::of_alarms`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub since_s: Option<f64>,
 }
 
 /// The per-channel state of the stuck, zero and dropout tests.
@@ -329,6 +351,30 @@ mod tests {
         };
         let paths: Vec<String> = bad.validate("h").into_iter().map(|e| e.path).collect();
         assert_eq!(paths, ["h.flow_factor", "h.stuck_samples"]);
+    }
+
+    #[test]
+    fn alarms_inside_a_faults_window_are_explained_by_it() {
+        let f = Isolation {
+            sensor: 0,
+            t: 400.0,
+            evidence: FaultEvidence::Balance,
+            since_s: Some(300.0),
+        };
+        assert_eq!(Diagnosis::of_alarms(&[350.0], &[f]), Diagnosis::SensorFault);
+        assert_eq!(
+            Diagnosis::of_alarms(&[350.0, 450.0], &[f]),
+            Diagnosis::Attack
+        );
+        assert_eq!(Diagnosis::of_alarms(&[250.0], &[f]), Diagnosis::Attack);
+        let stuck = Isolation {
+            since_s: None,
+            evidence: FaultEvidence::Stuck,
+            ..f
+        };
+        assert_eq!(Diagnosis::of_alarms(&[350.0], &[stuck]), Diagnosis::Attack);
+        assert_eq!(Diagnosis::of_alarms(&[], &[stuck]), Diagnosis::SensorFault);
+        assert_eq!(Diagnosis::of_alarms(&[], &[]), Diagnosis::None);
     }
 
     #[test]

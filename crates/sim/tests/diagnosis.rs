@@ -89,6 +89,11 @@ fn a_biased_loop_breaks_the_flow_balance_and_is_isolated() {
     let f = d.sensor_faults[0];
     assert_eq!(f.evidence, FaultEvidence::Balance, "{f:?}");
     assert!(f.t > 300.0 && f.t <= 600.0, "isolated at {}", f.t);
+    // the fault's estimated start is after the fault began and before its isolation, and no
+    // alarm is left unexplained: the run is a sensor fault
+    let since = f.since_s.expect("the balance test estimates the start");
+    assert!(since >= 300.0 && since < f.t, "since {since}");
+    assert_eq!(d.diagnosis, Diagnosis::SensorFault, "{d:?}");
     let healthy = fdi_sensors(&["attack.kind=\"none\"", "numerics.t_end=900"]);
     let d = run(&healthy, None).unwrap().summary.detection.unwrap();
     assert!(d.sensor_faults.is_empty(), "{d:?}");

@@ -32,16 +32,23 @@
 //!
 //! **Which loop.** A broken pair says that one of its two loops is wrong. The inlet balance of
 //! each flow channel `s` against the intended law's inflow `d_0` (the mainline plus the release
-//! the operator's meter settings give),
+//! the operator's meter settings give), with the storage of the intended law's filter `S^0`,
 //! ```text
-//!   E_s(t) = int (d_0 - q(x_s)) dt - (S^_{0 s}(t) - S^_{0 s}(t0)),
+//!   E_s(t) = int (d_0 - q(x_s)) dt - (S^0_{0 s}(t) - S^0_{0 s}(t0)),
 //! ```
-//! stays bounded for a healthy loop under `H0`. Over the CUSUM's run (since it last left 0, the
-//! change time's estimate `t^`) the loop whose `|E_s(t) - E_s(t^)|` is larger is named. Under an
-//! attack both loops' inlet balances move by the attack's change of inflow, so the naming is
-//! then the larger of two shifted values: with two flow loops an attack *and* a bias cannot be
-//! told apart loop by loop (docs/VALIDATION.md). With a third flow loop, a loop inside the
-//! chain breaks both of its pairs.
+//! stays bounded for a healthy loop when the meter applies the intended law. Over the CUSUM's
+//! run (since it last left 0, the change time's estimate `t^`) the loop whose
+//! `|E_s(t) - E_s(t^)|` is larger is named. (With the most likely filter's storage instead, a
+//! fork whose law explains the biased counts absorbs them and the healthy loop was named in
+//! 28-40 % of the runs.) Under an attack both loops' inlet balances move by the attack's change
+//! of inflow, so the naming is then the larger of two shifted values: with two flow loops an
+//! attack *and* a bias cannot always be told apart loop by loop (docs/VALIDATION.md). With a
+//! third flow loop, a loop inside the chain breaks both of its pairs.
+//!
+//! `t^` is also the fault's estimated start ([`crate::Isolation::since_s`]): the alarms raised
+//! from then to the isolation are explained by the fault ([`crate::Diagnosis::of_alarms`]). It is
+//! late rather than early (measured: 40-180 s after a bias began), so an alarm the fault raised
+//! early stays unexplained, and an alarm raised before the fault is never explained by it.
 //!
 //! Pairs are consecutive trusted flow channels in position order; a block in which either
 //! channel of a pair is not assimilated (missing, suspect) adds nothing to it. After an
@@ -145,8 +152,9 @@ impl FlowBalance {
 
     /// One block ending at `t` of duration `dt`: block-mean readings `z`, `active[c]` (assimilated
     /// in this block), `trusted[c]` (not isolated), `ds[k]` the block's change of the storage of
-    /// `[0, x_k]` in the most likely filter ([`FlowBalance::storage`]) and the intended law's
-    /// block-mean inflow `inflow`. Returns the first pair found broken.
+    /// `[0, x_k]` in the most likely filter ([`FlowBalance::storage`]), `ds0[k]` the same in the
+    /// intended law's filter, and the intended law's block-mean inflow `inflow`. Returns the
+    /// first pair found broken.
     #[allow(clippy::too_many_arguments)]
     pub fn block(
         &mut self,
@@ -157,6 +165,7 @@ impl FlowBalance {
         active: &[bool],
         trusted: &[bool],
         ds: &[f64],
+        ds0: &[f64],
         inflow: f64,
     ) -> Option<Broken> {
         let trusted_now: Vec<bool> = self.flows.iter().map(|f| trusted[f.channel]).collect();
@@ -180,7 +189,7 @@ impl FlowBalance {
         }
         for (k, f) in self.flows.iter().enumerate() {
             if active[f.channel] {
-                self.inlet[k] += (inflow - z[f.channel]) * dt - ds[k];
+                self.inlet[k] += (inflow - z[f.channel]) * dt - ds0[k];
             }
         }
         let mut broken = None;
@@ -244,14 +253,14 @@ mod tests {
         let mut t = 0.0;
         for _ in 0..2000 {
             t += dt;
-            assert_eq!(b.block(&s, t, dt, &[q, q], &on, &on, &ds, q), None);
+            assert_eq!(b.block(&s, t, dt, &[q, q], &on, &on, &ds, &ds, q), None);
         }
         assert!(b.max_stat() < 1e-12, "{}", b.max_stat());
         let start = t;
         let mut found = None;
         while found.is_none() && t < start + 1000.0 {
             t += dt;
-            found = b.block(&s, t, dt, &[1.1 * q, q], &on, &on, &ds, q);
+            found = b.block(&s, t, dt, &[1.1 * q, q], &on, &on, &ds, &ds, q);
         }
         let f = found.expect("the bias breaks the balance");
         assert_eq!(f.sensor, 0);
@@ -270,7 +279,7 @@ mod tests {
         let mut t = 0.0;
         while found.is_none() && t < 1000.0 {
             t += dt;
-            found = b.block(&s, t, dt, &[q, 1.1 * q], &on, &on, &ds, q);
+            found = b.block(&s, t, dt, &[q, 1.1 * q], &on, &on, &ds, &ds, q);
         }
         assert_eq!(found.map(|f| f.sensor), Some(1));
     }
@@ -297,7 +306,7 @@ mod tests {
             b.storage(&rho, &mut after);
             let ds = [after[0] - before[0], after[1] - before[1]];
             assert_eq!(
-                b.block(&s, t, dt, &[1.2 * q, q], &on, &on, &ds, 1.2 * q),
+                b.block(&s, t, dt, &[1.2 * q, q], &on, &on, &ds, &ds, 1.2 * q),
                 None
             );
         }

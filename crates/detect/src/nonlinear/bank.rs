@@ -178,12 +178,12 @@ pub struct NonlinearBank {
     // sensor health
     health: SensorHealth,
     /// the flow balance's storages: per variant before its advance, one filter's before and
-    /// after, the best fork's change, the change used
+    /// after, the best fork's change, H0's change
     bal_main: Vec<f64>,
     bal_before: Vec<f64>,
     bal_after: Vec<f64>,
     bal_fork: Vec<f64>,
-    bal_ds: Vec<f64>,
+    bal_ds0: Vec<f64>,
     // outputs
     residuals: Residuals,
     diag: Diagnostics,
@@ -351,7 +351,7 @@ impl NonlinearBank {
             bal_before: vec![0.0; flows],
             bal_after: vec![0.0; flows],
             bal_fork: vec![0.0; flows],
-            bal_ds: vec![0.0; flows],
+            bal_ds0: vec![0.0; flows],
             residuals: Residuals {
                 components: vec![0.0; m + 1],
                 r: 0.0,
@@ -949,25 +949,27 @@ impl NonlinearBank {
             self.obs.nudge(copy, row, &b.z, gain, cap);
         }
         if balance {
-            // the most likely filter's storage change over the block: the best fork's if it is
-            // more likely than H0, else the selected variant's
-            if fork_source {
-                self.bal_ds.clone_from(&self.bal_fork);
-            } else {
-                let nf = self.bal_ds.len();
-                self.health
-                    .balance
-                    .storage(self.tracker.main[best].rho(), &mut self.bal_after);
-                for (k, d) in self.bal_ds.iter_mut().enumerate() {
-                    *d = self.bal_after[k] - self.bal_main[best * nf + k];
-                }
+            // H0's storage change over the block (the selected variant's), and the most likely
+            // filter's: the best fork's if it is more likely than H0, else H0's
+            let nf = self.bal_ds0.len();
+            self.health
+                .balance
+                .storage(self.tracker.main[best].rho(), &mut self.bal_after);
+            for (k, d) in self.bal_ds0.iter_mut().enumerate() {
+                *d = self.bal_after[k] - self.bal_main[best * nf + k];
             }
+            let ds = if fork_source {
+                &self.bal_fork
+            } else {
+                &self.bal_ds0
+            };
             self.health.balance_block(
                 &self.settings.health,
                 b.t_end,
                 dt_b,
                 &b.z,
-                &self.bal_ds,
+                ds,
+                &self.bal_ds0,
                 b.demand_intended,
             );
             self.diag.balance_stat = self.health.balance.max_stat();

@@ -27,7 +27,7 @@ pub(crate) struct SensorHealth {
     /// since when `F_s` has been above the fault threshold and the attack statistic
     above_since: Vec<Option<f64>>,
     /// evidence of the tests found since the last block, applied at its end
-    pending: Vec<(usize, FaultEvidence)>,
+    pending: Vec<(usize, FaultEvidence, Option<f64>)>,
     pub isolated: Vec<Isolation>,
     /// this block's active channels (trusted and delivered), and the same without one sensor
     pub block_active: Vec<bool>,
@@ -128,7 +128,7 @@ impl SensorHealth {
             match e {
                 Some(FaultEvidence::Dropout) if !others => {}
                 Some(e) if !self.pending.iter().any(|p| p.0 == sensor) => {
-                    self.pending.push((sensor, e));
+                    self.pending.push((sensor, e, None));
                 }
                 _ => {}
             }
@@ -206,9 +206,9 @@ impl SensorHealth {
         self.started = true;
     }
 
-    /// The flow-balance test of one block ending at `t` ([`FlowBalance::block`], `ds` the most
-    /// likely filter's storage changes): a broken pair's named loop becomes evidence for the
-    /// isolation rule.
+    /// The flow-balance test of one block ending at `t` ([`FlowBalance::block`]; `ds` the most
+    /// likely filter's storage changes, `ds0` the intended law's): a broken pair's named loop
+    /// becomes evidence for the isolation rule.
     #[allow(clippy::too_many_arguments)]
     pub fn balance_block(
         &mut self,
@@ -217,6 +217,7 @@ impl SensorHealth {
         dt: f64,
         z: &[f64],
         ds: &[f64],
+        ds0: &[f64],
         inflow: f64,
     ) {
         if !s.balance {
@@ -229,11 +230,12 @@ impl SensorHealth {
         }
         let broken = self
             .balance
-            .block(s, t, dt, z, &self.balanced, &self.active, ds, inflow);
+            .block(s, t, dt, z, &self.balanced, &self.active, ds, ds0, inflow);
         if let Some(b) = broken
             && !self.pending.iter().any(|p| p.0 == b.sensor)
         {
-            self.pending.push((b.sensor, FaultEvidence::Balance));
+            self.pending
+                .push((b.sensor, FaultEvidence::Balance, Some(b.since)));
         }
     }
 
@@ -249,7 +251,7 @@ impl SensorHealth {
     /// the leave-one-out filter of the first newly isolated sensor (its state never saw that
     /// sensor), if any.
     pub fn decide(&mut self, s: &HealthSettings, t: f64, r: f64) -> Option<Option<ArzPlant>> {
-        let mut found: Vec<(usize, FaultEvidence)> = std::mem::take(&mut self.pending);
+        let mut found: Vec<(usize, FaultEvidence, Option<f64>)> = std::mem::take(&mut self.pending);
         for k in 0..self.fault.len() {
             let above =
                 self.loo[k].is_some() && self.fault[k] > s.fault_threshold && self.fault[k] >= r;
@@ -268,10 +270,10 @@ impl SensorHealth {
                 .filter(|&(k, _)| self.above_since[k].is_some_and(|t0| t - t0 >= s.confirm_s))
                 .max_by(|a, b| a.1.total_cmp(&b.1))
         {
-            found.push((sensor, FaultEvidence::Hypothesis));
+            found.push((sensor, FaultEvidence::Hypothesis, self.above_since[sensor]));
         }
         let mut restart = None;
-        for (sensor, evidence) in found {
+        for (sensor, evidence, since_s) in found {
             if self.isolated.iter().any(|i| i.sensor == sensor) {
                 continue;
             }
@@ -279,6 +281,7 @@ impl SensorHealth {
                 sensor,
                 t,
                 evidence,
+                since_s,
             });
             for (c, a) in self.active.iter_mut().enumerate() {
                 if self.sensor_of[c] == sensor {

@@ -546,8 +546,11 @@ fn run_job(
                     r.earliest_visible_s = d.earliest_visible_s;
                     r.nominal_transport_s = d.nominal_transport_s;
                     r.alarms_before_bound = d.alarms_before_bound;
-                    r.causal_detected =
-                        d.first_causal_alarm_s.is_some() && d.alarms_before_bound == 0;
+                    // detected only when the run's diagnosis is an attack (not every alarm
+                    // explained by a failed sensor)
+                    r.causal_detected = d.first_causal_alarm_s.is_some()
+                        && d.alarms_before_bound == 0
+                        && d.diagnosis == rampguard_detect::Diagnosis::Attack;
                     r.hypothesis = d.hypothesis;
                     r.hypothesis_correct = a.hypothesis_correct;
                     r.diagnosis = Some(d.diagnosis);

@@ -253,7 +253,7 @@ pub(crate) fn detection_summary(
     });
     let faults = d.generator.isolations().to_vec();
     DetectionSummary {
-        diagnosis: rampguard_detect::Diagnosis::of(after_warm.len(), faults.len()),
+        diagnosis: rampguard_detect::Diagnosis::of_alarms(&after_warm, &faults),
         faulty_sensors: faults.iter().map(|f| f.sensor).collect(),
         sensor_faults: faults,
         detector: sc.detector.kind.name().to_string(),

@@ -79,7 +79,13 @@ FAULTS = [
     ("bias +10 %, 1200 s run", "{kind=\"bias\", start_s=%s, value=0.1}", 1200),
     ("bias -10 %, 1200 s run", "{kind=\"bias\", start_s=%s, value=-0.1}", 1200),
     ("drift +20 %/h, 3600 s run", "{kind=\"drift\", start_s=%s, value=0.2}", 3600),
+    # a third flow loop: the 100 m loop, then the 500 m one (a loop inside the chain)
+    ("3 loops: bias +10 % at 100 m, 1200 s", "{kind=\"bias\", start_s=%s, value=0.1}", 1200),
+    ("3 loops: bias +10 % at 500 m, 1200 s", "{kind=\"bias\", start_s=%s, value=0.1}", 1200),
 ]
+THREE_LOOPS = ("sensors=[{position_m=100.0, measures=[\"flow\",\"speed\"]}, "
+               "{position_m=500.0, measures=[\"flow\",\"speed\"]}, "
+               "{position_m=1000.0, measures=[\"flow\"]}]")
 
 
 def wilson(k: int, n: int) -> str:
@@ -127,12 +133,15 @@ def campaign(a, tag: str, sets: list[str], calib: int, runs: int | None = None) 
 
 def run_faults(a, threshold: float) -> list[dict]:
     rows = []
-    rng = random.Random(a.seed)  # the fault start times: named in the row
     for with_fdi in [False, True]:
         for name, fault, t_end in FAULTS:
             if with_fdi and name not in ("stuck", "bias +10 %", "bias +10 %, 1200 s run"):
                 continue
             n = fault_ok = within = as_attack = detected = wrong = 0
+            faulty = 1 if "at 500 m" in name else 0
+            # the fault start times: one stream per row, so that a row added does not move
+            # the others' (random.Random of a string seeds by its SHA-512)
+            rng = random.Random(f"{a.seed}/{name}/{with_fdi}")
             t_wall = time.time()
             for k in range(a.runs):
                 seed = 100000 + a.seed * 1000 + k
@@ -141,7 +150,8 @@ def run_faults(a, threshold: float) -> list[dict]:
                 cmd = [a.bin, "run", BASE, "--seed", str(seed), "--no-plots", "--force",
                        "--out", str(out), "--set", f"decision.threshold={threshold}",
                        *[x for s in a.set for x in ("--set", s)],
-                       "--set", "sensors[0].fault=" + fault % f"{start:.3f}"]
+                       *(["--set", THREE_LOOPS] if name.startswith("3 loops") else []),
+                       "--set", f"sensors[{faulty}].fault=" + fault % f"{start:.3f}"]
                 if not with_fdi:
                     cmd += ["--set", "attack.kind=\"none\""]
                 if t_end:
@@ -152,8 +162,8 @@ def run_faults(a, threshold: float) -> list[dict]:
                 d = json.load(open(out / "summary.json"))["detection"]
                 shutil.rmtree(out, ignore_errors=True)
                 n += 1
-                faults = [f for f in d.get("sensor_faults", []) if f["sensor"] == 0]
-                if any(f["sensor"] != 0 for f in d.get("sensor_faults", [])):
+                faults = [f for f in d.get("sensor_faults", []) if f["sensor"] == faulty]
+                if any(f["sensor"] != faulty for f in d.get("sensor_faults", [])):
                     wrong += 1
                 if faults:
                     fault_ok += 1
@@ -221,7 +231,8 @@ def main() -> int:
             print(line, "  #", c["_cmd"], flush=True)
     if a.only in (None, "faults"):
         rows = run_faults(a, threshold)
-        md += ["", f"Sensor faults on the 100 m loop at the in-model threshold {threshold:.1f}:", "",
+        md += ["", f"Sensor faults (on the 100 m loop unless stated) at the in-model threshold "
+               f"{threshold:.1f}:", "",
                "| fault | with FDI | diagnosed as that sensor's fault | within 60 s "
                "| the other loop isolated | reported as an attack | FDI detected |",
                "|---|---|---|---|---|---|---|"]

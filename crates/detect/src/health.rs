@@ -99,6 +99,10 @@ pub struct HealthSettings {
     pub balance_allowance: f64,
     /// A pair is broken when its CUSUM passes this many vehicles. Default 15.
     pub balance_threshold: f64,
+    /// The balance counts from this long after the first sample \[s\]: while the filters
+    /// converge from their initial state their storage changes without a vehicle counted.
+    /// Default 200 s (the decision's default warm-up).
+    pub balance_start_s: f64,
 }
 
 impl Default for HealthSettings {
@@ -118,6 +122,7 @@ impl Default for HealthSettings {
             balance: true,
             balance_allowance: 0.04,
             balance_threshold: 15.0,
+            balance_start_s: 200.0,
         }
     }
 }
@@ -155,6 +160,7 @@ impl HealthSettings {
         c.non_negative("confirm_s", self.confirm_s);
         c.within("balance_allowance", self.balance_allowance, 0.0, 1.0);
         c.positive("balance_threshold", self.balance_threshold);
+        c.non_negative("balance_start_s", self.balance_start_s);
         c.into_errors()
     }
 }
@@ -276,11 +282,6 @@ impl ChannelHealth {
     /// running, or a 0 where the filter predicts traffic.
     pub fn suspect(&self) -> bool {
         self.suspect
-    }
-
-    /// A reading was delivered at least once.
-    pub fn delivered(&self) -> bool {
-        self.delivered
     }
 
     /// Takes one sample of the channel (`fresh`: delivered); returns the evidence of a failure,

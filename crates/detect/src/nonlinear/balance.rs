@@ -19,16 +19,18 @@
 //! so a change of the filter chosen between blocks adds nothing). Under an attack the `H0`
 //! filter, driven by the intended inflow, misses the storage the attack moves (measured: 20-27
 //! vehicles over 300 s of FDI on the 1 km road); the attack's own filter does not.
-//! and a two-sided CUSUM with a relative allowance `kappa` (`balance_allowance`) per vehicle
-//! counted,
+//!
+//! The test is a two-sided CUSUM with a relative allowance `kappa` (`balance_allowance`) per
+//! vehicle counted,
 //! ```text
-//!   B+_b = max(0, B+_{b-1} + d_b - kappa qbar D_b),   B-_b = max(0, B-_{b-1} - d_b - kappa qbar D_b),
-//!   qbar = (z_a + z_b)/2,
+//!   B+_b = max(0, B+_{b-1} + d_b - kappa qbar D_b),
+//!   B-_b = max(0, B-_{b-1} - d_b - kappa qbar D_b),      qbar = (z_a + z_b)/2,
 //! ```
 //! breaks the pair when `max(B+, B-) > h` (`balance_threshold`, vehicles). The allowance absorbs
 //! a loop's calibration tolerance; `h` absorbs the storage estimate's error, which does not grow
-//! with time. A 10 % bias at 0.9 veh/s with `kappa = 0.04` breaks a pair after about
-//! `h / 0.054` s.
+//! with time. A 10 % bias at 0.9 veh/s with `kappa = 0.04` would break a pair after
+//! `h / 0.054` s with the whole imbalance; the filters' corrections absorb part of it (measured
+//! with `h = 15`: 300-445 s instead of 280 s, 12 runs).
 //!
 //! **Which loop.** A broken pair says that one of its two loops is wrong. The inlet balance of
 //! each flow channel `s` against the intended law's inflow `d_0` (the mainline plus the release
@@ -46,13 +48,23 @@
 //! third flow loop, a loop inside the chain breaks both of its pairs.
 //!
 //! `t^` is also the fault's estimated start ([`crate::Isolation::since_s`]): the alarms raised
-//! from then to the isolation are explained by the fault ([`crate::Diagnosis::of_alarms`]). It is
-//! late rather than early (measured: 40-180 s after a bias began), so an alarm the fault raised
-//! early stays unexplained, and an alarm raised before the fault is never explained by it.
+//! from then to the isolation are explained by the fault ([`crate::Diagnosis::of_alarms`]). It
+//! is late rather than early (measured: 26-159 s after a 10 % bias began, 12 runs), so an alarm
+//! the fault raised early stays unexplained, and an alarm raised before the fault is never
+//! explained by it.
+//!
+//! The test counts from `balance_start_s` (200 s) after the first sample: while the filters
+//! converge from their initial state their storage moves without a vehicle counted (on SUMO's
+//! road, where the filters start far from the traffic, 34 of 40 runs isolated a healthy loop in
+//! their first 300 s when the test counted from the start).
 //!
 //! Pairs are consecutive trusted flow channels in position order; a block in which either
-//! channel of a pair is not assimilated (missing, suspect) adds nothing to it. After an
-//! isolation the pairs are formed again from the remaining channels and start from 0.
+//! channel of a pair delivered no reading, or is not assimilated (suspect), adds nothing to it.
+//! So a loop that reports 30 s counts enters only the blocks it reports in, and the test is in
+//! effect off for such loops (one block of 0.5 s in 60). Balancing every block on the held last
+//! report was tried: its lag behind the filters' storage isolated a healthy loop in all 40 SUMO
+//! runs with two loops (docs/VALIDATION.md). After an isolation the pairs are formed again from
+//! the remaining channels and start from 0.
 
 use crate::HealthSettings;
 
@@ -95,7 +107,8 @@ pub(crate) struct FlowBalance {
     formed_from: Vec<bool>,
     /// per flow: the inlet balance `E_s`
     inlet: Vec<f64>,
-    started: bool,
+    /// the first block's end \[s\]
+    first: Option<f64>,
 }
 
 impl FlowBalance {
@@ -118,7 +131,7 @@ impl FlowBalance {
             pairs: Vec::new(),
             formed_from: Vec::new(),
             inlet: vec![0.0; n],
-            started: false,
+            first: None,
         }
     }
 
@@ -168,6 +181,10 @@ impl FlowBalance {
         ds0: &[f64],
         inflow: f64,
     ) -> Option<Broken> {
+        let first = *self.first.get_or_insert(t);
+        if t - first < s.balance_start_s {
+            return None;
+        }
         let trusted_now: Vec<bool> = self.flows.iter().map(|f| trusted[f.channel]).collect();
         if trusted_now != self.formed_from {
             self.pairs.clear();
@@ -182,10 +199,6 @@ impl FlowBalance {
                 });
             }
             self.formed_from = trusted_now;
-        }
-        if !self.started {
-            self.started = true;
-            return None;
         }
         for (k, f) in self.flows.iter().enumerate() {
             if active[f.channel] {
@@ -251,6 +264,15 @@ mod tests {
         let mut b = FlowBalance::new([(1, 1, 500.0), (0, 0, 100.0)], 10.0);
         let on = [true, true];
         let mut t = 0.0;
+        // before `balance_start_s` nothing counts, not even a gross imbalance
+        while t + dt < s.balance_start_s {
+            t += dt;
+            assert_eq!(
+                b.block(&s, t, dt, &[2.0 * q, q], &on, &on, &ds, &ds, q),
+                None
+            );
+        }
+        assert!(b.max_stat() < 1e-12);
         for _ in 0..2000 {
             t += dt;
             assert_eq!(b.block(&s, t, dt, &[q, q], &on, &on, &ds, &ds, q), None);
@@ -289,7 +311,10 @@ mod tests {
     /// storage is the densities' integral.
     #[test]
     fn storage_change_is_not_a_fault() {
-        let s = HealthSettings::default();
+        let s = HealthSettings {
+            balance_start_s: 0.0,
+            ..HealthSettings::default()
+        };
         let (q, dt) = (0.9, 0.5);
         let mut b = FlowBalance::new([(0, 0, 100.0), (1, 1, 500.0)], 10.0);
         let on = [true, true];

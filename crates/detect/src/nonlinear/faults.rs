@@ -32,8 +32,6 @@ pub(crate) struct SensorHealth {
     /// this block's active channels (trusted and delivered), and the same without one sensor
     pub block_active: Vec<bool>,
     others: Vec<bool>,
-    /// the channels the flow balance counts in this block
-    balanced: Vec<bool>,
     pred: Vec<f64>,
     started: bool,
     /// the flow-balance test between consecutive flow loops
@@ -91,7 +89,6 @@ impl SensorHealth {
             isolated: Vec::new(),
             block_active: vec![true; channels.len()],
             others: vec![true; channels.len()],
-            balanced: vec![true; channels.len()],
             pred: vec![0.0; channels.len()],
             started: false,
             balance,
@@ -223,14 +220,20 @@ impl SensorHealth {
         if !s.balance {
             return;
         }
-        // a loop that reports seldom (30 s counts) is balanced on its held last report, so
-        // that every block counts: trusted, delivered once, and not suspect
-        for (c, o) in self.balanced.iter_mut().enumerate() {
-            *o = self.active[c] && self.channels[c].delivered() && !self.channels[c].suspect();
-        }
-        let broken = self
-            .balance
-            .block(s, t, dt, z, &self.balanced, &self.active, ds, ds0, inflow);
+        // the blocks a loop delivered in (a loop that reports 30 s counts enters only the
+        // blocks it reports in: on its held reports, which lag the filters' storage by up to a
+        // period, SUMO's healthy loops broke the balance in every run)
+        let broken = self.balance.block(
+            s,
+            t,
+            dt,
+            z,
+            &self.block_active,
+            &self.active,
+            ds,
+            ds0,
+            inflow,
+        );
         if let Some(b) = broken
             && !self.pending.iter().any(|p| p.0 == b.sensor)
         {

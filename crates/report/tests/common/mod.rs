@@ -35,8 +35,32 @@ pub const T_TRANSPORT: f64 = L / 6.0;
 pub const T_FIRST_ALARM: f64 = 200.0;
 pub const T_CAUSAL_ALARM: f64 = 322.0;
 
-/// A fresh, unique directory under the system temp dir.
-pub fn fresh_dir(tag: &str) -> PathBuf {
+/// A fresh, unique directory under the system temp dir, removed with everything in it when the
+/// guard is dropped (a failing test's directory goes too: the assertion message names what to
+/// look at).
+pub struct ScratchDir(PathBuf);
+
+impl std::ops::Deref for ScratchDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for ScratchDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for ScratchDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A fresh, unique directory under the system temp dir ([`ScratchDir`]).
+pub fn fresh_dir(tag: &str) -> ScratchDir {
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos())
@@ -46,7 +70,7 @@ pub fn fresh_dir(tag: &str) -> PathBuf {
         std::process::id()
     ));
     std::fs::create_dir_all(&d).unwrap();
-    d
+    ScratchDir(d)
 }
 
 /// The constants of paper mode `id` (1: v* = 6, 2: v* = 7, 3: v* = 8 m/s) at the nominal v_f.

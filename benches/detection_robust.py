@@ -79,6 +79,11 @@ FAULTS = [
     ("bias +10 %, 1200 s run", "{kind=\"bias\", start_s=%s, value=0.1}", 1200),
     ("bias -10 %, 1200 s run", "{kind=\"bias\", start_s=%s, value=-0.1}", 1200),
     ("drift +20 %/h, 3600 s run", "{kind=\"drift\", start_s=%s, value=0.2}", 3600),
+    # other sizes, and raised noise
+    ("bias +20 %", "{kind=\"bias\", start_s=%s, value=0.2}", None),
+    ("bias -20 %", "{kind=\"bias\", start_s=%s, value=-0.2}", None),
+    ("bias +5 %", "{kind=\"bias\", start_s=%s, value=0.05}", None),
+    ("noise 10 %", "{kind=\"noise\", start_s=%s, value=0.1}", None),
     # a third flow loop: the 100 m loop, then the 500 m one (a loop inside the chain)
     ("3 loops: bias +10 % at 100 m, 1200 s", "{kind=\"bias\", start_s=%s, value=0.1}", 1200),
     ("3 loops: bias +10 % at 500 m, 1200 s", "{kind=\"bias\", start_s=%s, value=0.1}", 1200),

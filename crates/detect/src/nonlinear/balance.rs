@@ -185,20 +185,32 @@ impl FlowBalance {
         if t - first < s.balance_start_s {
             return None;
         }
-        let trusted_now: Vec<bool> = self.flows.iter().map(|f| trusted[f.channel]).collect();
-        if trusted_now != self.formed_from {
+        // the pairs are formed again only when the trusted flows change (an isolation): no
+        // allocation in steady operation
+        let changed = self.formed_from.len() != self.flows.len()
+            || self
+                .flows
+                .iter()
+                .zip(&self.formed_from)
+                .any(|(f, &was)| trusted[f.channel] != was);
+        if changed {
+            self.formed_from.clear();
+            self.formed_from
+                .extend(self.flows.iter().map(|f| trusted[f.channel]));
             self.pairs.clear();
-            let kept: Vec<usize> = (0..self.flows.len()).filter(|&k| trusted_now[k]).collect();
-            for w in kept.windows(2) {
-                self.pairs.push(Pair {
-                    a: w[0],
-                    b: w[1],
-                    stat: [0.0; 2],
-                    since: [t; 2],
-                    inlet_at: [[self.inlet[w[0]], self.inlet[w[1]]]; 2],
-                });
+            let mut last: Option<usize> = None;
+            for k in (0..self.flows.len()).filter(|&k| self.formed_from[k]) {
+                if let Some(a) = last {
+                    self.pairs.push(Pair {
+                        a,
+                        b: k,
+                        stat: [0.0; 2],
+                        since: [t; 2],
+                        inlet_at: [[self.inlet[a], self.inlet[k]]; 2],
+                    });
+                }
+                last = Some(k);
             }
-            self.formed_from = trusted_now;
         }
         for (k, f) in self.flows.iter().enumerate() {
             if active[f.channel] {

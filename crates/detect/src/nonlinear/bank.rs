@@ -177,8 +177,8 @@ pub struct NonlinearBank {
     rate_prev: Vec<f64>,
     // sensor health
     health: SensorHealth,
-    /// the flow balance's storages: per variant before its advance, one filter's before and
-    /// after, the best fork's change, H0's change
+    /// the flow balance's storages: the selected variant's before its advance, one filter's
+    /// before and after, the best fork's change, H0's change
     bal_main: Vec<f64>,
     bal_before: Vec<f64>,
     bal_after: Vec<f64>,
@@ -347,7 +347,7 @@ impl NonlinearBank {
             z_prev: Vec::new(),
             rate_prev: vec![0.0; channels],
             health,
-            bal_main: Vec::new(),
+            bal_main: vec![0.0; flows],
             bal_before: vec![0.0; flows],
             bal_after: vec![0.0; flows],
             bal_fork: vec![0.0; flows],
@@ -795,13 +795,10 @@ impl NonlinearBank {
         );
         let balance = health && self.settings.health.balance && self.health.balance.flows() > 1;
         if balance {
-            let nf = self.bal_before.len();
-            self.bal_main.resize(nv * nf, 0.0);
-            for (k, p) in self.tracker.main.iter().enumerate() {
-                self.health
-                    .balance
-                    .storage(p.rho(), &mut self.bal_main[k * nf..(k + 1) * nf]);
-            }
+            // the selected variant's storage before its advance (the selection changes only
+            // after the block is scored)
+            let sel = &self.tracker.main[self.tracker.best];
+            self.health.balance.storage(sel.rho(), &mut self.bal_main);
         }
         let mut best_fork_llr = 0.0;
         let mut fork_source = false;
@@ -951,12 +948,16 @@ impl NonlinearBank {
         if balance {
             // H0's storage change over the block (the selected variant's), and the most likely
             // filter's: the best fork's if it is more likely than H0, else H0's
-            let nf = self.bal_ds0.len();
             self.health
                 .balance
                 .storage(self.tracker.main[best].rho(), &mut self.bal_after);
-            for (k, d) in self.bal_ds0.iter_mut().enumerate() {
-                *d = self.bal_after[k] - self.bal_main[best * nf + k];
+            for ((d, a), b0) in self
+                .bal_ds0
+                .iter_mut()
+                .zip(&self.bal_after)
+                .zip(&self.bal_main)
+            {
+                *d = a - b0;
             }
             let ds = if fork_source {
                 &self.bal_fork
